@@ -1,0 +1,1 @@
+//! Trajectory: C2 splines with transitions, time laws with contact mode, transform by the measured pose
