@@ -1,7 +1,14 @@
 //! Surface charts (thesis 3.1–3.3): `segment` cuts the surface into charts,
 //! `flatten` parameterises each chart by least-squares conformal maps, and
 //! `map` places the 2D pattern on a chart and lifts it onto the surface.
+//!
+//! Artifacts: [`Charts`] (segment), [`Atlas`] (flatten), [`SurfaceStrokes`]
+//! (map). They are the contract between these stages and `spline`.
 
-pub mod types;
+pub mod atlas;
+pub mod charts;
+pub mod surface;
 
-pub use types::*;
+pub use atlas::{Atlas, ChartMetrics, ChartUv};
+pub use charts::Charts;
+pub use surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes};
