@@ -1,0 +1,399 @@
+//! SVG → polylines in the pattern plane.
+//!
+//! Design: roxmltree reads the source for positions and the page size
+//! ([`size`]); the text is lightly edited ([`source`]) and handed to usvg,
+//! which resolves CSS, `<use>`, nested `<svg>`, `<switch>` and transforms;
+//! every usvg path is traced back to its source element by id, its geometry
+//! taken exactly (own path-data parser for `<path>`, exact ellipses for
+//! `<circle>`/`<ellipse>`/rounded `<rect>`), mapped through its absolute
+//! transform and flattened by kurbo.
+//!
+//! What is drawn (a plotter draws outlines):
+//! - every rendered shape's outline, filled or stroked alike (as vpype
+//!   does); a fill is not hatched;
+//! - not drawn: `display: none`, `visibility: hidden`, shapes with neither
+//!   fill nor stroke (invisible in every viewer, often construction lines),
+//!   anything only inside `<defs>`/`<clipPath>`/`<mask>`; clip paths and
+//!   masks are not applied, dashes are drawn solid, markers are drawn;
+//! - `<image>`: not drawn, with a warning; `<text>`: an error (the words
+//!   would silently go missing) with the hint to convert text to paths.
+//!
+//! Tolerance budget: arcs become cubics within 10 % of the tolerance (in the
+//! element's units, scaled by the largest stretch of its transform), kurbo
+//! flattens within the other 90 %.
+
+pub mod pathdata;
+pub mod size;
+pub mod source;
+
+use crate::error::{ElementRef, PatternError};
+use crate::strokes::PatternInfo;
+use kurbo::{Affine, BezPath, PathEl, Point, Rect, Shape as _};
+use source::{Shape, ShapeKind, Source};
+
+/// A flattened subpath before smoothing, in metres, pattern plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Polyline {
+    /// Points, metres, +y up. A closed polyline does not repeat its start.
+    pub points: Vec<[f64; 2]>,
+    /// Returns to its first point.
+    pub closed: bool,
+    /// Source label for messages.
+    pub source: String,
+}
+
+/// The flattened drawing and its page.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Flattened {
+    /// Subpaths in document order.
+    pub polylines: Vec<Polyline>,
+    /// Page size and how it was decided (bounds are filled in later).
+    pub info: PatternInfo,
+}
+
+/// Reads an SVG (plain or gzip-compressed) and flattens it to `tolerance`
+/// metres.
+pub fn flatten(bytes: &[u8], tolerance: f64, px_per_inch: f64) -> Result<Flattened, PatternError> {
+    let unzipped;
+    let bytes = if bytes.starts_with(&[0x1f, 0x8b]) {
+        unzipped = usvg::decompress_svgz(bytes).map_err(|e| PatternError::Svg(format!("cannot decompress .svgz: {e}")))?;
+        &unzipped[..]
+    } else {
+        bytes
+    };
+    let text = std::str::from_utf8(bytes).map_err(|e| PatternError::NotText {
+        what: "SVG",
+        offset: e.valid_up_to(),
+    })?;
+    let xml_opts = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..Default::default()
+    };
+    let doc = roxmltree::Document::parse_with_options(text, xml_opts).map_err(xml_error)?;
+    let root = doc.root_element();
+    let root_ref = source::element_ref(&doc, root);
+    if root.tag_name().name() != "svg" {
+        return Err(PatternError::Element {
+            element: root_ref,
+            message: "the root element is not <svg>".into(),
+            hint: "give an SVG file".into(),
+        });
+    }
+    let page = size::resolve(root, &root_ref, px_per_inch)?;
+    let mut src = source::scan(&doc);
+    src.edits.extend(size_edits(&doc, &page));
+    let edited = source::apply_edits(text, &mut src.edits);
+    let tree = usvg::Tree::from_str(&edited, &usvg_options(px_per_inch)).map_err(|e| PatternError::Svg(e.to_string()))?;
+
+    let mut walk = Walk {
+        src: &src,
+        doc: &doc,
+        tol_px: 0.9 * tolerance / page.metres_per_px(),
+        arc_tol_m: 0.1 * tolerance,
+        m_per_px: page.metres_per_px(),
+        out: Vec::new(),
+        invisible: 0,
+    };
+    walk.group(tree.root())?;
+    let Walk { out, invisible, .. } = walk;
+    if out.is_empty() {
+        return Err(PatternError::NoDrawable { found: nothing_found(&src, invisible) });
+    }
+    if let Some(text) = src.texts.first() {
+        return Err(PatternError::Element {
+            element: text.clone(),
+            message: "<text> is not supported (robodraw has no fonts)".into(),
+            hint: CONVERT_TEXT.into(),
+        });
+    }
+    Ok(to_pattern_plane(out, &page, &src))
+}
+
+const CONVERT_TEXT: &str =
+    "convert text to paths (Inkscape: Path > Object to Path; Illustrator: Type > Create Outlines), \
+     or draw the letters as single-stroke paths";
+
+fn xml_error(e: roxmltree::Error) -> PatternError {
+    let pos = e.pos();
+    PatternError::Xml {
+        line: pos.row,
+        column: pos.col,
+        message: e.to_string(),
+    }
+}
+
+/// usvg without file access: images are never loaded (they are not drawn).
+fn usvg_options(px_per_inch: f64) -> usvg::Options<'static> {
+    let mut opt = usvg::Options {
+        dpi: px_per_inch as f32,
+        ..Default::default()
+    };
+    opt.image_href_resolver = usvg::ImageHrefResolver {
+        resolve_data: Box::new(|_, _, _| None),
+        resolve_string: Box::new(|_, _| None),
+    };
+    opt
+}
+
+/// Root `width`/`height` rewritten to the resolved page in pixels.
+fn size_edits(doc: &roxmltree::Document, page: &size::Page) -> Vec<(usize, usize, String)> {
+    let [Some(w), Some(h)] = page.size_px else {
+        return Vec::new();
+    };
+    let root = doc.root_element();
+    [("width", w), ("height", h)]
+        .into_iter()
+        .map(|(name, v)| match root.attribute_node(name) {
+            Some(a) => (a.range_value().start, a.range_value().len(), format!("{v}")),
+            None => (source::tag_name_end(doc, root), 0, format!(" {name}=\"{v}\"")),
+        })
+        .collect()
+}
+
+/// What the user is told when nothing can be drawn.
+fn nothing_found(src: &Source, invisible: usize) -> String {
+    let mut parts = Vec::new();
+    let count = |n: usize, what: &str| format!("{n} {what}{}", if n == 1 { "" } else { "s" });
+    if !src.texts.is_empty() {
+        parts.push(format!("{} ({CONVERT_TEXT})", count(src.texts.len(), "<text> element")));
+    }
+    if !src.images.is_empty() {
+        parts.push(format!("{} (raster images cannot be plotted)", count(src.images.len(), "<image> element")));
+    }
+    if invisible > 0 {
+        parts.push(format!(
+            "{} hidden or with neither fill nor stroke (give them a stroke to draw them)",
+            count(invisible, "shape")
+        ));
+    }
+    if src.shapes_in_defs > 0 {
+        parts.push(format!("{} only inside <defs>/<symbol>/<clipPath>/<mask>", count(src.shapes_in_defs, "shape")));
+    }
+    if parts.is_empty() {
+        "the document has no shapes; draw paths, lines, polylines, polygons, rects, circles or ellipses".into()
+    } else {
+        format!("found only {}", parts.join(", "))
+    }
+}
+
+/// usvg tree walker; output in page pixels (y down).
+struct Walk<'a, 'input> {
+    src: &'a Source,
+    doc: &'a roxmltree::Document<'input>,
+    tol_px: f64,
+    arc_tol_m: f64,
+    m_per_px: f64,
+    out: Vec<Polyline>,
+    invisible: usize,
+}
+
+impl Walk<'_, '_> {
+    fn group(&mut self, g: &usvg::Group) -> Result<(), PatternError> {
+        for node in g.children() {
+            match node {
+                usvg::Node::Group(child) => self.group(child)?,
+                usvg::Node::Path(p) if p.is_visible() => self.path(p)?,
+                usvg::Node::Path(_) => self.invisible += 1,
+                usvg::Node::Image(_) | usvg::Node::Text(_) => {}
+            }
+        }
+        Ok(())
+    }
+
+    fn path(&mut self, p: &usvg::Path) -> Result<(), PatternError> {
+        let transform = affine(p.abs_transform());
+        let stretch = max_stretch(transform);
+        if stretch <= 0.0 {
+            return Ok(()); // a zero scale collapses the shape: nothing is rendered
+        }
+        let arc_tol_local = self.arc_tol_m / (self.m_per_px * stretch);
+        let shape = self.src.shapes.get(p.id());
+        let local = match shape {
+            Some(s) => self.exact_geometry(s, p.data(), arc_tol_local)?,
+            None => from_skia(p.data()),
+        };
+        let label = shape.map_or_else(|| "marker".to_string(), |s| s.element.label());
+        let first = self.out.len();
+        self.out.extend(flatten_subpaths(&(transform * local), self.tol_px, &label));
+        let parts = self.out.len() - first;
+        if parts > 1 {
+            for (k, line) in self.out[first..].iter_mut().enumerate() {
+                line.source = format!("{label} subpath {}", k + 1);
+            }
+        }
+        Ok(())
+    }
+
+    /// The element's own geometry in its user units, arcs exact to
+    /// `arc_tol` (usvg's are approximated at a fixed 0.1 user units).
+    fn exact_geometry(&self, shape: &Shape, data: &usvg::tiny_skia_path::Path, arc_tol: f64) -> Result<BezPath, PatternError> {
+        let usvg_path = from_skia(data);
+        Ok(match shape.kind {
+            ShapeKind::Path => match &shape.d {
+                Some((d, offset)) => pathdata::parse(d, arc_tol).map_err(|e| {
+                    let pos = self.doc.text_pos_at(offset + e.offset);
+                    PatternError::Element {
+                        element: shape.element.clone(),
+                        message: format!("bad path data at {}:{}: {}", pos.row, pos.col, e.message),
+                        hint: "fix the `d` attribute (SVG path syntax)".into(),
+                    }
+                })?,
+                None => usvg_path,
+            },
+            ShapeKind::Circle | ShapeKind::Ellipse => {
+                let r = on_curve_bounds(&usvg_path);
+                kurbo::Ellipse::from_rect(r).path_elements(arc_tol).collect()
+            }
+            ShapeKind::Rect if has_curves(&usvg_path) => rounded_rect(&usvg_path, arc_tol),
+            ShapeKind::Rect | ShapeKind::Straight => usvg_path,
+        })
+    }
+}
+
+fn affine(t: usvg::Transform) -> Affine {
+    Affine::new([t.sx, t.ky, t.kx, t.sy, t.tx, t.ty].map(f64::from))
+}
+
+/// Largest singular value of the linear part: how much a local length can
+/// grow.
+fn max_stretch(a: Affine) -> f64 {
+    let [a, b, c, d, _, _] = a.as_coeffs();
+    let s = a * a + b * b + c * c + d * d;
+    let det = a * d - b * c;
+    ((s + (s * s - 4.0 * det * det).max(0.0).sqrt()) / 2.0).sqrt()
+}
+
+fn from_skia(data: &usvg::tiny_skia_path::Path) -> BezPath {
+    use usvg::tiny_skia_path::PathSegment as S;
+    let p = |q: usvg::tiny_skia_path::Point| Point::new(f64::from(q.x), f64::from(q.y));
+    let mut out = BezPath::new();
+    for seg in data.segments() {
+        match seg {
+            S::MoveTo(a) => out.move_to(p(a)),
+            S::LineTo(a) => out.line_to(p(a)),
+            S::QuadTo(a, b) => out.quad_to(p(a), p(b)),
+            S::CubicTo(a, b, c) => out.curve_to(p(a), p(b), p(c)),
+            S::Close => out.close_path(),
+        }
+    }
+    out
+}
+
+fn has_curves(path: &BezPath) -> bool {
+    path.elements().iter().any(|e| matches!(e, PathEl::CurveTo(..) | PathEl::QuadTo(..)))
+}
+
+/// Bounds of the points a path passes through (not its control points).
+fn on_curve_bounds(path: &BezPath) -> Rect {
+    let mut r: Option<Rect> = None;
+    for el in path.elements() {
+        if let Some(p) = el.end_point() {
+            r = Some(r.map_or(Rect::from_points(p, p), |r| r.union_pt(p)));
+        }
+    }
+    r.unwrap_or_default()
+}
+
+/// usvg's rounded rect (`M x+rx,y` … four quarter arcs) rebuilt with exact
+/// elliptical corners.
+fn rounded_rect(path: &BezPath, arc_tol: f64) -> BezPath {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let r = on_curve_bounds(path);
+    let start = path.elements().first().and_then(|e| e.end_point()).unwrap_or(r.origin());
+    let rx = start.x - r.x0;
+    let eps = 1e-5 * r.width().max(r.height());
+    let ry = path
+        .elements()
+        .iter()
+        .filter_map(|e| e.end_point())
+        .find(|p| (p.x - r.x1).abs() <= eps)
+        .map_or(rx, |p| p.y - r.y0);
+    let corners = [
+        (Point::new(r.x1 - rx, r.y0 + ry), -FRAC_PI_2, Point::new(r.x1, r.y1 - ry)),
+        (Point::new(r.x1 - rx, r.y1 - ry), 0.0, Point::new(r.x0 + rx, r.y1)),
+        (Point::new(r.x0 + rx, r.y1 - ry), FRAC_PI_2, Point::new(r.x0, r.y0 + ry)),
+        (Point::new(r.x0 + rx, r.y0 + ry), PI, Point::new(r.x0 + rx, r.y0)),
+    ];
+    let mut out = BezPath::new();
+    out.move_to(Point::new(r.x0 + rx, r.y0));
+    out.line_to(Point::new(r.x1 - rx, r.y0));
+    for (center, start_angle, next) in corners {
+        let arc = kurbo::Arc::new(center, (rx, ry), start_angle, FRAC_PI_2, 0.0);
+        arc.to_cubic_beziers(arc_tol, |a, b, c| out.curve_to(a, b, c));
+        out.line_to(next);
+    }
+    out.close_path();
+    out
+}
+
+/// Flattens to polylines, one per subpath. A subpath that is only a moveto
+/// renders nothing and is dropped; a zero-length one (`M p L p`) is a dot.
+fn flatten_subpaths(path: &BezPath, tol: f64, label: &str) -> Vec<Polyline> {
+    let mut out = Vec::new();
+    let mut current: Option<(Vec<[f64; 2]>, usize)> = None;
+    let finish = |cur: Option<(Vec<[f64; 2]>, usize)>, closed: bool, out: &mut Vec<Polyline>| {
+        if let Some((points, segments)) = cur
+            && (segments > 0 || closed)
+        {
+            out.push(Polyline { points, closed, source: label.to_string() });
+        }
+    };
+    kurbo::flatten(path.elements().iter().copied(), tol, |el| match el {
+        PathEl::MoveTo(p) => {
+            finish(current.take(), false, &mut out);
+            current = Some((vec![[p.x, p.y]], 0));
+        }
+        PathEl::LineTo(p) => {
+            if let Some((points, segments)) = current.as_mut() {
+                points.push([p.x, p.y]);
+                *segments += 1;
+            }
+        }
+        PathEl::ClosePath => finish(current.take(), true, &mut out),
+        PathEl::QuadTo(..) | PathEl::CurveTo(..) => unreachable!("kurbo::flatten emits lines only"),
+    });
+    finish(current.take(), false, &mut out);
+    out
+}
+
+/// Page pixels (y down) → pattern plane metres (y up, origin bottom-left).
+fn to_pattern_plane(mut lines: Vec<Polyline>, page: &size::Page, src: &Source) -> Flattened {
+    let extent = |axis: usize| {
+        lines.iter().flat_map(|l| l.points.iter().map(move |p| p[axis])).fold(0.0_f64, f64::max)
+    };
+    let mut rule = page.rule.clone();
+    let w = page.size_px[0].unwrap_or_else(|| extent(0));
+    let h = page.size_px[1].unwrap_or_else(|| extent(1));
+    let k = page.metres_per_px();
+    if page.size_px.contains(&None) {
+        rule.push_str(&format!(
+            "; page = drawing extent from the origin: {} mm x {} mm",
+            size::round3(w * k * 1e3),
+            size::round3(h * k * 1e3)
+        ));
+    }
+    for line in &mut lines {
+        for p in &mut line.points {
+            *p = [p[0] * k, (h - p[1]) * k];
+        }
+        let n = line.points.len();
+        if line.closed && n > 1 && line.points[0] == line.points[n - 1] {
+            line.points.pop();
+        }
+    }
+    let warnings = src
+        .images
+        .iter()
+        .map(|e: &ElementRef| format!("{e}: raster image not drawn"))
+        .collect();
+    Flattened {
+        polylines: lines,
+        info: PatternInfo {
+            size: [w * k, h * k],
+            bounds: [[0.0; 2]; 2],
+            size_rule: rule,
+            px_per_inch: page.uses_px.then_some(page.px_per_inch),
+            warnings,
+        },
+    }
+}
