@@ -7,8 +7,10 @@
 
 pub mod atlas;
 pub mod charts;
+pub mod flatten;
 pub mod surface;
 
 pub use atlas::{Atlas, ChartMetrics, ChartUv};
 pub use charts::Charts;
+pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
 pub use surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes};

@@ -1,0 +1,216 @@
+//! Distortion of a flattened chart (notes/mesh.md §2): per triangle the
+//! singular values σ1 ≥ σ2 of the Jacobian J of the linear map from the
+//! triangle's own plane to UV, then area-weighted aggregates.
+//!
+//! J in closed form: with the triangle in its plane as z0 = 0,
+//! z1 = (a, 0), z2 = (c, d) and UV edges q1 = U1 − U0, q2 = U2 − U0,
+//! J = [q1 | q2]·[z1 | z2]⁻¹, i.e. column 0 is q1/a and column 1 is
+//! (a·q2 − c·q1)/(a·d). Its singular values come from the conformal /
+//! anticonformal split J = [E −H; H E] + [F G; G −F]: σ1 = Q + R and
+//! σ2 = |Q − R| with Q = |(E, H)|, R = |(F, G)|, so a similarity has
+//! R = 0 and σ1/σ2 = 1 up to rounding.
+
+use robodraw_mesh::mesh::{cross, dot, norm, sub};
+
+use super::chart_mesh::ChartMesh;
+use super::overlap::boundary_crossings;
+use crate::atlas::ChartMetrics;
+
+/// σ1 ≥ σ2 and the signed area scale det J of one triangle's map, or
+/// `None` for a triangle without 3D area.
+pub fn singular_values(p: [[f64; 3]; 3], uv: [[f64; 2]; 3]) -> Option<(f64, f64, f64)> {
+    let e1 = sub(p[1], p[0]);
+    let e2 = sub(p[2], p[0]);
+    let a = norm(e1);
+    let twice_area = norm(cross(e1, e2));
+    if a == 0.0 || twice_area == 0.0 {
+        return None;
+    }
+    let c = dot(e2, e1) / a;
+    let d = twice_area / a;
+    let q1 = [uv[1][0] - uv[0][0], uv[1][1] - uv[0][1]];
+    let q2 = [uv[2][0] - uv[0][0], uv[2][1] - uv[0][1]];
+    let j00 = q1[0] / a;
+    let j10 = q1[1] / a;
+    let j01 = (a * q2[0] - c * q1[0]) / (a * d);
+    let j11 = (a * q2[1] - c * q1[1]) / (a * d);
+    let (e, f) = (0.5 * (j00 + j11), 0.5 * (j00 - j11));
+    let (g, h) = (0.5 * (j10 + j01), 0.5 * (j10 - j01));
+    let q = e.hypot(h);
+    let r = f.hypot(g);
+    Some((q + r, (q - r).abs(), j00 * j11 - j01 * j10))
+}
+
+/// Signed UV area of triangle `t`.
+#[inline]
+pub fn uv_area(uv: &[[f64; 2]], t: [u32; 3]) -> f64 {
+    let [a, b, c] = t.map(|v| uv[v as usize]);
+    0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+}
+
+/// Orientation of one UV triangle relative to its 3D face.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Orientation {
+    /// Positive area beyond rounding.
+    Positive,
+    /// Negative area beyond rounding: folded over.
+    Flipped,
+    /// |area| within the rounding error of its own computation, so its sign
+    /// means nothing: a barycentric lookup there is ill-posed.
+    Collapsed,
+}
+
+/// Classifies triangle `t`. The rounding bound: UV coordinates of size up
+/// to `radius` carry absolute error ~ε·radius, so the area error is at most
+/// ~ε·radius·(|q1| + |q2|); we use 8× that.
+pub fn orientation(uv: &[[f64; 2]], t: [u32; 3], radius: f64) -> Orientation {
+    let [a, b, c] = t.map(|v| uv[v as usize]);
+    let q1 = (b[0] - a[0]).hypot(b[1] - a[1]);
+    let q2 = (c[0] - a[0]).hypot(c[1] - a[1]);
+    let area = uv_area(uv, t);
+    let tol = 8.0 * f64::EPSILON * radius.max(q1.max(q2)) * (q1 + q2);
+    if area.abs() <= tol {
+        Orientation::Collapsed
+    } else if area < 0.0 {
+        Orientation::Flipped
+    } else {
+        Orientation::Positive
+    }
+}
+
+/// Largest |UV| coordinate: the scale of rounding in UV.
+pub fn uv_radius(uv: &[[f64; 2]]) -> f64 {
+    uv.iter()
+        .fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()))
+}
+
+/// All [`ChartMetrics`] of `chart` flattened to `uv`.
+pub fn chart_metrics(chart: &ChartMesh, uv: &[[f64; 2]]) -> ChartMetrics {
+    let nt = chart.triangles.len();
+    let radius = uv_radius(uv);
+    let mut m = ChartMetrics::default();
+    let mut area3 = Vec::with_capacity(nt);
+    let mut area_uv_total = 0.0;
+    for &t in &chart.triangles {
+        let p = t.map(|v| chart.positions[v as usize]);
+        area3.push(0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))));
+        area_uv_total += uv_area(uv, t);
+        match orientation(uv, t, radius) {
+            Orientation::Positive => {}
+            Orientation::Flipped => m.flipped += 1,
+            Orientation::Collapsed => m.collapsed += 1,
+        }
+    }
+    let area3_total: f64 = area3.iter().sum();
+    m.area = area3_total;
+    // r_T = (A_uv/ΣA_uv)/(A_3d/ΣA_3d) = det J · ΣA_3d/ΣA_uv.
+    let norm_area = if area_uv_total > 0.0 {
+        area3_total / area_uv_total
+    } else {
+        f64::NAN
+    };
+    let mut qc = Vec::with_capacity(nt);
+    let mut ad = Vec::with_capacity(nt);
+    let (mut qc_sum, mut l2_sum) = (0.0, 0.0);
+    for (ti, &t) in chart.triangles.iter().enumerate() {
+        let p = t.map(|v| chart.positions[v as usize]);
+        let w = area3[ti];
+        let Some((s1, s2, det)) = singular_values(p, t.map(|v| uv[v as usize])) else {
+            continue;
+        };
+        let k = if s2 > 0.0 { s1 / s2 } else { f64::INFINITY };
+        let r = det * norm_area;
+        let rr = if r > 0.0 {
+            r.max(1.0 / r)
+        } else {
+            f64::INFINITY
+        };
+        // Sander's stretch is of the inverse map: singular values 1/σ2, 1/σ1,
+        // normalised by sqrt(ΣA_uv/ΣA_3d).
+        let l2 = if s2 > 0.0 {
+            0.5 * (1.0 / (s1 * s1) + 1.0 / (s2 * s2))
+        } else {
+            f64::INFINITY
+        };
+        qc_sum += w * k;
+        l2_sum += w * l2;
+        m.qc_max = m.qc_max.max(k);
+        qc.push((k, w));
+        ad.push((rr, w));
+    }
+    m.qc_mean = qc_sum / area3_total;
+    m.l2_stretch = (l2_sum / area3_total / norm_area).sqrt();
+    m.qc_p99 = weighted_percentile(&mut qc, 0.99);
+    m.area_p99 = weighted_percentile(&mut ad, 0.99);
+    m.overlaps = boundary_crossings(uv, &chart.boundary_edges());
+    m
+}
+
+/// Smallest value v such that the weight of values ≤ v is at least `q` of
+/// the total (NaN for no weight).
+pub fn weighted_percentile(values: &mut [(f64, f64)], q: f64) -> f64 {
+    values.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let total: f64 = values.iter().map(|v| v.1).sum();
+    if !(total > 0.0) {
+        return f64::NAN;
+    }
+    let mut acc = 0.0;
+    for &(v, w) in values.iter() {
+        acc += w;
+        if acc >= q * total {
+            return v;
+        }
+    }
+    values.last().map_or(f64::NAN, |v| v.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TRI: [[f64; 3]; 3] = [[0.0, 0.0, 0.0], [2.0, 0.0, 1.0], [0.5, 1.5, -0.5]];
+
+    #[test]
+    fn a_similarity_has_equal_singular_values() {
+        // Map: rotate the triangle into its plane, scale by 3, turn by 0.7 rad.
+        let e1 = sub(TRI[1], TRI[0]);
+        let e2 = sub(TRI[2], TRI[0]);
+        let x = robodraw_mesh::mesh::normalize(e1);
+        let y = robodraw_mesh::mesh::normalize(cross(cross(e1, e2), e1));
+        let (c, s) = (0.7f64.cos(), 0.7f64.sin());
+        let uv = TRI.map(|p| {
+            let (u, v) = (3.0 * dot(sub(p, TRI[0]), x), 3.0 * dot(sub(p, TRI[0]), y));
+            [c * u - s * v + 5.0, s * u + c * v - 2.0]
+        });
+        let (s1, s2, det) = singular_values(TRI, uv).unwrap();
+        assert!((s1 - 3.0).abs() < 1e-12 && (s2 - 3.0).abs() < 1e-12);
+        assert!((det - 9.0).abs() < 1e-11);
+    }
+
+    #[test]
+    fn a_stretch_and_a_mirror_show_in_sigma_and_det() {
+        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let (s1, s2, det) = singular_values(p, [[0.0, 0.0], [4.0, 0.0], [0.0, 1.0]]).unwrap();
+        assert_eq!((s1, s2, det), (4.0, 1.0, 4.0));
+        let (_, _, det) = singular_values(p, [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]).unwrap();
+        assert_eq!(det, -1.0);
+        assert_eq!(singular_values([[0.0; 3]; 3], [[0.0; 2]; 3]), None);
+    }
+
+    #[test]
+    fn orientation_classes() {
+        let uv = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [2.0, 0.0]];
+        assert_eq!(orientation(&uv, [0, 1, 2], 2.0), Orientation::Positive);
+        assert_eq!(orientation(&uv, [0, 2, 1], 2.0), Orientation::Flipped);
+        assert_eq!(orientation(&uv, [0, 1, 3], 2.0), Orientation::Collapsed);
+    }
+
+    #[test]
+    fn percentile_is_weighted() {
+        let mut v = vec![(3.0, 1.0), (1.0, 98.0), (2.0, 1.0)];
+        assert_eq!(weighted_percentile(&mut v, 0.5), 1.0);
+        assert_eq!(weighted_percentile(&mut v, 0.99), 2.0);
+        assert_eq!(weighted_percentile(&mut v, 1.0), 3.0);
+        assert!(weighted_percentile(&mut [], 0.5).is_nan());
+    }
+}

@@ -1,0 +1,468 @@
+//! The `flatten` stage (thesis 3.1): every chart of the segmentation is
+//! flattened by least-squares conformal maps into a [`ChartUv`], and every
+//! flattened chart is valid — no flipped or collapsed triangle, no overlap.
+//!
+//! Design, per chart:
+//! 1. Split the face set into edge-connected components (two pins fix only
+//!    one component; a segment chart in several pieces gives several
+//!    [`ChartUv`] with the same `source_chart`).
+//! 2. Pin the farthest pair of boundary vertices ([`pins`]); a closed chart
+//!    is an error.
+//! 3. Assemble C = N*N (3.14–3.16) straight into a lower-triangular CSC and
+//!    solve it by sparse LLᴴ in c64 ([`lscm`]).
+//! 4. Normalise: reflect if the total signed UV area is negative (a mirror
+//!    is as conformal as the original, see notes/mesh.md §1.9), scale so the
+//!    UV area equals the 3D area — millimetres in the pattern are
+//!    millimetres on the surface —, put the area centroid at the origin. The
+//!    pins stay on the +u axis, which fixes the rotation.
+//! 5. Measure ([`metrics`], [`overlap`]). If the chart is invalid (or more
+//!    distorted than the configured limits) bisect it ([`split`]) and
+//!    flatten both halves again, recursively: `map` never receives a folded
+//!    chart.
+//!
+//! Charts run in parallel on rayon; each solve is sequential and results
+//! are gathered in chart order, so the [`Atlas`] bytes do not depend on the
+//! thread count.
+
+pub mod chart_mesh;
+pub mod lscm;
+pub mod metrics;
+pub mod ordering;
+pub mod overlap;
+pub mod pins;
+pub mod split;
+
+#[cfg(test)]
+mod test_meshes;
+#[cfg(test)]
+mod tests;
+
+use faer::c64;
+use rayon::prelude::*;
+use robodraw_mesh::Mesh;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::atlas::{Atlas, ChartMetrics, ChartUv};
+use crate::charts::Charts;
+use chart_mesh::ChartMesh;
+pub use ordering::FillOrdering;
+
+/// Settings of the `flatten` stage.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct FlattenConfig {
+    /// Split a chart whose area-weighted mean σ1/σ2 exceeds this. Default
+    /// `None` (off): flips, collapse and overlap always split, but how much
+    /// angle distortion is acceptable is the segmentation's call (3.2), and
+    /// splitting here would shrink the chart the pattern lands on.
+    pub max_qc_mean: Option<f64>,
+    /// Split a chart whose 99th-percentile area distortion max(r, 1/r)
+    /// exceeds this (geogram uses 20 for the 99th/1st percentile ratio).
+    /// Default `None` (off), for the same reason.
+    pub max_area_p99: Option<f64>,
+    /// Deepest bisection of one segment chart before giving up (2³² parts is
+    /// more than any mesh has faces, so the default only stops runaway
+    /// recursion). Default 32.
+    pub max_split_depth: u32,
+    /// d_T clamp for near-degenerate triangles, relative to Σ|W|²
+    /// (see [`lscm::DEGENERATE_CLAMP`]). Default 1e-10.
+    pub degenerate_clamp: f64,
+    /// Fill-reducing ordering of the sparse factorisation. Default AMD.
+    pub ordering: FillOrdering,
+}
+
+impl Default for FlattenConfig {
+    fn default() -> Self {
+        FlattenConfig {
+            max_qc_mean: None,
+            max_area_p99: None,
+            max_split_depth: 32,
+            degenerate_clamp: lscm::DEGENERATE_CLAMP,
+            ordering: FillOrdering::default(),
+        }
+    }
+}
+
+/// Why a chart could not be flattened. Face numbers are mesh face indices.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FlattenError {
+    /// `Charts` does not belong to this mesh.
+    #[error(
+        "the segmentation labels {labels} faces but the mesh has {faces}: segment this mesh again"
+    )]
+    ChartsMismatch {
+        /// Length of `face_chart`.
+        labels: usize,
+        /// Faces of the mesh.
+        faces: usize,
+    },
+    /// A face label outside `0..chart_count`.
+    #[error("face {face} is in chart {chart}, but there are only {chart_count} charts")]
+    ChartOutOfRange {
+        /// The face.
+        face: u32,
+        /// Its label.
+        chart: u32,
+        /// `Charts::chart_count`.
+        chart_count: u32,
+    },
+    /// A chart id no face uses.
+    #[error(
+        "chart {chart} has no faces: segment must number its charts 0..chart_count without gaps"
+    )]
+    EmptyChart {
+        /// The chart.
+        chart: u32,
+    },
+    /// Nothing to flatten.
+    #[error("the face set to flatten is empty")]
+    NoFaces,
+    /// A face index past the end of the mesh.
+    #[error(
+        "entry {position} of the face set is face {face}, but the mesh has only {face_count} faces"
+    )]
+    FaceOutOfRange {
+        /// Position in the given face list.
+        position: usize,
+        /// The index given.
+        face: u32,
+        /// Faces of the mesh.
+        face_count: usize,
+    },
+    /// A face listed twice.
+    #[error("face {face} is listed twice in the face set")]
+    DuplicateFace {
+        /// The face.
+        face: u32,
+    },
+    /// A closed chart: LSCM needs boundary vertices to pin.
+    #[error(
+        "the chart of {faces} faces containing face {first_face} is closed (no boundary edge), so LSCM has \
+         nothing to pin: cut it into charts with a boundary first (segment does)"
+    )]
+    NoBoundary {
+        /// Faces of the chart.
+        faces: usize,
+        /// Its smallest face.
+        first_face: u32,
+    },
+    /// All boundary vertices at one point.
+    #[error(
+        "all boundary vertices of the chart of {faces} faces containing face {first_face} are at one point, so \
+         two distinct pins do not exist: weld or remove the faces there"
+    )]
+    DegeneratePins {
+        /// Faces of the chart.
+        faces: usize,
+        /// Its smallest face.
+        first_face: u32,
+    },
+    /// The pinned LSCM matrix is not numerically positive definite.
+    #[error(
+        "the LSCM system of the chart of {faces} faces containing face {first_face} is singular ({detail}): \
+         look for faces whose corners coincide"
+    )]
+    Singular {
+        /// Faces of the chart.
+        faces: usize,
+        /// Its smallest face.
+        first_face: u32,
+        /// Solver diagnostic.
+        detail: String,
+    },
+    /// The sparse solver failed for a reason other than the matrix.
+    #[error("the sparse solver failed on a chart of {faces} faces: {detail}")]
+    Solver {
+        /// Faces of the chart.
+        faces: usize,
+        /// Solver diagnostic.
+        detail: String,
+    },
+    /// Splitting did not make a part valid.
+    #[error(
+        "the chart part of {faces} faces containing face {first_face} still has {flipped} flipped, {collapsed} \
+         collapsed triangles, {overlaps} boundary crossings and mean σ1/σ2 {qc_mean:.3} after {depth} \
+         bisections (faces {listed:?}…): repair the mesh there (sliver or folded triangles) or relax \
+         flatten.max_qc_mean / max_area_p99"
+    )]
+    Unflattenable {
+        /// Faces of the part.
+        faces: usize,
+        /// Its smallest face.
+        first_face: u32,
+        /// Flipped triangles.
+        flipped: u32,
+        /// Collapsed triangles.
+        collapsed: u32,
+        /// Boundary crossings.
+        overlaps: u32,
+        /// Area-weighted mean σ1/σ2.
+        qc_mean: f64,
+        /// Bisections so far.
+        depth: u32,
+        /// Up to 16 faces of the part.
+        listed: Vec<u32>,
+    },
+    /// Context: the segment chart an error happened in.
+    #[error("segment chart {chart}: {source}")]
+    InChart {
+        /// The segment chart.
+        chart: u32,
+        /// What went wrong.
+        source: Box<FlattenError>,
+    },
+}
+
+/// Flattens every chart of `charts` (3.1). Output charts are in order of
+/// `source_chart`, and within one segment chart in order of the bisection
+/// tree (first half first); `id` is the position in [`Atlas::charts`].
+pub fn flatten(mesh: &Mesh, charts: &Charts, cfg: &FlattenConfig) -> Result<Atlas, FlattenError> {
+    let per_chart = faces_per_chart(mesh, charts)?;
+    let results: Vec<Result<Vec<ChartUv>, FlattenError>> = per_chart
+        .par_iter()
+        .enumerate()
+        .map(|(c, faces)| {
+            flatten_sorted(mesh, faces, cfg, 0).map_err(|e| FlattenError::InChart {
+                chart: c as u32,
+                source: Box::new(e),
+            })
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (c, r) in results.into_iter().enumerate() {
+        for mut chart in r? {
+            chart.id = out.len() as u32;
+            chart.source_chart = c as u32;
+            out.push(chart);
+        }
+    }
+    Ok(Atlas { charts: out })
+}
+
+/// Flattens one face set (any order, no repeats) into one or more valid
+/// charts: one per edge-connected component, each split further if it
+/// folded. `id` is the position in the returned list and `source_chart` is
+/// 0; [`flatten`] renumbers both.
+pub fn flatten_faces(
+    mesh: &Mesh,
+    faces: &[u32],
+    cfg: &FlattenConfig,
+) -> Result<Vec<ChartUv>, FlattenError> {
+    if faces.is_empty() {
+        return Err(FlattenError::NoFaces);
+    }
+    for (position, &face) in faces.iter().enumerate() {
+        if face as usize >= mesh.faces.len() {
+            return Err(FlattenError::FaceOutOfRange {
+                position,
+                face,
+                face_count: mesh.faces.len(),
+            });
+        }
+    }
+    let mut sorted = faces.to_vec();
+    sorted.sort_unstable();
+    if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+        return Err(FlattenError::DuplicateFace { face: w[0] });
+    }
+    let mut out = flatten_sorted(mesh, &sorted, cfg, 0)?;
+    for (i, c) in out.iter_mut().enumerate() {
+        c.id = i as u32;
+    }
+    Ok(out)
+}
+
+/// Faces of each chart, ascending, after checking `charts` against `mesh`.
+fn faces_per_chart(mesh: &Mesh, charts: &Charts) -> Result<Vec<Vec<u32>>, FlattenError> {
+    if charts.face_chart.len() != mesh.faces.len() {
+        return Err(FlattenError::ChartsMismatch {
+            labels: charts.face_chart.len(),
+            faces: mesh.faces.len(),
+        });
+    }
+    let mut per = vec![Vec::new(); charts.chart_count as usize];
+    for (f, &c) in charts.face_chart.iter().enumerate() {
+        let list = per
+            .get_mut(c as usize)
+            .ok_or(FlattenError::ChartOutOfRange {
+                face: f as u32,
+                chart: c,
+                chart_count: charts.chart_count,
+            })?;
+        list.push(f as u32);
+    }
+    if let Some(c) = per.iter().position(Vec::is_empty) {
+        return Err(FlattenError::EmptyChart { chart: c as u32 });
+    }
+    Ok(per)
+}
+
+/// Flattens ascending `faces`, component by component.
+fn flatten_sorted(
+    mesh: &Mesh,
+    faces: &[u32],
+    cfg: &FlattenConfig,
+    depth: u32,
+) -> Result<Vec<ChartUv>, FlattenError> {
+    let chart = ChartMesh::new(mesh, faces);
+    let (label, count) = chart.components();
+    if count == 1 {
+        return flatten_component(mesh, chart, cfg, depth);
+    }
+    let mut parts = vec![Vec::new(); count as usize];
+    for (t, &f) in faces.iter().enumerate() {
+        parts[label[t] as usize].push(f);
+    }
+    let results: Vec<_> = parts
+        .par_iter()
+        .map(|p| flatten_sorted(mesh, p, cfg, depth))
+        .collect();
+    let mut out = Vec::new();
+    for r in results {
+        out.extend(r?);
+    }
+    Ok(out)
+}
+
+/// Flattens one edge-connected chart, bisecting it while it is invalid.
+fn flatten_component(
+    mesh: &Mesh,
+    chart: ChartMesh,
+    cfg: &FlattenConfig,
+    depth: u32,
+) -> Result<Vec<ChartUv>, FlattenError> {
+    let flat = solve_chart(&chart, cfg)?;
+    if acceptable(&flat.metrics, cfg) {
+        return Ok(vec![flat]);
+    }
+    let m = &flat.metrics;
+    if chart.faces.len() < 2 || depth >= cfg.max_split_depth {
+        return Err(FlattenError::Unflattenable {
+            faces: chart.faces.len(),
+            first_face: chart.faces[0],
+            flipped: m.flipped,
+            collapsed: m.collapsed,
+            overlaps: m.overlaps,
+            qc_mean: m.qc_mean,
+            depth,
+            listed: chart.faces.iter().copied().take(16).collect(),
+        });
+    }
+    let [a, b] = split::bisect(&chart);
+    drop(chart);
+    let (ra, rb) = rayon::join(
+        || flatten_sorted(mesh, &a, cfg, depth + 1),
+        || flatten_sorted(mesh, &b, cfg, depth + 1),
+    );
+    let mut out = ra?;
+    out.extend(rb?);
+    Ok(out)
+}
+
+impl ChartMetrics {
+    /// No flipped or collapsed triangle and no boundary crossing: the map is
+    /// one-to-one, so `map` can look points up in it.
+    pub fn is_valid_map(&self) -> bool {
+        self.flipped == 0 && self.collapsed == 0 && self.overlaps == 0 && self.qc_mean.is_finite()
+    }
+}
+
+fn acceptable(m: &ChartMetrics, cfg: &FlattenConfig) -> bool {
+    m.is_valid_map()
+        && cfg.max_qc_mean.is_none_or(|t| m.qc_mean <= t)
+        && cfg.max_area_p99.is_none_or(|t| m.area_p99 <= t)
+}
+
+/// LSCM of one edge-connected chart, normalised and measured; no splitting.
+pub fn solve_chart(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<ChartUv, FlattenError> {
+    let first_face = chart.faces[0];
+    let faces = chart.faces.len();
+    let boundary = chart.boundary_vertices();
+    if boundary.is_empty() {
+        return Err(FlattenError::NoBoundary { faces, first_face });
+    }
+    let pins = pins::farthest_pair(&chart.positions, &boundary)
+        .ok_or(FlattenError::DegeneratePins { faces, first_face })?;
+    let symbolic = lscm::LscmSymbolic::analyse(chart, cfg.ordering)?;
+    let uv = solve_pinned(chart, &symbolic, pins, cfg.degenerate_clamp)?;
+    let metrics = metrics::chart_metrics(chart, &uv);
+    Ok(ChartUv {
+        id: 0,
+        source_chart: 0,
+        faces: chart.faces.clone(),
+        vertices: chart.vertices.clone(),
+        triangles: chart.triangles.clone(),
+        uv,
+        pins,
+        metrics,
+    })
+}
+
+/// Assemble, pin, factorise, solve and normalise, on an analysed pattern.
+pub fn solve_pinned(
+    chart: &ChartMesh,
+    symbolic: &lscm::LscmSymbolic,
+    pins: [u32; 2],
+    clamp: f64,
+) -> Result<Vec<[f64; 2]>, FlattenError> {
+    let mut val = lscm::assemble(chart, clamp);
+    let [p, q] = pins.map(|v| chart.positions[v as usize]);
+    let dist = robodraw_mesh::mesh::norm(robodraw_mesh::mesh::sub(q, p));
+    let rhs = lscm::pin(
+        chart,
+        &mut val,
+        pins,
+        [c64::new(0.0, 0.0), c64::new(dist, 0.0)],
+    );
+    let x = symbolic.factorize(chart, &val)?.solve(chart, rhs)?;
+    if x.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+        return Err(FlattenError::Singular {
+            faces: chart.faces.len(),
+            first_face: chart.faces[0],
+            detail: "the solution is not finite".into(),
+        });
+    }
+    let mut uv: Vec<[f64; 2]> = x.iter().map(|z| [z.re, z.im]).collect();
+    normalise(chart, &mut uv);
+    Ok(uv)
+}
+
+/// Step 4 of the module design: orientation, area scale, centring.
+pub fn normalise(chart: &ChartMesh, uv: &mut [[f64; 2]]) {
+    let mut signed = 0.0;
+    let mut area3 = 0.0;
+    for &t in &chart.triangles {
+        signed += metrics::uv_area(uv, t);
+        let [a, b, c] = t.map(|v| chart.positions[v as usize]);
+        area3 += 0.5
+            * robodraw_mesh::mesh::norm(robodraw_mesh::mesh::cross(
+                robodraw_mesh::mesh::sub(b, a),
+                robodraw_mesh::mesh::sub(c, a),
+            ));
+    }
+    let flip = if signed < 0.0 { -1.0 } else { 1.0 };
+    let scale = if signed != 0.0 && area3 > 0.0 {
+        (area3 / signed.abs()).sqrt()
+    } else {
+        1.0
+    };
+    for p in uv.iter_mut() {
+        *p = [scale * p[0], flip * scale * p[1]];
+    }
+    // Area-weighted centroid of the UV triangles.
+    let (mut cu, mut cv, mut w) = (0.0, 0.0, 0.0);
+    for &t in &chart.triangles {
+        let a = metrics::uv_area(uv, t);
+        let [p, q, r] = t.map(|v| uv[v as usize]);
+        cu += a * (p[0] + q[0] + r[0]) / 3.0;
+        cv += a * (p[1] + q[1] + r[1]) / 3.0;
+        w += a;
+    }
+    if w != 0.0 {
+        let (cu, cv) = (cu / w, cv / w);
+        for p in uv.iter_mut() {
+            *p = [p[0] - cu, p[1] - cv];
+        }
+    }
+}

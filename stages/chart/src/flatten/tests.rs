@@ -1,0 +1,433 @@
+//! Properties and bad inputs of the flatten stage.
+
+use proptest::prelude::*;
+use robodraw_mesh::Mesh;
+use robodraw_mesh::mesh::{norm, sub};
+
+use super::test_meshes::{disk, extra_meshes, grid, keep_faces};
+use super::*;
+
+fn all_faces(mesh: &Mesh) -> Vec<u32> {
+    (0..mesh.faces.len() as u32).collect()
+}
+
+fn one_chart(mesh: &Mesh) -> Charts {
+    Charts {
+        face_chart: vec![0; mesh.faces.len()],
+        chart_count: 1,
+        feature_edges: Vec::new(),
+        anchor_chart: None,
+    }
+}
+
+/// Largest relative change of an edge length from 3D to UV.
+fn max_edge_error(mesh: &Mesh, c: &ChartUv) -> f64 {
+    let mut worst: f64 = 0.0;
+    for t in &c.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            let l3 = norm(sub(
+                mesh.positions[c.vertices[b] as usize],
+                mesh.positions[c.vertices[a] as usize],
+            ));
+            let luv = (c.uv[b][0] - c.uv[a][0]).hypot(c.uv[b][1] - c.uv[a][1]);
+            worst = worst.max((luv / l3 - 1.0).abs());
+        }
+    }
+    worst
+}
+
+fn uv_area_total(c: &ChartUv) -> f64 {
+    c.triangles
+        .iter()
+        .map(|&t| metrics::uv_area(&c.uv, t))
+        .sum()
+}
+
+/// Asserts the invariants every output chart has.
+fn assert_valid(mesh: &Mesh, c: &ChartUv) {
+    let m = &c.metrics;
+    assert_eq!(
+        (m.flipped, m.collapsed, m.overlaps),
+        (0, 0, 0),
+        "chart {}: {m:?}",
+        c.id
+    );
+    assert!(m.qc_mean >= 1.0 && m.qc_mean.is_finite(), "{m:?}");
+    let area3: f64 = c.faces.iter().map(|&f| mesh.face_area(f as usize)).sum();
+    assert!(
+        (uv_area_total(c) / area3 - 1.0).abs() < 1e-9,
+        "UV area must equal 3D area"
+    );
+    assert!((m.area / area3 - 1.0).abs() < 1e-12);
+    assert_eq!(c.faces.len(), c.triangles.len());
+    assert!(c.faces.windows(2).all(|w| w[0] < w[1]));
+    for (t, &f) in c.triangles.iter().zip(&c.faces) {
+        assert_eq!(t.map(|v| c.vertices[v as usize]), mesh.faces[f as usize]);
+    }
+}
+
+/// An irregular planar patch, tilted in space: interior vertices of a
+/// 12 × 8 grid moved by up to ±jitter/2 cells (below ±0.25 no triangle
+/// inverts, so the patch itself is not folded).
+fn tilted_plane(jitter: f64, seed: u64) -> Mesh {
+    let mut s = seed;
+    let mut rnd = move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let offsets: Vec<[f64; 2]> = (0..13 * 9)
+        .map(|_| [rnd() * jitter, rnd() * jitter])
+        .collect();
+    let (nx, ny) = (12u32, 8u32);
+    let m = grid(nx, ny, |x, y| {
+        let i =
+            (x * nx as f64).round() as usize + (y * ny as f64).round() as usize * (nx as usize + 1);
+        let on_edge = x == 0.0 || y == 0.0 || x == 1.0 || y == 1.0;
+        let (dx, dy) = if on_edge {
+            (0.0, 0.0)
+        } else {
+            (offsets[i][0] / nx as f64, offsets[i][1] / ny as f64)
+        };
+        let (u, v) = (0.3 * (x + dx), 0.2 * (y + dy));
+        // Plane spanned by two orthonormal vectors, through (1, 2, 3).
+        let e1 = [0.6, 0.8, 0.0];
+        let e2 = [-0.48, 0.36, 0.8];
+        [
+            1.0 + u * e1[0] + v * e2[0],
+            2.0 + u * e1[1] + v * e2[1],
+            3.0 + u * e1[2] + v * e2[2],
+        ]
+    });
+    m
+}
+
+#[test]
+fn a_planar_patch_flattens_to_a_similarity() {
+    let mesh = tilted_plane(0.4, 7);
+    let out = flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap();
+    assert_eq!(out.len(), 1);
+    let c = &out[0];
+    assert_valid(&mesh, c);
+    assert!(c.metrics.qc_max - 1.0 < 1e-9, "{:?}", c.metrics);
+    // With the area rescale a similarity is an isometry.
+    assert!(
+        max_edge_error(&mesh, c) < 1e-9,
+        "{}",
+        max_edge_error(&mesh, c)
+    );
+    assert!((c.metrics.area_p99 - 1.0).abs() < 1e-9 && (c.metrics.l2_stretch - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn a_cylinder_patch_unrolls_isometrically() {
+    // Half a turn of radius 0.05 m, 0.08 m high: flat quads, so exactly developable.
+    let (r, turn) = (0.05, std::f64::consts::PI);
+    let mesh = grid(24, 10, |x, y| {
+        [r * (turn * x).cos(), r * (turn * x).sin(), 0.08 * y]
+    });
+    let out = flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap();
+    assert_eq!(out.len(), 1);
+    assert_valid(&mesh, &out[0]);
+    assert!(
+        max_edge_error(&mesh, &out[0]) < 1e-9,
+        "{}",
+        max_edge_error(&mesh, &out[0])
+    );
+    assert!(out[0].metrics.qc_max - 1.0 < 1e-9);
+}
+
+#[test]
+fn uv_is_centred_and_pins_lie_on_the_u_axis() {
+    let mesh = disk(6, |x, y| 0.2 * (x * x - y * y));
+    let c = &flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap()[0];
+    assert_valid(&mesh, c);
+    let [p, q] = c.pins.map(|v| c.uv[v as usize]);
+    assert!((p[1] - q[1]).abs() < 1e-12 && q[0] > p[0]);
+    let (mut cu, mut cv, mut w) = (0.0, 0.0, 0.0);
+    for &t in &c.triangles {
+        let a = metrics::uv_area(&c.uv, t);
+        cu += a * t.iter().map(|&v| c.uv[v as usize][0]).sum::<f64>() / 3.0;
+        cv += a * t.iter().map(|&v| c.uv[v as usize][1]).sum::<f64>() / 3.0;
+        w += a;
+    }
+    assert!(cu.abs() / w < 1e-12 && cv.abs() / w < 1e-12);
+    // Pins are the farthest boundary pair: opposite points of the rim.
+    let d = norm(sub(
+        mesh.positions[c.vertices[c.pins[0] as usize] as usize],
+        mesh.positions[c.vertices[c.pins[1] as usize] as usize],
+    ));
+    assert!(d > 1.99, "{d}");
+}
+
+#[test]
+fn a_curved_disk_flattens_without_flips_and_nearly_conformal() {
+    // Spherical cap of 60° half-angle on the unit disk.
+    let mesh = disk(16, |x, y| (4.0 / 3.0 - x * x - y * y).max(0.0).sqrt());
+    let out = flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap();
+    assert_eq!(out.len(), 1);
+    assert_valid(&mesh, &out[0]);
+    assert!(out[0].metrics.qc_mean < 1.05, "{:?}", out[0].metrics);
+}
+
+#[test]
+fn a_mesh_with_holes_flattens_as_one_chart() {
+    let base = grid(30, 20, |x, y| {
+        [x, 0.7 * y, 0.15 * (3.0 * x).sin() * (2.0 * y).cos()]
+    });
+    let hole = |c: [f64; 3], x0: f64, y0: f64| (c[0] - x0).hypot(c[1] - y0) < 0.12;
+    let mesh = keep_faces(&base, |_, t| {
+        let c = [0, 1, 2].map(|k| (t[0][k] + t[1][k] + t[2][k]) / 3.0);
+        !hole(c, 0.3, 0.35) && !hole(c, 0.7, 0.35)
+    });
+    let topo = robodraw_mesh::Topology::new(&mesh);
+    assert_eq!(
+        topo.boundary_loops(&mesh, |_| true).len(),
+        3,
+        "outer rim and two holes"
+    );
+    let out = flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap();
+    assert_eq!(out.len(), 1);
+    assert_valid(&mesh, &out[0]);
+    assert!(out[0].metrics.qc_mean < 1.05, "{:?}", out[0].metrics);
+}
+
+/// A flat ramp of 1.5 turns (a helicoid of tiny pitch): almost isometric to
+/// an annulus sector of 540°, so LSCM unrolls it over itself without any
+/// flipped triangle. Only the overlap test sees it, and the chart is split.
+#[test]
+fn a_spiral_ramp_that_overlaps_itself_is_split_until_valid() {
+    let turns = 1.5 * std::f64::consts::TAU;
+    let mesh = grid(90, 6, |x, y| {
+        let (r, t) = (1.0 + y, turns * x);
+        [r * t.cos(), r * t.sin(), 0.02 * t]
+    });
+    let chart = ChartMesh::new(&mesh, &all_faces(&mesh));
+    let whole = solve_chart(&chart, &FlattenConfig::default()).unwrap();
+    assert_eq!(whole.metrics.flipped, 0);
+    assert!(whole.metrics.overlaps > 0, "{:?}", whole.metrics);
+
+    let out = flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap();
+    assert!(out.len() >= 2);
+    let mut covered: Vec<u32> = out.iter().flat_map(|c| c.faces.iter().copied()).collect();
+    covered.sort_unstable();
+    assert_eq!(covered, all_faces(&mesh), "the parts partition the chart");
+    for c in &out {
+        assert_valid(&mesh, c);
+    }
+}
+
+#[test]
+fn the_qc_limit_splits_a_distorted_chart() {
+    let mesh = disk(12, |x, y| (1.05 - x * x - y * y).max(0.0).sqrt());
+    let plain = flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap();
+    assert_eq!(plain.len(), 1);
+    let limit = 1.0 + 0.5 * (plain[0].metrics.qc_mean - 1.0);
+    let cfg = FlattenConfig {
+        max_qc_mean: Some(limit),
+        ..FlattenConfig::default()
+    };
+    let out = flatten_faces(&mesh, &all_faces(&mesh), &cfg).unwrap();
+    assert!(out.len() >= 2);
+    for c in &out {
+        assert_valid(&mesh, c);
+        assert!(c.metrics.qc_mean <= limit);
+    }
+}
+
+#[test]
+fn two_components_become_two_charts() {
+    let a = grid(4, 4, |x, y| [x, y, 0.0]);
+    let mut mesh = a.clone();
+    let off = mesh.positions.len() as u32;
+    mesh.positions
+        .extend(a.positions.iter().map(|p| [p[0] + 3.0, p[1], 0.5 * p[0]]));
+    mesh.faces
+        .extend(a.faces.iter().map(|t| t.map(|v| v + off)));
+    let atlas = flatten(&mesh, &one_chart(&mesh), &FlattenConfig::default()).unwrap();
+    assert_eq!(atlas.charts.len(), 2);
+    assert_eq!(
+        atlas
+            .charts
+            .iter()
+            .map(|c| (c.id, c.source_chart))
+            .collect::<Vec<_>>(),
+        vec![(0, 0), (1, 0)]
+    );
+    assert_eq!(atlas.charts[0].faces, (0..32).collect::<Vec<u32>>());
+}
+
+#[test]
+fn bad_inputs_have_clear_errors() {
+    let mesh = grid(3, 3, |x, y| [x, y, 0.0]);
+    let cfg = FlattenConfig::default();
+    assert_eq!(flatten_faces(&mesh, &[], &cfg), Err(FlattenError::NoFaces));
+    let e = flatten_faces(&mesh, &[0, 99], &cfg).unwrap_err();
+    assert_eq!(
+        e,
+        FlattenError::FaceOutOfRange {
+            position: 1,
+            face: 99,
+            face_count: 18
+        }
+    );
+    assert!(
+        e.to_string().contains("entry 1 of the face set is face 99"),
+        "{e}"
+    );
+    assert_eq!(
+        flatten_faces(&mesh, &[3, 1, 3], &cfg),
+        Err(FlattenError::DuplicateFace { face: 3 })
+    );
+
+    let mut charts = one_chart(&mesh);
+    charts.face_chart.pop();
+    assert!(matches!(
+        flatten(&mesh, &charts, &cfg),
+        Err(FlattenError::ChartsMismatch {
+            labels: 17,
+            faces: 18
+        })
+    ));
+    let mut charts = one_chart(&mesh);
+    charts.face_chart[5] = 3;
+    assert!(matches!(
+        flatten(&mesh, &charts, &cfg),
+        Err(FlattenError::ChartOutOfRange {
+            face: 5,
+            chart: 3,
+            ..
+        })
+    ));
+    let mut charts = one_chart(&mesh);
+    charts.chart_count = 2;
+    assert_eq!(
+        flatten(&mesh, &charts, &cfg),
+        Err(FlattenError::EmptyChart { chart: 1 })
+    );
+}
+
+/// A closed surface has no boundary to pin: a clear error, no panic.
+#[test]
+fn a_closed_chart_cannot_be_flattened() {
+    let mesh = Mesh {
+        positions: vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ],
+        faces: vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]],
+    };
+    let e = flatten(&mesh, &one_chart(&mesh), &FlattenConfig::default()).unwrap_err();
+    assert_eq!(
+        e,
+        FlattenError::InChart {
+            chart: 0,
+            source: Box::new(FlattenError::NoBoundary {
+                faces: 4,
+                first_face: 0
+            })
+        }
+    );
+    assert!(
+        e.to_string()
+            .contains("segment chart 0: the chart of 4 faces containing face 0 is closed"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_atlas_is_the_same_for_any_thread_count() {
+    let base = grid(40, 30, |x, y| {
+        [x, y, 0.3 * ((6.0 * x).sin() + (5.0 * y).cos())]
+    });
+    // Four charts by quadrant, one of them the spiral-like strongly curved part.
+    let charts = Charts {
+        face_chart: (0..base.faces.len())
+            .map(|f| {
+                let c = base.corners(f)[0];
+                (c[0] > 0.5) as u32 + 2 * (c[1] > 0.5) as u32
+            })
+            .collect(),
+        chart_count: 4,
+        feature_edges: Vec::new(),
+        anchor_chart: None,
+    };
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| flatten(&base, &charts, &FlattenConfig::default()).unwrap())
+    };
+    let (one, four) = (run(1), run(4));
+    assert_eq!(format!("{one:?}"), format!("{four:?}"));
+    assert_eq!(one.charts.len(), 4);
+    for c in &one.charts {
+        assert_valid(&base, c);
+    }
+}
+
+/// Real meshes as segment-like charts: each whole mesh (if it has a
+/// boundary) and its two halves below and above the median height.
+#[test]
+fn real_meshes_flatten_without_flips() {
+    let Some(meshes) = extra_meshes("real_meshes_flatten_without_flips") else {
+        return;
+    };
+    for (name, mesh) in meshes {
+        let topo = robodraw_mesh::Topology::new(&mesh);
+        if !topo.boundary_loops(&mesh, |_| true).is_empty() {
+            let atlas = flatten(&mesh, &one_chart(&mesh), &FlattenConfig::default())
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            for c in &atlas.charts {
+                assert_valid(&mesh, c);
+            }
+            let big = atlas.charts.iter().max_by_key(|c| c.faces.len()).unwrap();
+            eprintln!(
+                "{name} as one chart: {} valid charts, largest {} faces, qc mean {:.4}",
+                atlas.charts.len(),
+                big.faces.len(),
+                big.metrics.qc_mean
+            );
+        }
+        let mut heights: Vec<f64> = (0..mesh.faces.len())
+            .map(|f| mesh.corners(f)[0][2])
+            .collect();
+        heights.sort_unstable_by(f64::total_cmp);
+        let median = heights[heights.len() / 2];
+        let charts = Charts {
+            face_chart: (0..mesh.faces.len())
+                .map(|f| (mesh.corners(f)[0][2] > median) as u32)
+                .collect(),
+            chart_count: 2,
+            feature_edges: Vec::new(),
+            anchor_chart: None,
+        };
+        let atlas = flatten(&mesh, &charts, &FlattenConfig::default())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        for c in &atlas.charts {
+            assert_valid(&mesh, c);
+        }
+        let faces: usize = atlas.charts.iter().map(|c| c.faces.len()).sum();
+        assert_eq!(faces, mesh.faces.len(), "{name}");
+        eprintln!("{name}: {} charts from 2 halves", atlas.charts.len());
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// LSCM of any planar patch is a similarity (σ1/σ2 = 1 within 1e-9).
+    #[test]
+    fn planar_patches_are_similarities(jitter in 0.0..0.4f64, seed in 0u64..1000) {
+        let mesh = tilted_plane(jitter, seed);
+        let out = flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap();
+        prop_assert_eq!(out.len(), 1);
+        prop_assert!(out[0].metrics.qc_max - 1.0 < 1e-9);
+        prop_assert_eq!(out[0].metrics.flipped, 0);
+    }
+}
