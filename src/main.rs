@@ -1,1 +1,13 @@
-fn main() {}
+//! The `robodraw` command line.
+//!
+//! Exit codes: 0 ok, 1 a stage (or the cache) failed, 2 a bad job file or
+//! bad usage. Human progress goes to stderr (hidden when stderr is not a
+//! terminal); `--json` writes JSON lines to stdout.
+
+mod cli;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    cli::main()
+}

@@ -1,0 +1,228 @@
+//! Argument parsing and the subcommands. Each subcommand returns an
+//! [`Outcome`] that maps to the exit code; errors carry their exit code
+//! ([`Failure`]) so bad jobs (2) and failed stages (1) stay apart.
+
+mod cache_cmd;
+mod export_cmd;
+mod graph_cmd;
+mod output;
+mod run_cmd;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use robodraw::diag::Diagnostic;
+use robodraw::job::JobFile;
+
+/// Plan and run a 7-axis robot drawing a 2D pattern on a curved 3D object.
+#[derive(Parser, Debug)]
+#[command(name = "robodraw", version, about, long_about = None)]
+struct Cli {
+    /// Cache folder (default: $ROBODRAW_CACHE, else ./cache).
+    #[arg(long, global = true, value_name = "DIR")]
+    cache: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a job: every stage that is not cached is computed and stored.
+    Run {
+        /// The job file (TOML).
+        job: PathBuf,
+        /// Stop after this stage.
+        #[arg(long, value_name = "STAGE")]
+        until: Option<String>,
+        /// Recompute this stage even if it is cached (repeatable).
+        #[arg(long, value_name = "STAGE")]
+        force: Vec<String>,
+        /// JSON lines on stdout, one per stage and a final `done`.
+        #[arg(long)]
+        json: bool,
+        /// Seconds to wait for another run holding the cache lock.
+        #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
+        lock_timeout: f64,
+    },
+    /// Say, per stage, whether it is cached or why it would run. Runs nothing.
+    Plan {
+        /// The job file (TOML).
+        job: PathBuf,
+        /// Only the stages needed for this one.
+        #[arg(long, value_name = "STAGE")]
+        until: Option<String>,
+        /// JSON lines on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Short form of `plan`: which stages are up to date.
+    Status {
+        /// The job file (TOML).
+        job: PathBuf,
+        /// JSON lines on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The stage graph of a job.
+    Graph {
+        /// The job file (TOML).
+        job: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = GraphFormat::Dot)]
+        format: GraphFormat,
+    },
+    /// Write a stage's artifact in formats other tools open (runs what is needed).
+    Export {
+        /// The job file (TOML).
+        job: PathBuf,
+        /// The stage whose artifact to export.
+        #[arg(long, value_name = "STAGE")]
+        stage: String,
+        /// Output folder (created).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
+    /// Inspect and maintain the cache.
+    Cache {
+        #[command(subcommand)]
+        command: CacheCommand,
+    },
+    /// Print the JSON Schema (draft-07) of the job file, or of a stage's artifact.
+    Schema {
+        /// A stage name: print its artifact's schema instead.
+        #[arg(long, value_name = "STAGE")]
+        artifact: Option<String>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum CacheCommand {
+    /// Re-hash every entry; report and drop corrupt ones (exit 1 if any).
+    Verify,
+    /// Remove entries no job's last run uses, and stray temporary files.
+    Gc,
+    /// Remove every entry.
+    Clean,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum GraphFormat {
+    Dot,
+    Json,
+}
+
+/// A failure with its exit code.
+pub struct Failure {
+    code: u8,
+    message: String,
+}
+
+impl Failure {
+    /// Exit 2: the job file or the command line is wrong.
+    pub fn usage(message: impl Into<String>) -> Failure {
+        Failure {
+            code: 2,
+            message: message.into(),
+        }
+    }
+
+    /// Exit 1: a stage, the cache or an output failed.
+    pub fn failed(message: impl Into<String>) -> Failure {
+        Failure {
+            code: 1,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<Diagnostic> for Failure {
+    fn from(d: Diagnostic) -> Failure {
+        Failure::usage(d.to_string().trim_end().to_string())
+    }
+}
+
+impl From<robodraw::pipeline::EngineError> for Failure {
+    fn from(e: robodraw::pipeline::EngineError) -> Failure {
+        match e {
+            robodraw::pipeline::EngineError::UnknownStage(..) => {
+                Failure::usage(format!("error: {e}"))
+            }
+            other => Failure::failed(format!("error: {other}")),
+        }
+    }
+}
+
+impl From<robodraw::cache::CacheError> for Failure {
+    fn from(e: robodraw::cache::CacheError) -> Failure {
+        Failure::failed(format!("error: {e}"))
+    }
+}
+
+/// Entry point: parse, dispatch, map to an exit code.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let cache = cli
+        .cache
+        .clone()
+        .or_else(|| std::env::var_os("ROBODRAW_CACHE").map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("cache"));
+    match dispatch(cli.command, &cache) {
+        Ok(code) => ExitCode::from(code),
+        Err(f) => {
+            eprintln!("{}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn dispatch(command: Command, cache: &std::path::Path) -> Result<u8, Failure> {
+    match command {
+        Command::Run {
+            job,
+            until,
+            force,
+            json,
+            lock_timeout,
+        } => {
+            let job = JobFile::load(&job)?;
+            let timeout = Duration::from_secs_f64(lock_timeout.max(0.0));
+            run_cmd::run(&job, cache, until.as_deref(), &force, json, timeout)
+        }
+        Command::Plan { job, until, json } => {
+            run_cmd::plan(&JobFile::load(&job)?, cache, until.as_deref(), json)
+        }
+        Command::Status { job, json } => run_cmd::status(&JobFile::load(&job)?, cache, json),
+        Command::Graph { job, format } => {
+            graph_cmd::graph(&JobFile::load(&job)?, matches!(format, GraphFormat::Json))
+        }
+        Command::Export { job, stage, out } => {
+            export_cmd::export(&JobFile::load(&job)?, cache, &stage, &out)
+        }
+        Command::Cache { command } => match command {
+            CacheCommand::Verify => cache_cmd::verify(cache),
+            CacheCommand::Gc => cache_cmd::gc(cache),
+            CacheCommand::Clean => cache_cmd::clean(cache),
+        },
+        Command::Schema { artifact } => {
+            let schema = match artifact {
+                None => robodraw::schema::job_schema(),
+                Some(stage) => robodraw::schema::artifact_schema(&stage)
+                    .ok_or_else(|| Failure::usage(format!("error: no stage named `{stage}`")))?,
+            };
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&schema).expect("schemas serialise")
+            );
+            Ok(0)
+        }
+    }
+}

@@ -1,0 +1,463 @@
+//! The job file's types: what a user writes in `job.toml`.
+//!
+//! Rules these types follow (and `schemas/job.schema.json` is generated
+//! from them):
+//! - every table has `deny_unknown_fields`, so a typo is an error that
+//!   names the nearest valid key;
+//! - enums are externally tagged (`anchor = { point_mm = [...] }`) because
+//!   spans are lost inside untagged or internally tagged enums;
+//! - units are in the key name (`size_mm`, `rotation_deg`, `target_n`), in
+//!   millimetres, degrees, newtons and seconds; the engine converts to SI
+//!   once, when it builds each stage's configuration;
+//! - every key has a default except the two a job cannot do without,
+//!   `object.mesh` and `pattern.file`.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// A robodraw job: what to draw, on what, where, and how.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Job {
+    /// The object the robot draws on.
+    pub object: Object,
+    /// The 2D pattern to draw.
+    pub pattern: Pattern,
+    /// Cutting the surface into charts (thesis 3.2).
+    #[serde(default)]
+    pub segment: Segment,
+    /// Flattening each chart by LSCM (thesis 3.1).
+    #[serde(default)]
+    pub flatten: Flatten,
+    /// Where the pattern goes on the object (thesis 3.3).
+    #[serde(default)]
+    pub placement: Placement,
+    /// Pen path: transitions, order, speeds (thesis 3.4, 5.2.1).
+    #[serde(default)]
+    pub path: PathSettings,
+    /// Contact force schedule (thesis 5.2.3).
+    #[serde(default)]
+    pub force: Force,
+    /// The object's pose in the robot base frame (thesis 3.4.1).
+    #[serde(default)]
+    pub pose: Pose,
+    /// The robot: tool and mounting (thesis chapter 2).
+    #[serde(default)]
+    pub robot: Robot,
+}
+
+/// `[object]`: the mesh of the object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Object {
+    /// Mesh file (OBJ, STL or PLY), relative to the job file.
+    pub mesh: String,
+    /// Length unit of the mesh file's coordinates.
+    #[serde(default)]
+    pub units: LengthUnit,
+    /// File format; by default taken from the file extension.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub format: Option<MeshFormat>,
+}
+
+/// A length unit for coordinates in input files.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum LengthUnit {
+    /// Millimetres.
+    #[default]
+    Mm,
+    /// Centimetres.
+    Cm,
+    /// Metres.
+    M,
+    /// Inches.
+    In,
+}
+
+impl LengthUnit {
+    /// Metres per unit.
+    pub fn metres(self) -> f64 {
+        match self {
+            LengthUnit::Mm => 1e-3,
+            LengthUnit::Cm => 1e-2,
+            LengthUnit::M => 1.0,
+            LengthUnit::In => 0.0254,
+        }
+    }
+}
+
+/// Mesh file formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum MeshFormat {
+    /// Wavefront OBJ.
+    Obj,
+    /// STL, ASCII or binary.
+    Stl,
+    /// PLY, ASCII or binary.
+    Ply,
+}
+
+/// `[pattern]`: the drawing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Pattern {
+    /// SVG file or JSON stroke list, relative to the job file.
+    pub file: String,
+    /// Distance between resampled stroke points, mm.
+    #[serde(default = "default_spacing_mm")]
+    pub spacing_mm: f64,
+    /// Largest deviation when curves are flattened to polylines, mm.
+    #[serde(default = "default_tolerance_mm")]
+    pub tolerance_mm: f64,
+    /// Pixels per inch for unitless SVG sizes; by default the CSS rule, 96.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub px_per_inch: Option<f64>,
+    /// Corners sharper than this stay corners; smoother runs are splined, degrees.
+    #[serde(default = "default_corner_angle_deg")]
+    pub corner_angle_deg: f64,
+    /// Strokes shorter than this are dropped, mm (0 keeps dots).
+    #[serde(default)]
+    pub min_stroke_length_mm: f64,
+}
+
+fn default_spacing_mm() -> f64 {
+    1.0
+}
+fn default_tolerance_mm() -> f64 {
+    0.05
+}
+fn default_corner_angle_deg() -> f64 {
+    35.0
+}
+
+/// `[segment]`: chart construction (thesis 3.2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Segment {
+    /// Edges whose dihedral angle (3.21) exceeds this are feature edges, degrees.
+    #[serde(default = "default_feature_angle_deg")]
+    pub feature_angle_deg: f64,
+}
+
+fn default_feature_angle_deg() -> f64 {
+    40.0
+}
+
+impl Default for Segment {
+    fn default() -> Self {
+        Segment {
+            feature_angle_deg: default_feature_angle_deg(),
+        }
+    }
+}
+
+/// `[flatten]`: LSCM parameterisation (thesis 3.1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Flatten {
+    /// A chart whose area-weighted mean quasi-conformal error σ1/σ2 exceeds
+    /// this is split and flattened again.
+    #[serde(default = "default_max_qc_mean")]
+    pub max_qc_mean: f64,
+}
+
+fn default_max_qc_mean() -> f64 {
+    1.05
+}
+
+impl Default for Flatten {
+    fn default() -> Self {
+        Flatten {
+            max_qc_mean: default_max_qc_mean(),
+        }
+    }
+}
+
+/// `[placement]`: where the pattern goes (thesis 3.3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Placement {
+    /// The point on the object where the pattern's centre goes; without it,
+    /// the centre of the largest chart (3.22).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<Anchor>,
+    /// Width of the pattern on the surface, mm; without it, the pattern is
+    /// fitted to the chart by `gamma` (3.25).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_mm: Option<f64>,
+    /// Scale coefficient γ of (3.25), used when `size_mm` is not given.
+    #[serde(default = "default_gamma")]
+    pub gamma: f64,
+    /// Rotation of the pattern about the surface normal (3.26), degrees.
+    #[serde(default)]
+    pub rotation_deg: f64,
+    /// Object-frame direction the pattern's +y follows at the anchor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up: Option<[f64; 3]>,
+    /// Cut strokes at the chart boundary instead of refusing the job.
+    #[serde(default)]
+    pub clip: bool,
+    /// Pen orientation from interpolated vertex normals or face normals.
+    #[serde(default)]
+    pub normals: Normals,
+}
+
+fn default_gamma() -> f64 {
+    0.8
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Placement {
+            anchor: None,
+            size_mm: None,
+            gamma: default_gamma(),
+            rotation_deg: 0.0,
+            up: None,
+            clip: false,
+            normals: Normals::default(),
+        }
+    }
+}
+
+/// A point on the object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Anchor {
+    /// A point in the object frame, mm, snapped to the closest surface point.
+    PointMm([f64; 3]),
+    /// A mesh face and barycentric coordinates in it.
+    Face {
+        /// Face index in the cleaned mesh.
+        index: u32,
+        /// Barycentric coordinates, summing to 1.
+        bary: [f64; 3],
+    },
+}
+
+/// Where pen normals come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Normals {
+    /// Vertex normals interpolated by the barycentric coordinates, so the
+    /// pen does not jump at triangle edges.
+    #[default]
+    Interpolated,
+    /// The normal of the face holding the point, as in the thesis.
+    Face,
+}
+
+/// `[path]`: pen path and speeds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PathSettings {
+    /// Height the pen lifts between strokes, along the surface normal, mm.
+    #[serde(default = "default_lift_mm")]
+    pub lift_mm: f64,
+    /// Stroke order: as given, or shortest travel.
+    #[serde(default)]
+    pub order: StrokeOrder,
+    /// Pen speed while drawing, mm/s.
+    #[serde(default = "default_speed")]
+    pub speed_mm_s: f64,
+    /// Pen speed in transitions, mm/s.
+    #[serde(default = "default_travel_speed")]
+    pub travel_speed_mm_s: f64,
+    /// Path acceleration limit, mm/s².
+    #[serde(default = "default_accel")]
+    pub accel_mm_s2: f64,
+    /// Angular speed limit of the pen, degrees/s.
+    #[serde(default = "default_angular_speed")]
+    pub angular_speed_deg_s: f64,
+}
+
+fn default_lift_mm() -> f64 {
+    10.0
+}
+fn default_speed() -> f64 {
+    20.0
+}
+fn default_travel_speed() -> f64 {
+    60.0
+}
+fn default_accel() -> f64 {
+    200.0
+}
+fn default_angular_speed() -> f64 {
+    45.0
+}
+
+impl Default for PathSettings {
+    fn default() -> Self {
+        PathSettings {
+            lift_mm: default_lift_mm(),
+            order: StrokeOrder::default(),
+            speed_mm_s: default_speed(),
+            travel_speed_mm_s: default_travel_speed(),
+            accel_mm_s2: default_accel(),
+            angular_speed_deg_s: default_angular_speed(),
+        }
+    }
+}
+
+/// Stroke order.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum StrokeOrder {
+    /// The order of the pattern file.
+    #[default]
+    Given,
+    /// Greedy nearest neighbour with stroke reversal, then 2-opt.
+    Shortest,
+}
+
+/// `[force]`: desired contact force (5.2.3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Force {
+    /// Contact force while drawing, N.
+    #[serde(default = "default_target_n")]
+    pub target_n: f64,
+    /// Duration of the force ramp at each contact switch, s.
+    #[serde(default = "default_ramp_s")]
+    pub ramp_s: f64,
+    /// A plan that would press harder than this is refused, N.
+    #[serde(default = "default_limit_n")]
+    pub limit_n: f64,
+}
+
+fn default_target_n() -> f64 {
+    4.0
+}
+fn default_ramp_s() -> f64 {
+    0.3
+}
+fn default_limit_n() -> f64 {
+    10.0
+}
+
+impl Default for Force {
+    fn default() -> Self {
+        Force {
+            target_n: default_target_n(),
+            ramp_s: default_ramp_s(),
+            limit_n: default_limit_n(),
+        }
+    }
+}
+
+/// `[pose]`: the object's pose. At most one of `fixed`, `inline`, `json`,
+/// `motive`; with none, the object sits at the default pose in front of the
+/// robot (see `fixed`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Pose {
+    /// Known object pose in the robot base frame, T_0^j (no motion capture).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fixed: Option<PoseValue>,
+    /// Measured rigid-body pose T_m^r written in the job.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inline: Option<PoseValue>,
+    /// Measured rigid-body pose T_m^r in a JSON file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub json: Option<PoseFile>,
+    /// Measured rigid-body pose T_m^r from a Motive (OptiTrack) CSV export.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motive: Option<Motive>,
+    /// Object frame in the rigid-body frame, T_r^j; default (3.36) with Table A.4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_r_j: Option<PoseValue>,
+    /// Motion-capture frame in the robot base frame, T_0^m; default (3.37) with Table A.4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_0_m: Option<PoseValue>,
+}
+
+/// A rigid transform written as a position and a quaternion.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PoseValue {
+    /// Translation, mm.
+    pub position_mm: [f64; 3],
+    /// Rotation as a unit quaternion in the order `order` names.
+    pub quaternion: [f64; 4],
+    /// Order of the quaternion's components.
+    #[serde(default)]
+    pub order: QuaternionOrder,
+}
+
+/// Component order of a quaternion.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum QuaternionOrder {
+    /// (w, x, y, z), as robodraw uses inside.
+    #[default]
+    Wxyz,
+    /// (x, y, z, w), as Motive, ROS and Eigen's coeffs() use.
+    Xyzw,
+}
+
+/// A pose file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PoseFile {
+    /// File, relative to the job file.
+    pub file: String,
+}
+
+/// A Motive CSV export and how to read it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Motive {
+    /// CSV file, relative to the job file.
+    pub file: String,
+    /// Name of the rigid body on the object.
+    pub rigid_body: String,
+    /// Time window averaged, seconds `[from, to]`; default the whole take.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_s: Option<[f64; 2]>,
+    /// Frames whose mean marker error exceeds this are dropped, mm.
+    #[serde(default = "default_max_marker_error_mm")]
+    pub max_marker_error_mm: f64,
+}
+
+fn default_max_marker_error_mm() -> f64 {
+    1.0
+}
+
+/// `[robot]`: the robot and its tool.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// Pen tip distance past the flange along z7 (d_e, Table A.1), mm.
+    #[serde(default = "default_tool_length_mm")]
+    pub tool_length_mm: f64,
+    /// How the robot is mounted; sets gravity in the base frame.
+    #[serde(default)]
+    pub mount: Mount,
+}
+
+fn default_tool_length_mm() -> f64 {
+    276.0
+}
+
+impl Default for Robot {
+    fn default() -> Self {
+        Robot {
+            tool_length_mm: default_tool_length_mm(),
+            mount: Mount::default(),
+        }
+    }
+}
+
+/// Robot mounting.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Mount {
+    /// On the floor: gravity along −z of the base.
+    #[default]
+    Floor,
+    /// Hanging from the ceiling, as in the thesis cell: gravity along +z (2.34).
+    Ceiling,
+}

@@ -1,0 +1,320 @@
+//! Semantic checks of a parsed job: values in range, files present. Each
+//! failure points at the offending key's value in the job file.
+
+use super::{Anchor, JobFile, PoseValue};
+use crate::diag::Diagnostic;
+
+/// Checks `file.job`; the first problem found is returned.
+pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
+    let j = &file.job;
+    existing_file(file, &["object", "mesh"], &j.object.mesh)?;
+    if j.object.format.is_none() && mesh_format_from_name(&j.object.mesh).is_none() {
+        return Err(file
+            .error_at(&["object", "mesh"], format!("cannot tell the mesh format of `{}` from its extension", j.object.mesh))
+            .with_hint("use a .obj, .stl or .ply file, or set `format = \"obj\"` (or stl, ply) under [object]"));
+    }
+    existing_file(file, &["pattern", "file"], &j.pattern.file)?;
+    if pattern_format_from_name(&j.pattern.file).is_none() {
+        return Err(file
+            .error_at(
+                &["pattern", "file"],
+                format!("cannot tell the pattern format of `{}`", j.pattern.file),
+            )
+            .with_hint("use an .svg file or a .json stroke list"));
+    }
+    positive(file, &["pattern", "spacing_mm"], j.pattern.spacing_mm)?;
+    positive(file, &["pattern", "tolerance_mm"], j.pattern.tolerance_mm)?;
+    if let Some(ppi) = j.pattern.px_per_inch {
+        positive(file, &["pattern", "px_per_inch"], ppi)?;
+    }
+    in_range(
+        file,
+        &["pattern", "corner_angle_deg"],
+        j.pattern.corner_angle_deg,
+        0.0,
+        180.0,
+    )?;
+    non_negative(
+        file,
+        &["pattern", "min_stroke_length_mm"],
+        j.pattern.min_stroke_length_mm,
+    )?;
+
+    in_range(
+        file,
+        &["segment", "feature_angle_deg"],
+        j.segment.feature_angle_deg,
+        0.0,
+        180.0,
+    )?;
+    if j.flatten.max_qc_mean < 1.0 || !j.flatten.max_qc_mean.is_finite() {
+        return Err(file
+            .error_at(
+                &["flatten", "max_qc_mean"],
+                format!(
+                    "max_qc_mean must be at least 1, got {}",
+                    j.flatten.max_qc_mean
+                ),
+            )
+            .with_hint("σ1/σ2 is 1 for a conformal map; 1.05 is a good limit"));
+    }
+
+    validate_placement(file)?;
+
+    let p = &j.path;
+    positive(file, &["path", "lift_mm"], p.lift_mm)?;
+    positive(file, &["path", "speed_mm_s"], p.speed_mm_s)?;
+    positive(file, &["path", "travel_speed_mm_s"], p.travel_speed_mm_s)?;
+    positive(file, &["path", "accel_mm_s2"], p.accel_mm_s2)?;
+    positive(
+        file,
+        &["path", "angular_speed_deg_s"],
+        p.angular_speed_deg_s,
+    )?;
+
+    let f = &j.force;
+    non_negative(file, &["force", "target_n"], f.target_n)?;
+    non_negative(file, &["force", "ramp_s"], f.ramp_s)?;
+    positive(file, &["force", "limit_n"], f.limit_n)?;
+    if f.target_n > f.limit_n {
+        return Err(file
+            .error_at(
+                &["force", "target_n"],
+                format!(
+                    "target force {} N exceeds the force limit {} N",
+                    f.target_n, f.limit_n
+                ),
+            )
+            .with_hint("lower force.target_n or raise force.limit_n"));
+    }
+
+    validate_pose(file)?;
+    positive(file, &["robot", "tool_length_mm"], j.robot.tool_length_mm)
+}
+
+fn validate_placement(file: &JobFile) -> Result<(), Diagnostic> {
+    let pl = &file.job.placement;
+    if let Some(size) = pl.size_mm {
+        positive(file, &["placement", "size_mm"], size)?;
+    }
+    if !(pl.gamma > 0.0 && pl.gamma <= 1.0) {
+        return Err(file
+            .error_at(
+                &["placement", "gamma"],
+                format!("gamma must be in (0, 1], got {}", pl.gamma),
+            )
+            .with_hint("γ scales the fitted pattern (3.25); 0.8 leaves a margin"));
+    }
+    finite(file, &["placement", "rotation_deg"], pl.rotation_deg)?;
+    if let Some(up) = pl.up {
+        if !up.iter().all(|c| c.is_finite()) || up.iter().all(|&c| c == 0.0) {
+            return Err(file
+                .error_at(
+                    &["placement", "up"],
+                    "`up` must be a finite, non-zero direction",
+                )
+                .with_hint("e.g. up = [0, 0, 1] for the object's +z"));
+        }
+    }
+    match &pl.anchor {
+        Some(Anchor::PointMm(p)) if !p.iter().all(|c| c.is_finite()) => Err(file.error_at(
+            &["placement", "anchor", "point_mm"],
+            "anchor coordinates must be finite numbers",
+        )),
+        Some(Anchor::Face { bary, .. }) => {
+            let sum: f64 = bary.iter().sum();
+            if bary.iter().any(|&b| !(-1e-9..=1.0 + 1e-9).contains(&b)) || (sum - 1.0).abs() > 1e-6
+            {
+                Err(file
+                    .error_at(
+                        &["placement", "anchor", "face", "bary"],
+                        format!(
+                            "barycentric coordinates must be in [0, 1] and sum to 1 (sum is {sum})"
+                        ),
+                    )
+                    .with_hint("e.g. bary = [0.3333, 0.3333, 0.3334] for the face centre"))
+            } else {
+                Ok(())
+            }
+        }
+        _ => Ok(()),
+    }
+}
+
+fn validate_pose(file: &JobFile) -> Result<(), Diagnostic> {
+    let pose = &file.job.pose;
+    let sources: Vec<&str> = [
+        ("fixed", pose.fixed.is_some()),
+        ("inline", pose.inline.is_some()),
+        ("json", pose.json.is_some()),
+        ("motive", pose.motive.is_some()),
+    ]
+    .iter()
+    .filter(|(_, set)| *set)
+    .map(|(name, _)| *name)
+    .collect();
+    if sources.len() > 1 {
+        return Err(file
+            .error_at(
+                &["pose", sources[1]],
+                format!(
+                    "the pose is given twice: by `{}` and by `{}`",
+                    sources[0], sources[1]
+                ),
+            )
+            .with_hint("keep one of pose.fixed, pose.inline, pose.json, pose.motive"));
+    }
+    if pose.fixed.is_some() && (pose.t_r_j.is_some() || pose.t_0_m.is_some()) {
+        let key = if pose.t_r_j.is_some() {
+            "t_r_j"
+        } else {
+            "t_0_m"
+        };
+        return Err(file
+            .error_at(&["pose", key], "pose.fixed is the object pose in the base frame; it takes no motion-capture transforms")
+            .with_hint("remove this key, or measure the pose with pose.inline / pose.json / pose.motive"));
+    }
+    for (key, value) in [
+        ("fixed", &pose.fixed),
+        ("inline", &pose.inline),
+        ("t_r_j", &pose.t_r_j),
+        ("t_0_m", &pose.t_0_m),
+    ] {
+        if let Some(v) = value {
+            pose_value(file, key, v)?;
+        }
+    }
+    if let Some(j) = &pose.json {
+        existing_file(file, &["pose", "json", "file"], &j.file)?;
+    }
+    if let Some(m) = &pose.motive {
+        existing_file(file, &["pose", "motive", "file"], &m.file)?;
+        positive(
+            file,
+            &["pose", "motive", "max_marker_error_mm"],
+            m.max_marker_error_mm,
+        )?;
+        if let Some([a, b]) = m.window_s {
+            if !(a.is_finite() && b.is_finite() && a < b) {
+                return Err(file
+                    .error_at(
+                        &["pose", "motive", "window_s"],
+                        format!("the window [{a}, {b}] s is empty"),
+                    )
+                    .with_hint("give [from, to] with from < to, in seconds of the take"));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Finite numbers; the quaternion's norm is checked where it is used,
+/// because a slightly-off quaternion is normalised with a warning there.
+fn pose_value(file: &JobFile, key: &str, v: &PoseValue) -> Result<(), Diagnostic> {
+    if !v
+        .position_mm
+        .iter()
+        .chain(&v.quaternion)
+        .all(|c| c.is_finite())
+    {
+        return Err(file.error_at(&["pose", key], "pose components must be finite numbers"));
+    }
+    let n = v.quaternion.iter().map(|c| c * c).sum::<f64>().sqrt();
+    if (n - 1.0).abs() > 1e-3 {
+        return Err(file
+            .error_at(
+                &["pose", key, "quaternion"],
+                format!("the quaternion has length {n:.6}, far from a unit quaternion"),
+            )
+            .with_hint("give a unit quaternion in the order named by `order` (default wxyz)"));
+    }
+    Ok(())
+}
+
+fn existing_file(file: &JobFile, key: &[&str], relative: &str) -> Result<(), Diagnostic> {
+    let resolved = file.resolve(relative);
+    if resolved.is_file() {
+        return Ok(());
+    }
+    let shown = std::path::absolute(&resolved).unwrap_or(resolved);
+    Err(file
+        .error_at(
+            key,
+            format!(
+                "file not found: `{relative}` (resolved to {})",
+                shown.display()
+            ),
+        )
+        .with_hint("paths in a job file are relative to the job file's folder"))
+}
+
+fn finite(file: &JobFile, key: &[&str], v: f64) -> Result<(), Diagnostic> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(file.error_at(key, format!("`{}` must be a finite number", key.join("."))))
+    }
+}
+
+fn positive(file: &JobFile, key: &[&str], v: f64) -> Result<(), Diagnostic> {
+    if v > 0.0 && v.is_finite() {
+        return Ok(());
+    }
+    let what = if v < 0.0 { "negative" } else { "not positive" };
+    Err(file.error_at(
+        key,
+        format!(
+            "`{}` is {what} ({v}); it must be greater than 0",
+            key.join(".")
+        ),
+    ))
+}
+
+fn non_negative(file: &JobFile, key: &[&str], v: f64) -> Result<(), Diagnostic> {
+    if v >= 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(file.error_at(
+            key,
+            format!("`{}` must be 0 or more, got {v}", key.join(".")),
+        ))
+    }
+}
+
+fn in_range(file: &JobFile, key: &[&str], v: f64, lo: f64, hi: f64) -> Result<(), Diagnostic> {
+    if v > lo && v < hi {
+        Ok(())
+    } else {
+        Err(file.error_at(
+            key,
+            format!("`{}` must be between {lo} and {hi}, got {v}", key.join(".")),
+        ))
+    }
+}
+
+/// Mesh format from a file name's extension.
+pub fn mesh_format_from_name(name: &str) -> Option<super::MeshFormat> {
+    let ext = std::path::Path::new(name)
+        .extension()?
+        .to_str()?
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "obj" => Some(super::MeshFormat::Obj),
+        "stl" => Some(super::MeshFormat::Stl),
+        "ply" => Some(super::MeshFormat::Ply),
+        _ => None,
+    }
+}
+
+/// Pattern format from a file name's extension: `true` for SVG, `false` for JSON.
+pub fn pattern_format_from_name(name: &str) -> Option<bool> {
+    let ext = std::path::Path::new(name)
+        .extension()?
+        .to_str()?
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "svg" => Some(true),
+        "json" => Some(false),
+        _ => None,
+    }
+}

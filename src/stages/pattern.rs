@@ -1,0 +1,55 @@
+//! Stage `pattern`: SVG or JSON strokes → resampled, smoothed strokes.
+
+use serde_json::{Value, json};
+
+use robodraw_pattern::{PatternFormat, PatternOptions, Strokes};
+
+use super::{artifact_json, at_file};
+use crate::job::{self, JobFile};
+use crate::pipeline::{Artifacts, ExportFile, SourceSpec, StageCtx, StageError, StageOutput};
+
+pub fn params(job: &JobFile) -> Value {
+    let p = &job.job.pattern;
+    json!({ "pattern": {
+        "spacing_mm": p.spacing_mm,
+        "tolerance_mm": p.tolerance_mm,
+        "px_per_inch": p.px_per_inch,
+        "corner_angle_deg": p.corner_angle_deg,
+        "min_stroke_length_mm": p.min_stroke_length_mm,
+        "format": if is_svg(job) { "svg" } else { "json" },
+    }})
+}
+
+fn is_svg(job: &JobFile) -> bool {
+    job::pattern_format_from_name(&job.job.pattern.file).expect("validated: the format is known")
+}
+
+pub fn sources(job: &JobFile) -> Vec<SourceSpec> {
+    vec![SourceSpec { key: "pattern.file", path: job.job.pattern.file.clone() }]
+}
+
+pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let p = &ctx.job.job.pattern;
+    let opts = PatternOptions {
+        tolerance: p.tolerance_mm * 1e-3,
+        spacing: p.spacing_mm * 1e-3,
+        px_per_inch: p.px_per_inch,
+        corner_angle_deg: p.corner_angle_deg,
+        min_stroke_length: p.min_stroke_length_mm * 1e-3,
+    };
+    let format = if is_svg(ctx.job) { PatternFormat::Svg } else { PatternFormat::Json };
+    let (path, bytes) = ctx.source("pattern.file")?;
+    let strokes = robodraw_pattern::load(bytes, format, &opts).map_err(|e| StageError::new(at_file(path, e)))?;
+    let points: usize = strokes.strokes.iter().map(|s| s.points.len()).sum();
+    ctx.note(format!("{} strokes, {points} points", strokes.strokes.len()));
+    Ok(StageOutput::new(strokes))
+}
+
+pub fn export(artifacts: &Artifacts, _job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+    let s = artifacts.get::<Strokes>("pattern")?;
+    Ok(vec![
+        ExportFile::text("pattern.svg", robodraw_pattern::to_svg(&s)),
+        ExportFile::text("strokes.json", robodraw_pattern::to_json(&s)),
+        artifact_json::<Strokes>(artifacts, "pattern")?,
+    ])
+}
