@@ -1,1 +1,40 @@
-//! Controller runtime: iiwa 14 robot model, kinematics, arm-angle IK, dynamics
+//! Controller runtime foundation: the KUKA LBR iiwa 14 R820 robot model of
+//! thesis chapter 2 — URDF description, kinematics, analytic arm-angle IK and
+//! rigid / reduced flexible-joint dynamics.
+//!
+//! Design:
+//! - [`urdf`] loads any serial chain of seven revolute joints and reduces it
+//!   to a canonical form (every joint about its local z), so that the hot
+//!   algorithms are specialised, fixed-size and allocation-free.
+//! - [`model`] places that chain in the thesis base frame 0 (DH table 2.1),
+//!   adds the pen tool and the mounting (gravity), and gives forward
+//!   kinematics, Jacobians (2.25) and `J̇q̇`.
+//! - [`dynamics`] has RNEA, CRBA, the Christoffel Coriolis matrix (2.37),
+//!   g(q) (2.35), ABA and the reduced flexible-joint model (2.42).
+//! - [`plant`] steps the rigid or flexible-joint arm with friction (RK4).
+//! - [`ik`] is the analytic arm-angle IK (2.1.2) with feasible ψ intervals;
+//!   [`path_ik`] tracks one configuration and a continuous ψ along a path.
+//! - [`bench`] times every algorithm (criterion benches, `robodraw robot bench`).
+//!
+//! Units are SI throughout; `T_a_b` maps frame-b coordinates to frame a;
+//! quaternions are (w, x, y, z). The runtime knows nothing of jobs or files.
+
+pub mod bench;
+pub mod dynamics;
+pub mod ik;
+pub mod model;
+pub mod path_ik;
+pub mod plant;
+pub mod spatial;
+pub mod urdf;
+
+pub use dynamics::FlexibleJoints;
+pub use ik::{
+    ArmPose, ConfigError, FeasibleArmAngles, GlobalConfig, IkConfig, IkError, IkSolutions,
+    arm_angle, ik,
+};
+pub use model::{DhParameters, Jacobian, JointMatrix, Joints, ModelError, Mount, RobotModel, Tool};
+pub use path_ik::{PathIkConfig, PathIkError, PathIkReason, PathIkSolution, solve_path};
+pub use plant::{Friction, Plant, PlantConfig, PlantError, PlantState};
+pub use spatial::{SpatialInertia, Transform};
+pub use urdf::{IIWA14_URDF, JointLimits, N_JOINTS, UrdfError};
