@@ -1,0 +1,236 @@
+//! The cache's promises, tested through the CLI: reruns are limited to what
+//! a change reaches, corruption is detected and rebuilt, a killed run leaves
+//! a usable cache, concurrent runs both succeed, and a read-only cache
+//! folder is a clear error.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+#[test]
+fn a_second_run_is_all_cached() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let first = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert_code(&first, 0);
+    assert!(
+        stage_statuses(&first).iter().all(|(_, s)| s == "ran"),
+        "{:?}",
+        stage_statuses(&first)
+    );
+    let second = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert_code(&second, 0);
+    let statuses = stage_statuses(&second);
+    assert!(!statuses.is_empty());
+    assert!(statuses.iter().all(|(_, s)| s == "cached"), "{statuses:?}");
+    let done = json_lines(&second).pop().unwrap();
+    assert_eq!(done["type"], "done");
+    assert_eq!(done["ok"], true);
+}
+
+#[test]
+fn a_changed_pattern_spacing_reruns_the_pattern_stage_and_what_reads_it() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let job = sb.rabbit_job("");
+    let text = std::fs::read_to_string(&job)
+        .unwrap()
+        .replace("[pattern]\n", "[pattern]\nspacing_mm = 2.0\n");
+    std::fs::write(&job, text).unwrap();
+    let plan = sb.robodraw(&["plan", job.to_str().unwrap(), "--json"]);
+    assert_code(&plan, 0);
+    let lines = json_lines(&plan);
+    let pattern = lines.iter().find(|l| l["stage"] == "pattern").unwrap();
+    assert_eq!(
+        pattern["reason"],
+        "job key `pattern.spacing_mm` changed from 1.0 to 2.0"
+    );
+    let mesh = lines.iter().find(|l| l["stage"] == "mesh").unwrap();
+    assert_eq!(mesh["status"], "cached");
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert_code(&out, 0);
+    let statuses = stage_statuses(&out);
+    assert!(
+        statuses.contains(&("mesh".into(), "cached".into())),
+        "{statuses:?}"
+    );
+    assert!(
+        statuses.contains(&("pattern".into(), "ran".into())),
+        "{statuses:?}"
+    );
+}
+
+#[test]
+fn a_flipped_byte_in_a_blob_is_detected_and_rebuilt() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let blobs = all_files(&sb.cache().join("blobs"));
+    assert!(!blobs.is_empty());
+    for b in &blobs {
+        let mut bytes = std::fs::read(b).unwrap();
+        let mid = bytes.len() / 2;
+        bytes[mid] ^= 0x01;
+        std::fs::write(b, bytes).unwrap();
+    }
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert_code(&out, 0);
+    let err = stderr(&out);
+    assert!(err.contains("is corrupt"), "{err}");
+    assert!(stage_statuses(&out).iter().all(|(_, s)| s == "ran"));
+    assert_code(&sb.robodraw(&["cache", "verify"]), 0);
+    let again = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert!(stage_statuses(&again).iter().all(|(_, s)| s == "cached"));
+}
+
+#[test]
+fn cache_verify_reports_corruption_with_exit_1() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let blob = all_files(&sb.cache().join("blobs")).remove(0);
+    std::fs::write(&blob, b"garbage").unwrap();
+    let out = sb.robodraw(&["cache", "verify"]);
+    assert_code(&out, 1);
+    assert!(stderr(&out).contains("corrupt"), "{}", stderr(&out));
+    assert_code(&sb.robodraw(&["cache", "verify"]), 0);
+}
+
+#[test]
+fn a_run_killed_at_any_moment_leaves_a_cache_the_next_run_accepts() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    // Kill runs at increasing delays so some die inside a stage, some while
+    // writing, some between stages.
+    for delay_ms in [5u64, 15, 30, 50, 80, 120, 200, 350] {
+        let _ = std::fs::remove_dir_all(sb.cache());
+        let mut child = robodraw_cmd(&sb.cache())
+            .args(["run", job.to_str().unwrap()])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let _ = child.kill(); // SIGKILL on unix
+        let _ = child.wait();
+        if sb.cache().join("CACHEDIR.TAG").exists() {
+            let verify = sb.robodraw(&["cache", "verify"]);
+            assert_code(&verify, 0);
+        }
+        let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+        assert_code(&out, 0);
+    }
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert!(stage_statuses(&out).iter().all(|(_, s)| s == "cached"));
+}
+
+#[test]
+fn two_concurrent_runs_both_succeed_with_valid_entries() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let spawn = || {
+        robodraw_cmd(&sb.cache())
+            .args(["run", job.to_str().unwrap(), "--json"])
+            .output()
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(spawn);
+        let b = s.spawn(spawn);
+        (a.join().unwrap().unwrap(), b.join().unwrap().unwrap())
+    });
+    assert_code(&a, 0);
+    assert_code(&b, 0);
+    // One computed, the other waited for the lock and found everything cached
+    // (or both raced to the lock in some order): either way all entries verify.
+    let statuses: Vec<_> = stage_statuses(&a)
+        .into_iter()
+        .chain(stage_statuses(&b))
+        .collect();
+    assert!(statuses.iter().any(|(_, s)| s == "cached"), "{statuses:?}");
+    assert_code(&sb.robodraw(&["cache", "verify"]), 0);
+}
+
+#[cfg(unix)]
+#[test]
+fn a_read_only_cache_folder_is_a_clear_error() {
+    use std::os::unix::fs::PermissionsExt;
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    std::fs::create_dir(sb.cache()).unwrap();
+    std::fs::set_permissions(sb.cache(), std::fs::Permissions::from_mode(0o555)).unwrap();
+    if std::fs::write(sb.cache().join("probe"), b"").is_ok() {
+        eprintln!(
+            "skipped: a_read_only_cache_folder_is_a_clear_error: running as root, permissions are not enforced"
+        );
+        return;
+    }
+    let out = sb.robodraw(&["run", job.to_str().unwrap()]);
+    assert_code(&out, 1);
+    let err = stderr(&out);
+    assert!(
+        err.contains("is not writable") && err.contains("--cache DIR"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_read_only_cache_file_system_is_a_clear_error_even_as_root() {
+    // As root, permissions do not stop writes; a cache "folder" that is a
+    // file is the portable way to make creating it fail.
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    std::fs::write(sb.cache(), b"not a folder").unwrap();
+    let out = sb.robodraw(&["run", job.to_str().unwrap()]);
+    assert_code(&out, 1);
+    let err = stderr(&out);
+    assert!(
+        err.contains("is not writable") && err.contains("--cache DIR"),
+        "{err}"
+    );
+}
+
+#[test]
+fn gc_keeps_the_last_run_and_clean_empties() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let text = std::fs::read_to_string(&job)
+        .unwrap()
+        .replace("[pattern]\n", "[pattern]\nspacing_mm = 2.0\n");
+    std::fs::write(&job, text).unwrap();
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let before = all_files(&sb.cache().join("manifests")).len();
+    assert_code(&sb.robodraw(&["cache", "gc"]), 0);
+    let after = all_files(&sb.cache().join("manifests")).len();
+    assert!(
+        after < before,
+        "gc removed the superseded pattern entry ({before} → {after})"
+    );
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert!(
+        stage_statuses(&out).iter().all(|(_, s)| s == "cached"),
+        "gc kept the live entries"
+    );
+    assert_code(&sb.robodraw(&["cache", "clean"]), 0);
+    assert!(all_files(&sb.cache().join("manifests")).is_empty());
+    assert!(sb.cache().join("CACHEDIR.TAG").is_file());
+}
+
+fn all_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return out;
+    };
+    for e in rd.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(all_files(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out.sort();
+    out
+}

@@ -1,0 +1,146 @@
+//! The command line's contract: exit codes, error locations, JSON lines,
+//! plan reasons, export, graph.
+
+mod common;
+
+use common::*;
+
+#[test]
+fn a_typo_in_the_job_is_exit_2_with_line_column_and_nearest_key() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("[path]\nlift = 5\n");
+    let out = sb.robodraw(&["run", job.to_str().unwrap()]);
+    assert_code(&out, 2);
+    let err = stderr(&out);
+    assert!(err.contains("job.toml:9:1"), "{err}");
+    assert!(err.contains("unknown field `lift`"), "{err}");
+    assert!(err.contains("did you mean `lift_mm`?"), "{err}");
+    assert!(err.contains("9 | lift = 5"), "{err}");
+}
+
+#[test]
+fn a_missing_mesh_names_the_resolved_path() {
+    let sb = Sandbox::new();
+    let job = sb.write(
+        "job.toml",
+        "[object]\nmesh = \"nope/gone.obj\"\n[pattern]\nfile = \"p.svg\"\n",
+    );
+    let out = sb.robodraw(&["plan", job.to_str().unwrap()]);
+    assert_code(&out, 2);
+    let err = stderr(&out);
+    assert!(err.contains("file not found: `nope/gone.obj`"), "{err}");
+    assert!(
+        err.contains(&sb.path().join("nope/gone.obj").display().to_string()),
+        "{err}"
+    );
+    assert!(err.contains("job.toml:2:8"), "{err}");
+}
+
+#[test]
+fn an_unknown_stage_is_a_usage_error() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "flattn"]);
+    assert_code(&out, 2);
+    assert!(
+        stderr(&out).contains("no stage named `flattn`"),
+        "{}",
+        stderr(&out)
+    );
+    let out = sb.robodraw(&["frobnicate"]);
+    assert_code(&out, 2);
+}
+
+#[test]
+fn a_bad_mesh_file_fails_its_stage_with_exit_1_naming_file_and_line() {
+    let sb = Sandbox::new();
+    sb.write("broken.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n");
+    let ex = repo().join("examples");
+    let job = sb.write(
+        "job.toml",
+        &format!(
+            "[object]\nmesh = \"broken.obj\"\n[pattern]\nfile = \"{}\"\n",
+            ex.join("smiley.svg").display()
+        ),
+    );
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert_code(&out, 1);
+    let err = stderr(&out);
+    assert!(err.contains("broken.obj"), "{err}");
+    assert!(err.contains("face 0") && err.contains("line 4"), "{err}");
+    let statuses = stage_statuses(&out);
+    assert_eq!(
+        statuses.first(),
+        Some(&("mesh".to_string(), "failed".to_string()))
+    );
+    let done = json_lines(&out).pop().unwrap();
+    assert_eq!(done["ok"], false);
+}
+
+#[test]
+fn json_lines_have_the_documented_fields() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json", "--until", "mesh"]);
+    assert_code(&out, 0);
+    let lines = json_lines(&out);
+    let stage = &lines[0];
+    assert_eq!(stage["type"], "stage");
+    assert_eq!(stage["stage"], "mesh");
+    assert_eq!(stage["status"], "ran");
+    assert_eq!(stage["key"].as_str().unwrap().len(), 64);
+    assert!(stage["seconds"].as_f64().unwrap() >= 0.0);
+    assert_eq!(stage["reason"], "no cache entry");
+    assert_eq!(lines.last().unwrap()["type"], "done");
+    assert_eq!(lines.len(), 2, "--until mesh runs only mesh");
+}
+
+#[test]
+fn export_writes_files_other_tools_open() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let out_dir = sb.path().join("out");
+    let out = sb.robodraw(&[
+        "export",
+        job.to_str().unwrap(),
+        "--stage",
+        "mesh",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_code(&out, 0);
+    let obj = std::fs::read_to_string(out_dir.join("mesh.obj")).unwrap();
+    assert!(obj.lines().any(|l| l.starts_with("v ")) && obj.lines().any(|l| l.starts_with("f ")));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("mesh.json")).unwrap()).unwrap();
+    assert!(json["mesh"]["faces"].as_array().unwrap().len() > 1000);
+}
+
+#[test]
+fn graph_lists_every_stage_with_its_inputs() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let out = sb.robodraw(&["graph", job.to_str().unwrap(), "--format", "json"]);
+    assert_code(&out, 0);
+    let g: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<&str> = g["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names[..2], ["mesh", "pattern"]);
+    let dot = sb.robodraw(&["graph", job.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&dot.stdout).starts_with("digraph robodraw {"));
+}
+
+#[test]
+fn status_exit_code_says_whether_the_job_is_up_to_date() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    assert_code(&sb.robodraw(&["status", job.to_str().unwrap()]), 1);
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let out = sb.robodraw(&["status", job.to_str().unwrap()]);
+    assert_code(&out, 0);
+    assert!(stderr(&out).contains("up to date"));
+}
