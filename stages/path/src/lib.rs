@@ -1,1 +1,132 @@
-//! Trajectory: C2 splines with transitions, time laws with contact mode, transform by the measured pose
+//! Trajectory stages of robodraw (thesis 3.4, 3.4.1, 5.2.1, 5.2.3): from
+//! surface strokes to a time-parameterised pen trajectory in the robot base
+//! frame.
+//!
+//! Design: three pure stages with plain-data artifacts.
+//! - [`spline()`] → [`Curves`]: per segment (approach, stroke, transition,
+//!   retreat) a C2 cubic spline for position and for the orientation
+//!   quaternion, pen lifts that clear the mesh, and an optional
+//!   shortest-travel stroke order.
+//! - [`timing()`] → [`TimedPath`]: a C2 rest-to-rest time law per segment
+//!   (Fig 3.4) within the speed, angular speed and acceleration limits, and
+//!   the contact-mode / desired-force schedule (5.2.3).
+//! - [`transform()`] → [`Trajectory`]: the path mapped by `T_0^j` (3.38),
+//!   with the measured pose read by [`pose`].
+//!
+//! Both timed artifacts are a [`Timeline`]: a flat list of polynomial
+//! pieces that [`Timeline::sample`] (binary search) or a [`Sampler`]
+//! (cursor, O(1) for increasing times) evaluate without allocating.
+
+pub mod clearance;
+pub mod cubic;
+pub mod export;
+pub mod fixtures;
+pub mod geom;
+pub mod order;
+pub mod pose;
+pub mod spline;
+pub mod timeline;
+pub mod timing;
+pub mod transform;
+
+pub use spline::{
+    CurvePiece, CurveSegment, Curves, Parameterization, SegmentKind, SplineConfig, SplineReport,
+    StrokeOrder, spline,
+};
+pub use timeline::{Sample, Sampler, TimePiece, Timeline};
+pub use timing::{TimedPath, TimedSegment, TimingConfig, TimingReport, timing};
+pub use transform::{Trajectory, transform};
+
+/// Errors of the `spline`, `timing` and `transform` stages and the exports.
+/// Each names the place (stroke and point, segment, transition) and what to
+/// do.
+#[derive(Debug, thiserror::Error)]
+pub enum PathError {
+    /// Nothing to draw.
+    #[error(
+        "the surface strokes are empty: nothing to draw; check that the pattern has strokes and lies on the chart"
+    )]
+    NoStrokes,
+    /// A stroke without points.
+    #[error("stroke {stroke} has no points; the map stage should drop empty strokes")]
+    EmptyStroke {
+        /// Stroke index.
+        stroke: usize,
+    },
+    /// A NaN or infinite coordinate.
+    #[error("stroke {stroke}, point {point}: {what} is not finite ({value:?})")]
+    NonFinite {
+        /// Stroke index.
+        stroke: usize,
+        /// Point index in the stroke.
+        point: usize,
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: [f64; 3],
+    },
+    /// A normal that is not (close to) unit length.
+    #[error(
+        "stroke {stroke}, point {point}: normal {normal:?} has length {length:.3}, not 1; \
+         the surface normal must be a unit vector pointing out of the object"
+    )]
+    BadNormal {
+        /// Stroke index.
+        stroke: usize,
+        /// Point index in the stroke.
+        point: usize,
+        /// The normal as given.
+        normal: [f64; 3],
+        /// Its length.
+        length: f64,
+    },
+    /// A setting out of range.
+    #[error("{key} must be {requirement}, got {value}")]
+    BadConfig {
+        /// The job key (in job units).
+        key: &'static str,
+        /// The value in job units.
+        value: f64,
+        /// What is allowed.
+        requirement: &'static str,
+    },
+    /// The mesh has no faces, so clearance cannot be checked.
+    #[error("the mesh has no faces: transitions between strokes cannot be checked for clearance")]
+    EmptyMesh,
+    /// A transition could not be kept clear of the mesh.
+    #[error(
+        "the transition from the end of stroke {from} to the start of stroke {to} comes within \
+         {clearance_mm:.2} mm of the mesh at {at_mm:.1?} mm (object frame), less than lift/2 = \
+         {required_mm:.2} mm, even after raising; increase path.lift_mm, or check that the \
+         mesh faces point outward"
+    )]
+    Clearance {
+        /// Stroke the pen leaves.
+        from: usize,
+        /// Stroke the pen goes to.
+        to: usize,
+        /// Smallest signed clearance found, mm (negative: inside the object).
+        clearance_mm: f64,
+        /// Required clearance, mm.
+        required_mm: f64,
+        /// Where, mm, object frame.
+        at_mm: [f64; 3],
+    },
+    /// The curves artifact has no segments.
+    #[error("the curves have no segments; run the spline stage on non-empty strokes")]
+    EmptyCurves,
+    /// A segment whose piece range is empty or outside the pieces.
+    #[error(
+        "curves segment {segment} refers to pieces that do not exist; the curves artifact is corrupt"
+    )]
+    BadSegment {
+        /// Segment index.
+        segment: usize,
+    },
+    /// Making a picture failed.
+    #[error("picture: {message}")]
+    Image {
+        /// What failed.
+        message: String,
+    },
+}

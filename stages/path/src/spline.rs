@@ -1,0 +1,841 @@
+//! Stage `spline` (thesis 3.4, 5.2.1): from surface strokes to C2 position
+//! and orientation curves, with pen lifts between the strokes.
+//!
+//! Design:
+//! - **Order.** Strokes are drawn as given, or in the shortest-travel order
+//!   of [`crate::order`] (greedy with reversal, then 2-opt).
+//! - **Segments.** The path is a chain of segments: an approach (descend
+//!   along the first start's normal from `lift` above it), then alternately a
+//!   drawing segment per stroke and a transition, and a retreat (rise along
+//!   the last end's normal). The time law rests at every segment end, so the
+//!   segments only have to meet in position and orientation; each is its own
+//!   spline and the whole path is still C2 in time.
+//! - **Position.** Per segment, an interpolating C2 cubic spline
+//!   ([`crate::cubic`]) in a chord-length (or centripetal) parameter `s`.
+//!   Drawing segments have natural ends; transitions and approach/retreat are
+//!   clamped to leave and arrive along the surface normal (5.2.1).
+//! - **Orientation.** The pen axis (tool z) is `-n`. The tool x axis is
+//!   carried from key to key by parallel transport (the smallest rotation
+//!   taking one pen axis to the next), through strokes *and* transitions, so
+//!   the rotation about the pen axis never flips or twists. Keys become unit
+//!   quaternions (3.34) made sign-continuous (`q·q_prev ≥ 0`); the four
+//!   components are splined like the position and renormalised on
+//!   evaluation, which keeps them C2 and never wraps by 180°.
+//! - **Transitions** (5.2.1). From stroke end `P` (normal `n`) to the next
+//!   start `Q` (normal `m`): knots `P, P + n·lift/2, A = P + n·lift`, travel
+//!   knots from `A` to `B = Q + m·lift`, then `Q + m·lift/2, Q`. The number
+//!   of travel knots is proportional to the distance (`transition_spacing`),
+//!   and also large enough that the pen axis turns by at most `max_key_turn`
+//!   between keys. Each travel knot gets an "up" direction interpolated on
+//!   the great circle from `n` to `m`; a knot closer than `lift` to the mesh
+//!   (or inside it) is raised along its up direction until it is `lift`
+//!   clear. The spline is then checked against the mesh (see
+//!   [`Clearance`]); where it comes closer than `lift / 2` the travel is
+//!   rebuilt with twice as many knots, a few times, before giving up with an
+//!   error that names the transition. The pen axis follows the up
+//!   directions, so during travel the pen points at the surface below.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use robodraw_chart::SurfaceStrokes;
+use robodraw_mesh::Mesh;
+
+use crate::PathError;
+use crate::clearance::Clearance;
+use crate::cubic::{self, End, Poly3};
+use crate::geom::{
+    add_scaled, cross, dist, dot, dot4, finite3, lerp, norm, quat_from_frame,
+    reference_perpendicular, scale, slerp_dir, transport,
+};
+use crate::order::{self, Oriented};
+
+/// Order in which the strokes are drawn (`path.order`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum StrokeOrder {
+    /// As the pattern gives them, each stroke forward.
+    #[default]
+    Given,
+    /// Shortest travel: greedy nearest neighbour with stroke reversal, then
+    /// 2-opt (as vpype `linesort --two-opt`).
+    Shortest,
+}
+
+/// Spline parameter (`path.parameterization`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Parameterization {
+    /// Knot spacing = distance between the points; `s` is close to arc
+    /// length in metres, so `|dx/ds| ≈ 1`.
+    #[default]
+    ChordLength,
+    /// Knot spacing = square root of the distance (Lee's centripetal
+    /// parameter): less overshoot where the point spacing changes abruptly.
+    Centripetal,
+}
+
+/// Settings of the `spline` stage, SI units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SplineConfig {
+    /// Pen lift between strokes, m (`path.lift_mm`). The travel keeps the tip
+    /// at least `lift / 2` from the mesh.
+    pub lift: f64,
+    /// Stroke order (`path.order`).
+    pub order: StrokeOrder,
+    /// Distance between transition knots, m (`path.transition_spacing_mm`):
+    /// the number of transition points is proportional to the distance
+    /// (5.2.1).
+    pub transition_spacing: f64,
+    /// Spline parameter.
+    pub parameterization: Parameterization,
+    /// Largest turn of the pen axis between two transition keys, rad. Keeps
+    /// the quaternion spline close to the great-circle interpolation.
+    pub max_key_turn: f64,
+}
+
+impl Default for SplineConfig {
+    fn default() -> Self {
+        Self {
+            lift: 0.010,
+            order: StrokeOrder::Given,
+            transition_spacing: 0.005,
+            parameterization: Parameterization::ChordLength,
+            max_key_turn: 10f64.to_radians(),
+        }
+    }
+}
+
+impl SplineConfig {
+    fn validate(&self) -> Result<(), PathError> {
+        positive("path.lift_mm", self.lift * 1e3)?;
+        positive("path.transition_spacing_mm", self.transition_spacing * 1e3)?;
+        positive("path.max_key_turn_deg", self.max_key_turn.to_degrees())
+    }
+}
+
+/// `Err(BadConfig)` unless `value` is finite and > 0.
+pub(crate) fn positive(key: &'static str, value: f64) -> Result<(), PathError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(PathError::BadConfig {
+            key,
+            value,
+            requirement: "a finite number > 0",
+        })
+    }
+}
+
+/// Artifact of `spline`: the pen path as a chain of C2 spline segments, in
+/// the object frame `j`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Curves {
+    /// Segments in drawing order: approach, then strokes and transitions
+    /// alternating, then retreat.
+    pub segments: Vec<CurveSegment>,
+    /// Spline pieces of all segments, concatenated in order.
+    pub pieces: Vec<CurvePiece>,
+    /// Figures for the report.
+    pub report: SplineReport,
+}
+
+/// What a segment is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum SegmentKind {
+    /// Descent from `lift` above the first stroke's start onto it.
+    Approach,
+    /// Drawing one stroke (contact mode 1).
+    Draw {
+        /// Index of the stroke in the surface strokes.
+        stroke: u32,
+        /// Drawn from its last point to its first.
+        reversed: bool,
+    },
+    /// Lift, travel and descent between two strokes (contact mode 0).
+    Transition {
+        /// Stroke index the pen leaves.
+        from: u32,
+        /// Stroke index the pen goes to.
+        to: u32,
+    },
+    /// Rise from the last stroke's end to `lift` above it.
+    Retreat,
+}
+
+impl SegmentKind {
+    /// Whether the pen is in contact (drawing) in this segment.
+    pub fn is_draw(&self) -> bool {
+        matches!(self, SegmentKind::Draw { .. })
+    }
+}
+
+/// One segment: a run of spline pieces with a common parameter `s` from 0
+/// to `length`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CurveSegment {
+    /// What the segment is for.
+    pub kind: SegmentKind,
+    /// Index of its first piece in [`Curves::pieces`].
+    pub first_piece: u32,
+    /// Number of pieces (at least 1; a one-point stroke has one piece of
+    /// length 0).
+    pub piece_count: u32,
+    /// Parameter length (sum of the piece lengths); metres for chord length.
+    pub length: f64,
+    /// Transitions: smallest distance of the travel part to the mesh, m.
+    pub min_clearance: Option<f64>,
+    /// Transitions: whether travel knots had to be raised above `lift`.
+    pub raised: bool,
+}
+
+/// One cubic piece, in the local parameter `u ∈ [0, length]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CurvePiece {
+    /// Parameter length of the piece.
+    pub length: f64,
+    /// Position `x, y, z` (m) as cubics `c0 + c1 u + c2 u² + c3 u³`.
+    pub position: [Poly3; 3],
+    /// Unnormalised quaternion `w, x, y, z` as cubics; the orientation is
+    /// this divided by its norm.
+    pub orientation: [Poly3; 4],
+}
+
+/// Figures of the `spline` stage for the report.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SplineReport {
+    /// Strokes drawn.
+    pub strokes: u32,
+    /// Stroke points used (after dropping repeated points).
+    pub points: u32,
+    /// Consecutive repeated points dropped (closer than 1 nm).
+    pub repeated_points_dropped: u32,
+    /// Strokes drawn backwards by the order.
+    pub reversed_strokes: u32,
+    /// Straight travel between strokes in the given order, m.
+    pub travel_given: f64,
+    /// Straight travel between strokes in the chosen order, m.
+    pub travel_ordered: f64,
+    /// Parameter length of all drawing segments (m for chord length).
+    pub draw_length: f64,
+    /// Parameter length of all transitions, approach and retreat.
+    pub transition_length: f64,
+    /// Transitions whose travel had to be raised to clear the mesh.
+    pub raised_transitions: u32,
+    /// Smallest travel clearance over all transitions, m.
+    pub min_clearance: Option<f64>,
+}
+
+/// Stroke points are considered repeated below this distance, m.
+const REPEAT_EPS: f64 = 1e-9;
+/// Rebuilds of a transition with doubled knot density before giving up.
+const TRANSITION_RETRIES: usize = 5;
+
+/// A validated stroke: positions and unit normals.
+struct Clean {
+    points: Vec<[f64; 3]>,
+    normals: Vec<[f64; 3]>,
+}
+
+/// Runs the `spline` stage. See the module documentation for the design.
+pub fn spline(
+    strokes: &SurfaceStrokes,
+    mesh: &Mesh,
+    cfg: &SplineConfig,
+) -> Result<Curves, PathError> {
+    cfg.validate()?;
+    let (clean, dropped) = clean_strokes(strokes)?;
+    let endpoints: Vec<_> = clean
+        .iter()
+        .map(|c| (c.points[0], *c.points.last().expect("non-empty")))
+        .collect();
+    let given = order::given(clean.len());
+    let chosen = match cfg.order {
+        StrokeOrder::Given => given.clone(),
+        StrokeOrder::Shortest => order::shortest(&endpoints),
+    };
+    let clearance = if clean.len() > 1 {
+        Some(Clearance::new(mesh)?)
+    } else {
+        None
+    };
+
+    let mut b = Builder::new(cfg);
+    let first = oriented(&clean[chosen[0].stroke], chosen[0]);
+    b.approach(first.0[0], first.1[0]);
+    let mut prev: Option<(Oriented, [f64; 3], [f64; 3])> = None;
+    for &o in &chosen {
+        let (pts, nrm) = oriented(&clean[o.stroke], o);
+        if let (Some((from, p, n)), Some(c)) = (prev, clearance.as_ref()) {
+            b.transition(
+                Hop {
+                    from: from.stroke,
+                    to: o.stroke,
+                    p,
+                    n,
+                    q: pts[0],
+                    m: nrm[0],
+                },
+                c,
+            )?;
+        }
+        b.draw(o, &pts, &nrm);
+        prev = Some((
+            o,
+            *pts.last().expect("non-empty"),
+            *nrm.last().expect("non-empty"),
+        ));
+    }
+    let (_, p, n) = prev.expect("at least one stroke");
+    b.retreat(p, n);
+
+    let report = SplineReport {
+        strokes: clean.len() as u32,
+        points: clean.iter().map(|c| c.points.len() as u32).sum(),
+        repeated_points_dropped: dropped,
+        reversed_strokes: chosen.iter().filter(|o| o.reversed).count() as u32,
+        travel_given: order::travel(&given, &endpoints),
+        travel_ordered: order::travel(&chosen, &endpoints),
+        ..SplineReport::default()
+    };
+    Ok(b.finish(report))
+}
+
+/// The stroke's points and normals in drawing direction.
+fn oriented(c: &Clean, o: Oriented) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let (mut p, mut n) = (c.points.clone(), c.normals.clone());
+    if o.reversed {
+        p.reverse();
+        n.reverse();
+    }
+    (p, n)
+}
+
+/// Checks every point, normalises slightly-off normals and drops repeated
+/// points. Returns the strokes and the number of points dropped.
+fn clean_strokes(strokes: &SurfaceStrokes) -> Result<(Vec<Clean>, u32), PathError> {
+    if strokes.strokes.is_empty() {
+        return Err(PathError::NoStrokes);
+    }
+    let mut dropped = 0;
+    let mut out = Vec::with_capacity(strokes.strokes.len());
+    for (si, stroke) in strokes.strokes.iter().enumerate() {
+        if stroke.points.is_empty() {
+            return Err(PathError::EmptyStroke { stroke: si });
+        }
+        let mut c = Clean {
+            points: Vec::new(),
+            normals: Vec::new(),
+        };
+        for (pi, sp) in stroke.points.iter().enumerate() {
+            if !finite3(sp.position) {
+                return Err(PathError::NonFinite {
+                    stroke: si,
+                    point: pi,
+                    what: "position",
+                    value: sp.position,
+                });
+            }
+            let len = norm(sp.normal);
+            if !(0.5..=1.5).contains(&len) {
+                return Err(PathError::BadNormal {
+                    stroke: si,
+                    point: pi,
+                    normal: sp.normal,
+                    length: len,
+                });
+            }
+            if c.points
+                .last()
+                .is_some_and(|&q| dist(q, sp.position) < REPEAT_EPS)
+            {
+                dropped += 1;
+                continue;
+            }
+            c.points.push(sp.position);
+            c.normals.push(scale(sp.normal, 1.0 / len));
+        }
+        out.push(c);
+    }
+    Ok((out, dropped))
+}
+
+/// A key of a segment: position, pen axis, and whether it belongs to the
+/// travel part of a transition (checked for clearance).
+#[derive(Clone, Copy)]
+struct Key {
+    p: [f64; 3],
+    z: [f64; 3],
+    travel: bool,
+}
+
+/// End tangent of a segment.
+#[derive(Clone, Copy)]
+enum Tangent {
+    /// Natural end.
+    Free,
+    /// Leave/arrive along this unit direction.
+    Along([f64; 3]),
+}
+
+/// The running tool frame, carried through the whole path.
+#[derive(Clone, Copy)]
+struct Frame {
+    z: [f64; 3],
+    x: [f64; 3],
+    q: [f64; 4],
+}
+
+impl Frame {
+    fn seed(z: [f64; 3]) -> Self {
+        let x = reference_perpendicular(z);
+        Self {
+            z,
+            x,
+            q: quat_from_frame(x, cross(z, x), z),
+        }
+    }
+
+    /// Moves the frame to pen axis `z` by parallel transport, returns the
+    /// sign-continuous quaternion.
+    fn advance(&mut self, z: [f64; 3]) -> [f64; 4] {
+        self.x = transport(self.x, self.z, z);
+        self.z = z;
+        let mut q = quat_from_frame(self.x, cross(z, self.x), z);
+        if dot4(q, self.q) < 0.0 {
+            q = [-q[0], -q[1], -q[2], -q[3]];
+        }
+        self.q = q;
+        q
+    }
+}
+
+/// A transition to build: from `p` (normal `n`) on stroke `from` to `q`
+/// (normal `m`) on stroke `to`.
+#[derive(Clone, Copy)]
+struct Hop {
+    from: usize,
+    to: usize,
+    p: [f64; 3],
+    n: [f64; 3],
+    q: [f64; 3],
+    m: [f64; 3],
+}
+
+/// Pieces of one segment before they are committed.
+struct Built {
+    pieces: Vec<CurvePiece>,
+    /// For each piece: both ends are travel keys.
+    travel: Vec<bool>,
+    frame: Frame,
+}
+
+struct Builder<'a> {
+    cfg: &'a SplineConfig,
+    frame: Option<Frame>,
+    pieces: Vec<CurvePiece>,
+    segments: Vec<CurveSegment>,
+}
+
+impl<'a> Builder<'a> {
+    fn new(cfg: &'a SplineConfig) -> Self {
+        Self {
+            cfg,
+            frame: None,
+            pieces: Vec::new(),
+            segments: Vec::new(),
+        }
+    }
+
+    fn approach(&mut self, p: [f64; 3], n: [f64; 3]) {
+        let l = self.cfg.lift;
+        let z = scale(n, -1.0);
+        let keys = [
+            p_key(add_scaled(p, n, l), z),
+            p_key(add_scaled(p, n, 0.5 * l), z),
+            p_key(p, z),
+        ];
+        let built = self.build(&keys, Tangent::Along(z), Tangent::Along(z));
+        self.commit(SegmentKind::Approach, built, None, false);
+    }
+
+    fn retreat(&mut self, p: [f64; 3], n: [f64; 3]) {
+        let l = self.cfg.lift;
+        let z = scale(n, -1.0);
+        let keys = [
+            p_key(p, z),
+            p_key(add_scaled(p, n, 0.5 * l), z),
+            p_key(add_scaled(p, n, l), z),
+        ];
+        let built = self.build(&keys, Tangent::Along(n), Tangent::Along(n));
+        self.commit(SegmentKind::Retreat, built, None, false);
+    }
+
+    fn draw(&mut self, o: Oriented, pts: &[[f64; 3]], nrm: &[[f64; 3]]) {
+        let keys: Vec<Key> = pts
+            .iter()
+            .zip(nrm)
+            .map(|(&p, &n)| p_key(p, scale(n, -1.0)))
+            .collect();
+        let built = self.build(&keys, Tangent::Free, Tangent::Free);
+        let kind = SegmentKind::Draw {
+            stroke: o.stroke as u32,
+            reversed: o.reversed,
+        };
+        self.commit(kind, built, None, false);
+    }
+
+    /// Builds a transition that keeps `lift / 2` from the mesh, retrying
+    /// with denser travel knots (see the module documentation).
+    fn transition(&mut self, hop: Hop, clearance: &Clearance) -> Result<(), PathError> {
+        let l = self.cfg.lift;
+        let (a, b) = (add_scaled(hop.p, hop.n, l), add_scaled(hop.q, hop.m, l));
+        let turn = dot(hop.n, hop.m).clamp(-1.0, 1.0).acos();
+        let by_distance = (dist(a, b) / self.cfg.transition_spacing).ceil();
+        let by_turn = (turn / self.cfg.max_key_turn).ceil();
+        let mut count = by_distance.max(by_turn).max(1.0) as usize;
+        let via = clearance.probe(lerp(a, b, 0.5)).outward(lerp(a, b, 0.5));
+        let via = if norm(via) > 0.5 {
+            via
+        } else {
+            reference_perpendicular(hop.n)
+        };
+        let mut worst = (f64::INFINITY, a);
+        for _ in 0..TRANSITION_RETRIES {
+            let (keys, raised) = self.transition_keys(hop, count, via, clearance)?;
+            let built = self.build(
+                &keys,
+                Tangent::Along(hop.n),
+                Tangent::Along(scale(hop.m, -1.0)),
+            );
+            let (min, at) = travel_clearance(&built, clearance, 0.5 * l);
+            if min >= 0.5 * l {
+                let kind = SegmentKind::Transition {
+                    from: hop.from as u32,
+                    to: hop.to as u32,
+                };
+                self.commit(kind, built, Some(min), raised);
+                return Ok(());
+            }
+            worst = (min, at);
+            count *= 2;
+        }
+        Err(PathError::Clearance {
+            from: hop.from,
+            to: hop.to,
+            clearance_mm: worst.0 * 1e3,
+            required_mm: 0.5 * l * 1e3,
+            at_mm: scale(worst.1, 1e3),
+        })
+    }
+
+    /// Keys of a transition with `count` travel intervals; travel knots
+    /// below `lift` are raised along their up direction.
+    fn transition_keys(
+        &self,
+        hop: Hop,
+        count: usize,
+        via: [f64; 3],
+        clearance: &Clearance,
+    ) -> Result<(Vec<Key>, bool), PathError> {
+        let l = self.cfg.lift;
+        let (zn, zm) = (scale(hop.n, -1.0), scale(hop.m, -1.0));
+        let (a, b) = (add_scaled(hop.p, hop.n, l), add_scaled(hop.q, hop.m, l));
+        let mut keys = vec![
+            p_key(hop.p, zn),
+            p_key(add_scaled(hop.p, hop.n, 0.5 * l), zn),
+        ];
+        keys.push(Key {
+            p: a,
+            z: zn,
+            travel: true,
+        });
+        let mut raised = false;
+        for k in 1..count {
+            let t = k as f64 / count as f64;
+            let up = slerp_dir(hop.n, hop.m, t, via);
+            let on_line = lerp(a, b, t);
+            let p = clearance
+                .raise(on_line, up, l)
+                .ok_or(PathError::Clearance {
+                    from: hop.from,
+                    to: hop.to,
+                    clearance_mm: clearance.signed(on_line) * 1e3,
+                    required_mm: 0.5 * l * 1e3,
+                    at_mm: scale(on_line, 1e3),
+                })?;
+            raised |= p != on_line;
+            keys.push(Key {
+                p,
+                z: scale(up, -1.0),
+                travel: true,
+            });
+        }
+        keys.push(Key {
+            p: b,
+            z: zm,
+            travel: true,
+        });
+        keys.push(p_key(add_scaled(hop.q, hop.m, 0.5 * l), zm));
+        keys.push(p_key(hop.q, zm));
+        Ok((keys, raised))
+    }
+
+    /// Splines one segment through `keys` (repeated keys dropped), carrying
+    /// a copy of the running frame.
+    fn build(&self, keys: &[Key], start: Tangent, end: Tangent) -> Built {
+        let mut kept: Vec<Key> = Vec::with_capacity(keys.len());
+        for k in keys {
+            if kept.last().is_none_or(|l| dist(l.p, k.p) >= REPEAT_EPS) {
+                kept.push(*k);
+            }
+        }
+        let mut frame = self.frame.unwrap_or_else(|| Frame::seed(kept[0].z));
+        let quats: Vec<[f64; 4]> = kept.iter().map(|k| frame.advance(k.z)).collect();
+        let points: Vec<[f64; 3]> = kept.iter().map(|k| k.p).collect();
+        if kept.len() == 1 {
+            let piece = constant_piece(points[0], quats[0]);
+            return Built {
+                pieces: vec![piece],
+                travel: vec![false],
+                frame,
+            };
+        }
+        let spacing: Vec<f64> = points
+            .windows(2)
+            .map(|w| match self.cfg.parameterization {
+                Parameterization::ChordLength => dist(w[0], w[1]),
+                Parameterization::Centripetal => dist(w[0], w[1]).sqrt(),
+            })
+            .collect();
+        let last = points.len() - 1;
+        // dx/ds at an end: the direction times chord / spacing of the end interval.
+        let rate = |i: usize| dist(points[i], points[i + 1]) / spacing[i];
+        let end_of = |t: Tangent, i: usize| match t {
+            Tangent::Free => End::Natural,
+            Tangent::Along(d) => End::Clamped(scale(d, rate(i))),
+        };
+        let pos = cubic::interpolate(&points, &spacing, end_of(start, 0), end_of(end, last - 1));
+        let rot = cubic::interpolate(&quats, &spacing, End::Natural, End::Natural);
+        let pieces = pos
+            .into_iter()
+            .zip(rot)
+            .zip(&spacing)
+            .map(|((position, orientation), &length)| CurvePiece {
+                length,
+                position,
+                orientation,
+            })
+            .collect();
+        let travel = kept
+            .windows(2)
+            .map(|w| w[0].travel && w[1].travel)
+            .collect();
+        Built {
+            pieces,
+            travel,
+            frame,
+        }
+    }
+
+    fn commit(
+        &mut self,
+        kind: SegmentKind,
+        built: Built,
+        min_clearance: Option<f64>,
+        raised: bool,
+    ) {
+        self.frame = Some(built.frame);
+        let length = built.pieces.iter().map(|p| p.length).sum();
+        self.segments.push(CurveSegment {
+            kind,
+            first_piece: self.pieces.len() as u32,
+            piece_count: built.pieces.len() as u32,
+            length,
+            min_clearance,
+            raised,
+        });
+        self.pieces.extend(built.pieces);
+    }
+
+    fn finish(self, mut report: SplineReport) -> Curves {
+        for s in &self.segments {
+            if s.kind.is_draw() {
+                report.draw_length += s.length;
+            } else {
+                report.transition_length += s.length;
+            }
+            report.raised_transitions += u32::from(s.raised);
+            if let Some(c) = s.min_clearance {
+                report.min_clearance = Some(report.min_clearance.map_or(c, |m: f64| m.min(c)));
+            }
+        }
+        Curves {
+            segments: self.segments,
+            pieces: self.pieces,
+            report,
+        }
+    }
+}
+
+/// A key that is not part of a transition's travel.
+fn p_key(p: [f64; 3], z: [f64; 3]) -> Key {
+    Key {
+        p,
+        z,
+        travel: false,
+    }
+}
+
+/// A piece of length 0 that stays at `p` with orientation `q` (a one-point
+/// stroke: the pen touches down and lifts).
+fn constant_piece(p: [f64; 3], q: [f64; 4]) -> CurvePiece {
+    CurvePiece {
+        length: 0.0,
+        position: std::array::from_fn(|k| [p[k], 0.0, 0.0, 0.0]),
+        orientation: std::array::from_fn(|k| [q[k], 0.0, 0.0, 0.0]),
+    }
+}
+
+/// Position of piece `c` at `u`.
+pub(crate) fn position_at(c: &CurvePiece, u: f64) -> [f64; 3] {
+    std::array::from_fn(|k| cubic::eval(&c.position[k], u).0)
+}
+
+/// Smallest signed distance to the mesh over the travel pieces, and where.
+///
+/// Rigorous up to a 1/256 subdivision of a piece: the signed distance is
+/// 1-Lipschitz, so an interval whose start is `d` from the mesh and whose
+/// curve stays within `r` of that start is clear when `d - r ≥ required`;
+/// otherwise the interval is halved.
+fn travel_clearance(built: &Built, clearance: &Clearance, required: f64) -> (f64, [f64; 3]) {
+    let mut worst = (f64::INFINITY, [0.0; 3]);
+    for (piece, _) in built.pieces.iter().zip(&built.travel).filter(|(_, t)| **t) {
+        let speed = speed_bound(piece);
+        let mut stack = vec![(0.0, piece.length, 0u32)];
+        while let Some((u0, u1, depth)) = stack.pop() {
+            let p = position_at(piece, u0);
+            let d = clearance.signed(p);
+            let end = position_at(piece, u1);
+            let d_end = clearance.signed(end);
+            for (dd, pp) in [(d, p), (d_end, end)] {
+                if dd < worst.0 {
+                    worst = (dd, pp);
+                }
+            }
+            let clear = d - speed * (u1 - u0) >= required;
+            if !clear && d >= required && d_end >= required && depth < 8 {
+                let mid = 0.5 * (u0 + u1);
+                stack.push((u0, mid, depth + 1));
+                stack.push((mid, u1, depth + 1));
+            }
+        }
+    }
+    worst
+}
+
+/// Upper bound of `|dx/du|` over a piece: `|c1| + 2|c2| h + 3|c3| h²`.
+pub(crate) fn speed_bound(c: &CurvePiece) -> f64 {
+    let h = c.length;
+    let n = |k: usize| norm([c.position[0][k], c.position[1][k], c.position[2][k]]);
+    n(1) + 2.0 * n(2) * h + 3.0 * n(3) * h * h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures;
+
+    #[test]
+    fn rejects_bad_strokes_with_their_place() {
+        let mut s = fixtures::plane_pattern(3, 20);
+        s.strokes[1].points[4].normal = [0.0, 0.0, 0.0];
+        let mesh = fixtures::plane_mesh(0.3, 10);
+        let err = spline(&s, &mesh, &SplineConfig::default()).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                PathError::BadNormal {
+                    stroke: 1,
+                    point: 4,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        s.strokes[1].points[4].normal = [0.0, 0.0, 1.0];
+        s.strokes[2].points[0].position[1] = f64::NAN;
+        let err = spline(&s, &mesh, &SplineConfig::default()).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                PathError::NonFinite {
+                    stroke: 2,
+                    point: 0,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        s.strokes[2].points.clear();
+        let err = spline(&s, &mesh, &SplineConfig::default()).unwrap_err();
+        assert!(matches!(err, PathError::EmptyStroke { stroke: 2 }), "{err}");
+        s.strokes.clear();
+        assert!(matches!(
+            spline(&s, &mesh, &SplineConfig::default()),
+            Err(PathError::NoStrokes)
+        ));
+    }
+
+    #[test]
+    fn rejects_bad_config() {
+        let s = fixtures::plane_pattern(2, 10);
+        let mesh = fixtures::plane_mesh(0.3, 10);
+        let cfg = SplineConfig {
+            lift: 0.0,
+            ..SplineConfig::default()
+        };
+        let err = spline(&s, &mesh, &cfg).unwrap_err();
+        assert!(err.to_string().contains("path.lift_mm"), "{err}");
+    }
+
+    #[test]
+    fn segments_alternate_and_meet() {
+        let s = fixtures::plane_pattern(4, 30);
+        let mesh = fixtures::plane_mesh(0.3, 10);
+        let c = spline(&s, &mesh, &SplineConfig::default()).unwrap();
+        let kinds: Vec<_> = c.segments.iter().map(|s| s.kind).collect();
+        assert_eq!(kinds.len(), 1 + 4 + 3 + 1);
+        assert_eq!(kinds[0], SegmentKind::Approach);
+        assert_eq!(*kinds.last().unwrap(), SegmentKind::Retreat);
+        for (i, k) in kinds[1..kinds.len() - 1].iter().enumerate() {
+            assert_eq!(k.is_draw(), i % 2 == 0, "segment {}", i + 1);
+        }
+        // Consecutive segments meet in position and orientation.
+        for w in c.segments.windows(2) {
+            let last = &c.pieces[(w[0].first_piece + w[0].piece_count - 1) as usize];
+            let first = &c.pieces[w[1].first_piece as usize];
+            let end = position_at(last, last.length);
+            assert!(dist(end, position_at(first, 0.0)) < 1e-12);
+            let q0: [f64; 4] =
+                std::array::from_fn(|k| cubic::eval(&last.orientation[k], last.length).0);
+            let q1: [f64; 4] = std::array::from_fn(|k| first.orientation[k][0]);
+            assert!(dot4(q0, q1) > 1.0 - 1e-12);
+        }
+    }
+
+    #[test]
+    fn shortest_order_cuts_travel() {
+        let s = fixtures::hatching(12, 0.1, 40);
+        let mesh = fixtures::plane_mesh(0.3, 10);
+        let cfg = SplineConfig {
+            order: StrokeOrder::Shortest,
+            ..SplineConfig::default()
+        };
+        let c = spline(&s, &mesh, &cfg).unwrap();
+        let r = &c.report;
+        assert!(r.travel_ordered < 0.25 * r.travel_given, "{r:?}");
+        assert!(r.reversed_strokes > 0);
+    }
+}

@@ -1,0 +1,378 @@
+//! The whole chain spline → timing → transform on analytic bodies, sampled
+//! densely: continuity, rest at segment ends, every limit, clearance,
+//! orientation continuity and the pen axis.
+
+use robodraw_chart::SurfaceStrokes;
+use robodraw_mesh::Mesh;
+use robodraw_path::clearance::Clearance;
+use robodraw_path::fixtures::{self, Body};
+use robodraw_path::geom::{dist, dot, dot4, norm, qrotate, sub};
+use robodraw_path::{
+    Curves, SegmentKind, SplineConfig, StrokeOrder, TimedPath, Timeline, TimingConfig, spline,
+    timing,
+};
+
+/// Tolerances for "no jump": the difference between the two sides of a
+/// piece boundary, evaluated exactly there.
+const JUMP_POSITION: f64 = 1e-9; // m
+const JUMP_VELOCITY: f64 = 1e-8; // m/s
+const JUMP_ACCEL: f64 = 1e-6; // m/s²
+const JUMP_ANGULAR_VELOCITY: f64 = 1e-7; // rad/s
+/// Relative slack on the limits (rounding only).
+const LIMIT_SLACK: f64 = 1e-9;
+/// "At rest": speeds below this at segment ends.
+const REST: f64 = 1e-9;
+
+fn config() -> TimingConfig {
+    TimingConfig {
+        speed: 0.03,
+        travel_speed: 0.08,
+        accel: 0.5,
+        angular_speed: 60f64.to_radians(),
+        force_target: -3.0,
+        force_ramp: 0.3,
+    }
+}
+
+fn run(
+    strokes: &SurfaceStrokes,
+    mesh: &Mesh,
+    scfg: &SplineConfig,
+    tcfg: &TimingConfig,
+) -> (Curves, TimedPath) {
+    let curves = spline(strokes, mesh, scfg).expect("spline");
+    let path = timing(&curves, tcfg).expect("timing");
+    (curves, path)
+}
+
+/// Both sides of every piece boundary agree in position, velocity,
+/// acceleration and angular velocity; quaternions are sign-continuous.
+fn check_continuity(tl: &Timeline) {
+    for i in 1..tl.pieces.len() {
+        let t = tl.start[i];
+        let a = tl.eval(i - 1, t);
+        let b = tl.eval(i, t);
+        let at = format!("piece {i} at t = {t:.6} s");
+        assert!(
+            dist(a.position, b.position) < JUMP_POSITION,
+            "position jump {at}"
+        );
+        assert!(
+            dist(a.velocity, b.velocity) < JUMP_VELOCITY,
+            "velocity jump {at}: {:?} {:?}",
+            a.velocity,
+            b.velocity
+        );
+        assert!(
+            dist(a.acceleration, b.acceleration) < JUMP_ACCEL,
+            "acceleration jump {at}: {:?} vs {:?}",
+            a.acceleration,
+            b.acceleration
+        );
+        assert!(
+            dist(a.angular_velocity, b.angular_velocity) < JUMP_ANGULAR_VELOCITY,
+            "angular velocity jump {at}"
+        );
+        assert!(
+            dot4(a.orientation, b.orientation) > 1.0 - 1e-12,
+            "orientation jump {at}"
+        );
+    }
+}
+
+/// Dense samples: unit quaternions, sign continuity, small steps, limits.
+fn check_dense(path: &TimedPath, cfg: &TimingConfig, dt: f64) {
+    let tl = &path.timeline;
+    let mut sampler = tl.sampler();
+    let mut prev: Option<robodraw_path::Sample> = None;
+    let mut seg = 0;
+    let n = (tl.duration / dt).ceil() as usize;
+    for k in 0..=n {
+        let t = (k as f64 * dt).min(tl.duration);
+        while seg + 1 < path.segments.len() && t >= path.segments[seg].t_end {
+            seg += 1;
+        }
+        let s = sampler.sample(t);
+        assert_eq!(
+            s,
+            tl.sample(t),
+            "sampler and binary search disagree at t = {t}"
+        );
+        let draw = path.segments[seg].kind.is_draw();
+        let v_max = if draw { cfg.speed } else { cfg.travel_speed };
+        assert!(
+            norm(s.velocity) <= v_max * (1.0 + LIMIT_SLACK),
+            "speed {} at t = {t}",
+            norm(s.velocity)
+        );
+        assert!(
+            norm(s.acceleration) <= cfg.accel * (1.0 + LIMIT_SLACK),
+            "accel {} at t = {t}",
+            norm(s.acceleration)
+        );
+        assert!(
+            norm(s.angular_velocity) <= cfg.angular_speed * (1.0 + LIMIT_SLACK),
+            "angular speed {} at t = {t}",
+            norm(s.angular_velocity)
+        );
+        assert!((dot4(s.orientation, s.orientation) - 1.0).abs() < 1e-12);
+        assert!((s.force - cfg.force_target * s.mode).abs() < 1e-12);
+        if let Some(p) = prev {
+            assert!(
+                dot4(p.orientation, s.orientation) > 0.0,
+                "quaternion sign flip at t = {t}"
+            );
+            let turn = 2.0 * dot4(p.orientation, s.orientation).min(1.0).acos();
+            assert!(
+                turn <= cfg.angular_speed * dt * 1.01 + 1e-9,
+                "orientation step {turn} rad at t = {t}"
+            );
+        }
+        prev = Some(s);
+    }
+}
+
+/// Every segment starts and ends at rest; contact mode 1 while drawing, 0
+/// elsewhere, with ramps of `force_ramp` at each switch.
+fn check_segments(path: &TimedPath, cfg: &TimingConfig) {
+    let tl = &path.timeline;
+    for (i, seg) in path.segments.iter().enumerate() {
+        for t in [seg.t_start, seg.t_end] {
+            let s = tl.sample(t);
+            assert!(
+                norm(s.velocity) < REST,
+                "segment {i} not at rest at t = {t}: {:?}",
+                s.velocity
+            );
+            assert!(
+                norm(s.acceleration) < 1e-6,
+                "segment {i} accelerating at t = {t}"
+            );
+            assert!(
+                norm(s.angular_velocity) < REST,
+                "segment {i} turning at t = {t}"
+            );
+        }
+        let mid = tl.sample(0.5 * (seg.t_start + seg.t_end));
+        if seg.kind.is_draw() {
+            assert_eq!(
+                tl.sample(seg.t_start + cfg.force_ramp + 1e-9).mode,
+                1.0,
+                "segment {i}"
+            );
+            assert_eq!(
+                tl.sample(seg.t_end - cfg.force_ramp - 1e-9).mode,
+                1.0,
+                "segment {i}"
+            );
+            let half = tl.sample(seg.t_start + 0.5 * cfg.force_ramp);
+            assert!(
+                (half.mode - 0.5).abs() < 1e-9,
+                "ramp midpoint {}",
+                half.mode
+            );
+            assert!(norm(half.velocity) == 0.0, "the pen rests during the ramp");
+            assert_eq!(mid.mode, 1.0);
+        } else {
+            assert_eq!(mid.mode, 0.0, "segment {i} {:?}", seg.kind);
+        }
+    }
+}
+
+/// Transition samples farther than `lift` from both ends stay `lift / 2`
+/// clear of the mesh.
+fn check_clearance(path: &TimedPath, mesh: &Mesh, lift: f64) -> f64 {
+    let c = Clearance::new(mesh).unwrap();
+    let tl = &path.timeline;
+    let mut worst = f64::INFINITY;
+    for seg in path
+        .segments
+        .iter()
+        .filter(|s| matches!(s.kind, SegmentKind::Transition { .. }))
+    {
+        let (p, q) = (
+            tl.sample(seg.t_start).position,
+            tl.sample(seg.t_end).position,
+        );
+        let n = 400;
+        for k in 0..=n {
+            let x = tl
+                .sample(seg.t_start + (seg.t_end - seg.t_start) * k as f64 / n as f64)
+                .position;
+            if dist(x, p) >= lift && dist(x, q) >= lift {
+                let d = c.signed(x);
+                worst = worst.min(d);
+                assert!(
+                    d >= 0.5 * lift,
+                    "transition {:?} only {d} m from the mesh at {x:?}",
+                    seg.kind
+                );
+            }
+        }
+    }
+    worst
+}
+
+/// During drawing the pen axis (tool z) is −n of the body at the tip.
+fn check_pen_axis(path: &TimedPath, body: Body) {
+    let tl = &path.timeline;
+    for seg in path.segments.iter().filter(|s| s.kind.is_draw()) {
+        for k in 0..=20 {
+            let s = tl.sample(seg.t_start + (seg.t_end - seg.t_start) * k as f64 / 20.0);
+            let z = qrotate(s.orientation, [0.0, 0.0, 1.0]);
+            let n = match body {
+                Body::Plane => [0.0, 0.0, 1.0],
+                Body::Sphere(_) => robodraw_path::geom::normalize(s.position),
+                Body::Cylinder(_) => {
+                    robodraw_path::geom::normalize([s.position[0], 0.0, s.position[2]])
+                }
+            };
+            assert!(dot(z, n) < -0.999, "pen axis {z:?} vs normal {n:?}");
+        }
+    }
+}
+
+fn full_check(body: Body, mesh: &Mesh, strokes: &SurfaceStrokes, scfg: &SplineConfig) -> TimedPath {
+    let cfg = config();
+    let (curves, path) = run(strokes, mesh, scfg, &cfg);
+    assert_eq!(path.segments.len(), curves.segments.len());
+    check_continuity(&path.timeline);
+    check_segments(&path, &cfg);
+    check_dense(&path, &cfg, 2e-3);
+    check_clearance(&path, mesh, scfg.lift);
+    check_pen_axis(&path, body);
+    path
+}
+
+#[test]
+fn plane_pattern_keeps_every_limit() {
+    let strokes = fixtures::plane_pattern(6, 80);
+    let mesh = fixtures::plane_mesh(0.2, 20);
+    let path = full_check(Body::Plane, &mesh, &strokes, &SplineConfig::default());
+    // On a plane the tool frame never turns.
+    let q0 = path.sample(0.0).orientation;
+    let q1 = path.sample(path.duration()).orientation;
+    assert!(dot4(q0, q1) > 1.0 - 1e-9);
+}
+
+#[test]
+fn sphere_pattern_keeps_every_limit() {
+    let body = Body::Sphere(0.06);
+    let strokes = body.wrap(&fixtures::pattern(6, 80));
+    let mesh = body.mesh(0.0, 40);
+    full_check(
+        body,
+        &mesh,
+        &strokes,
+        &SplineConfig {
+            order: StrokeOrder::Shortest,
+            ..SplineConfig::default()
+        },
+    );
+}
+
+#[test]
+fn cylinder_pattern_keeps_every_limit() {
+    let body = Body::Cylinder(0.03);
+    let strokes = body.wrap(&fixtures::pattern(5, 60));
+    let mesh = body.mesh(0.2, 30);
+    full_check(body, &mesh, &strokes, &SplineConfig::default());
+}
+
+#[test]
+fn hop_around_a_sphere_is_raised_and_clears_it() {
+    // Two short strokes on opposite sides of a small sphere: the straight
+    // travel would go through it.
+    let body = Body::Sphere(0.03);
+    let r = 0.03 * std::f64::consts::PI;
+    let strokes = body.wrap(&[
+        vec![[0.0, 0.0], [0.005, 0.0], [0.01, 0.0]],
+        vec![[r * 0.8, 0.0], [r * 0.8, 0.005], [r * 0.8, 0.01]],
+    ]);
+    let mesh = body.mesh(0.0, 32);
+    let scfg = SplineConfig::default();
+    let cfg = config();
+    let (curves, path) = run(&strokes, &mesh, &scfg, &cfg);
+    let tr = curves
+        .segments
+        .iter()
+        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
+        .unwrap();
+    assert!(tr.raised, "the travel had to be raised");
+    assert!(tr.min_clearance.unwrap() >= 0.5 * scfg.lift);
+    let worst = check_clearance(&path, &mesh, scfg.lift);
+    assert!(worst >= 0.5 * scfg.lift, "worst clearance {worst}");
+    check_continuity(&path.timeline);
+    check_dense(&path, &cfg, 2e-3);
+}
+
+#[test]
+fn transitions_leave_and_arrive_along_the_normal() {
+    let body = Body::Sphere(0.06);
+    let strokes = body.wrap(&fixtures::pattern(3, 40));
+    let mesh = body.mesh(0.0, 40);
+    let (_, path) = run(&strokes, &mesh, &SplineConfig::default(), &config());
+    let tl = &path.timeline;
+    for seg in path
+        .segments
+        .iter()
+        .filter(|s| matches!(s.kind, SegmentKind::Transition { .. }))
+    {
+        let p = tl.sample(seg.t_start).position;
+        let q = tl.sample(seg.t_end).position;
+        // Shortly after leaving, the tip has moved along +n at P.
+        let a = tl.sample(seg.t_start + 0.05).position;
+        let b = tl.sample(seg.t_end - 0.05).position;
+        let n_p = robodraw_path::geom::normalize(p);
+        let n_q = robodraw_path::geom::normalize(q);
+        let up = robodraw_path::geom::normalize(sub(a, p));
+        let down = robodraw_path::geom::normalize(sub(q, b));
+        assert!(dot(up, n_p) > 0.999, "leaves along {up:?}, normal {n_p:?}");
+        assert!(
+            dot(down, n_q) < -0.999,
+            "arrives along {down:?}, normal {n_q:?}"
+        );
+    }
+}
+
+#[test]
+fn one_point_stroke_is_a_dot() {
+    let strokes = Body::Plane.wrap(&[vec![[0.0, 0.0], [0.01, 0.0]], vec![[0.02, 0.0]]]);
+    let mesh = fixtures::plane_mesh(0.1, 4);
+    let cfg = config();
+    let (_, path) = run(&strokes, &mesh, &SplineConfig::default(), &cfg);
+    let dot_seg = path
+        .segments
+        .iter()
+        .filter(|s| s.kind.is_draw())
+        .nth(1)
+        .unwrap();
+    assert!((dot_seg.t_end - dot_seg.t_start - 2.0 * cfg.force_ramp).abs() < 1e-12);
+    let s = path.sample(0.5 * (dot_seg.t_start + dot_seg.t_end));
+    assert!((s.mode - 1.0).abs() < 1e-12 && dist(s.position, [0.02, 0.0, 0.0]) < 1e-12);
+}
+
+#[test]
+fn slow_angular_limit_dominates_on_a_tight_sphere() {
+    // On a small sphere the pen axis turns with the tip; a low angular limit
+    // must slow the tip below the linear limit.
+    let body = Body::Sphere(0.02);
+    let strokes = body.wrap(&[(0..60)
+        .map(|i| [-0.02 + 0.04 * i as f64 / 59.0, 0.0])
+        .collect()]);
+    let mesh = body.mesh(0.0, 30);
+    let cfg = TimingConfig {
+        angular_speed: 10f64.to_radians(),
+        ..config()
+    };
+    let (_, path) = run(&strokes, &mesh, &SplineConfig::default(), &cfg);
+    check_dense(&path, &cfg, 1e-3);
+    // ω = v / R on a sphere: the tip cannot exceed R·ω_max.
+    let cap = 0.02 * cfg.angular_speed;
+    assert!(
+        path.report.max_draw_speed <= cap * 1.05 + 1e-12,
+        "{:?}",
+        path.report
+    );
+    assert!(cap < cfg.speed);
+}
