@@ -1,0 +1,157 @@
+//! Benchmarks of the `flatten` stage on the Stanford bunny (34,834 used
+//! vertices, 69,451 faces, 5 holes), single thread unless named otherwise.
+//!
+//! `cargo bench -p robodraw-chart --bench flatten`; the mesh folder is
+//! `ROBODRAW_EXTRA_MESHES` (default `../shared/meshes` next to the repo).
+//!
+//! * `bunny_one_chart/solve_chart`: one LSCM of the whole bunny as a single
+//!   chart — local mesh, pins, ordering + symbolic, assembly, numeric LLᴴ,
+//!   solve, normalisation and all metrics (the issue's ≤ 100 ms target;
+//!   libigl `igl::lscm` 0.47 s, plain faer normal equations 0.65 s here).
+//! * `bunny_one_chart/phase_*`: the same, phase by phase.
+//! * `bunny_one_chart/flatten_until_valid`: the stage proper, which also
+//!   splits the chart where the single LSCM folds and re-flattens the parts.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use faer::c64;
+use robodraw_chart::Charts;
+use robodraw_chart::flatten::chart_mesh::ChartMesh;
+use robodraw_chart::flatten::lscm::{self, LscmSymbolic};
+use robodraw_chart::flatten::{FlattenConfig, flatten, metrics, normalise, pins, solve_chart};
+use robodraw_mesh::Mesh;
+
+/// Minimal OBJ reader (`v`, `f`; fans polygons; drops unreferenced
+/// vertices) until `robodraw_mesh::load` is in the tree.
+fn read_obj(text: &str) -> Mesh {
+    let mut positions: Vec<[f64; 3]> = Vec::new();
+    let mut faces: Vec<[u32; 3]> = Vec::new();
+    for line in text.lines() {
+        let mut it = line.split_whitespace();
+        match it.next() {
+            Some("v") => {
+                let p: Vec<f64> = it.take(3).map(|s| s.parse().expect("number")).collect();
+                positions.push([p[0], p[1], p[2]]);
+            }
+            Some("f") => {
+                let idx: Vec<u32> = it
+                    .map(|s| s.split('/').next().unwrap().parse::<u32>().expect("index") - 1)
+                    .collect();
+                for k in 1..idx.len() - 1 {
+                    faces.push([idx[0], idx[k], idx[k + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut map = vec![u32::MAX; positions.len()];
+    let mut used = Vec::new();
+    for t in &mut faces {
+        for v in t.iter_mut() {
+            if map[*v as usize] == u32::MAX {
+                map[*v as usize] = used.len() as u32;
+                used.push(positions[*v as usize]);
+            }
+            *v = map[*v as usize];
+        }
+    }
+    Mesh {
+        positions: used,
+        faces,
+    }
+}
+
+fn bunny() -> Option<Mesh> {
+    let dir = std::env::var("ROBODRAW_EXTRA_MESHES")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes")
+        });
+    let text = std::fs::read_to_string(dir.join("stanford-bunny.obj")).ok()?;
+    Some(read_obj(&text))
+}
+
+fn bench_bunny(c: &mut Criterion) {
+    let Some(mesh) = bunny() else {
+        eprintln!("skipped: flatten benches: stanford-bunny.obj not found");
+        return;
+    };
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let cfg = FlattenConfig::default();
+    let faces: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+    let chart = ChartMesh::new(&mesh, &faces);
+    let boundary = chart.boundary_vertices();
+    let pin = pins::farthest_pair(&chart.positions, &boundary).unwrap();
+    let symbolic = LscmSymbolic::analyse(&chart, cfg.ordering).unwrap();
+    let target = {
+        let [p, q] = pin.map(|v| chart.positions[v as usize]);
+        let d = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+        [c64::new(0.0, 0.0), c64::new(d, 0.0)]
+    };
+    let mut val = lscm::assemble(&chart, cfg.degenerate_clamp);
+    let rhs = lscm::pin(&chart, &mut val, pin, target);
+    let factor = symbolic.factorize(&chart, &val).unwrap();
+    let x = factor.solve(&chart, rhs.clone()).unwrap();
+    let uv: Vec<[f64; 2]> = x.iter().map(|z| [z.re, z.im]).collect();
+    eprintln!(
+        "bunny: {} vertices, {} faces, {} boundary vertices, nnz(C lower) {}, nnz(L) {}, supernodal {}",
+        chart.vertex_count(),
+        chart.faces.len(),
+        boundary.len(),
+        chart.row_idx.len(),
+        symbolic.factor_nnz(),
+        symbolic.is_supernodal()
+    );
+
+    let mut g = c.benchmark_group("bunny_one_chart");
+    g.sample_size(20);
+    g.bench_function("solve_chart", |b| {
+        b.iter(|| one_thread.install(|| solve_chart(&ChartMesh::new(&mesh, &faces), &cfg).unwrap()))
+    });
+    g.bench_function("phase_1_chart_mesh", |b| {
+        b.iter(|| ChartMesh::new(&mesh, black_box(&faces)))
+    });
+    g.bench_function("phase_2_pins", |b| {
+        b.iter(|| pins::farthest_pair(&chart.positions, &chart.boundary_vertices()))
+    });
+    g.bench_function("phase_3_ordering_symbolic", |b| {
+        b.iter(|| LscmSymbolic::analyse(&chart, cfg.ordering))
+    });
+    g.bench_function("phase_4_assemble_pin", |b| {
+        b.iter(|| {
+            let mut val = lscm::assemble(&chart, cfg.degenerate_clamp);
+            lscm::pin(&chart, &mut val, pin, target)
+        })
+    });
+    g.bench_function("phase_5_numeric", |b| {
+        b.iter(|| symbolic.factorize(&chart, &val).unwrap())
+    });
+    g.bench_function("phase_6_solve", |b| {
+        b.iter(|| factor.solve(&chart, rhs.clone()).unwrap())
+    });
+    g.bench_function("phase_7_normalise_metrics", |b| {
+        b.iter(|| {
+            let mut uv = uv.clone();
+            normalise(&chart, &mut uv);
+            metrics::chart_metrics(&chart, &uv)
+        })
+    });
+    let charts = Charts {
+        face_chart: vec![0; mesh.faces.len()],
+        chart_count: 1,
+        feature_edges: Vec::new(),
+        anchor_chart: None,
+    };
+    g.bench_function("flatten_until_valid", |b| {
+        b.iter(|| one_thread.install(|| flatten(&mesh, &charts, &cfg).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_bunny);
+criterion_main!(benches);
