@@ -119,7 +119,7 @@ fn densify(points: &[P], closed: bool, spacing: f64) -> Vec<P> {
     let segments = if closed { n } else { n - 1 };
     for i in 0..segments {
         let (a, b) = (points[i], points[(i + 1) % n]);
-        let pieces = (dist(a, b) / spacing).ceil().max(1.0) as usize;
+        let pieces = (dist(a, b) / spacing - 1e-6).ceil().max(1.0) as usize;
         for k in 0..pieces {
             let f = k as f64 / pieces as f64;
             out.push([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]);
@@ -235,7 +235,8 @@ fn closed_smooth(points: &[P], spacing: f64) -> (Vec<P>, Vec<usize>) {
 }
 
 fn steps_for(length: f64, spacing: f64) -> usize {
-    ((length / spacing) * (1.0 - 1e-12)).ceil().max(1.0) as usize
+    // 1 ppm of slack: usvg's f32 transforms make a 40 mm line 40.000001 mm.
+    (length / spacing - 1e-6).ceil().max(1.0) as usize
 }
 
 #[cfg(test)]

@@ -81,20 +81,22 @@ pub fn flatten(bytes: &[u8], tolerance: f64, px_per_inch: f64) -> Result<Flatten
     }
     let page = size::resolve(root, &root_ref, px_per_inch)?;
     let mut src = source::scan(&doc);
-    src.edits.extend(size_edits(&doc, &page));
+    let (size_edits, px_per_unit) = size_edits(&doc, &page);
+    src.edits.extend(size_edits);
+    let m_per_unit = page.metres_per_px() * px_per_unit;
     let edited = source::apply_edits(text, &mut src.edits);
     let tree = usvg::Tree::from_str(&edited, &usvg_options(px_per_inch)).map_err(|e| PatternError::Svg(e.to_string()))?;
 
     let mut walk = Walk {
         src: &src,
         doc: &doc,
-        tol_px: 0.9 * tolerance / page.metres_per_px(),
+        tol_units: 0.9 * tolerance / m_per_unit,
         arc_tol_m: 0.1 * tolerance,
-        m_per_px: page.metres_per_px(),
+        m_per_unit,
         out: Vec::new(),
         invisible: 0,
     };
-    walk.group(tree.root())?;
+    walk.group(tree.root(), None)?;
     let Walk { out, invisible, .. } = walk;
     if out.is_empty() {
         return Err(PatternError::NoDrawable { found: nothing_found(&src, invisible) });
@@ -106,7 +108,7 @@ pub fn flatten(bytes: &[u8], tolerance: f64, px_per_inch: f64) -> Result<Flatten
             hint: CONVERT_TEXT.into(),
         });
     }
-    Ok(to_pattern_plane(out, &page, &src))
+    Ok(to_pattern_plane(out, &page, px_per_unit, &src))
 }
 
 const CONVERT_TEXT: &str =
@@ -135,19 +137,29 @@ fn usvg_options(px_per_inch: f64) -> usvg::Options<'static> {
     opt
 }
 
-/// Root `width`/`height` rewritten to the resolved page in pixels.
-fn size_edits(doc: &roxmltree::Document, page: &size::Page) -> Vec<(usize, usize, String)> {
+/// Root `width`/`height` rewritten so usvg maps the page as decided, and the
+/// pixels per usvg unit. When the page and the `viewBox` have the same aspect
+/// ratio, the root is set to the `viewBox` size (usvg's root transform is then
+/// a translation at most) and the scale is applied here in f64: usvg's
+/// transforms are f32, and a 3.78 px/mm scale in f32 moves points by 1e-7.
+/// Otherwise usvg applies `preserveAspectRatio` in pixels.
+fn size_edits(doc: &roxmltree::Document, page: &size::Page) -> (Vec<(usize, usize, String)>, f64) {
     let [Some(w), Some(h)] = page.size_px else {
-        return Vec::new();
+        return (Vec::new(), 1.0);
     };
     let root = doc.root_element();
-    [("width", w), ("height", h)]
+    let (set, px_per_unit) = match page.view_box {
+        Some([_, _, vw, vh]) if ((w / h) / (vw / vh) - 1.0).abs() < 1e-9 => ([vw, vh], w / vw),
+        _ => ([w, h], 1.0),
+    };
+    let edits = [("width", set[0]), ("height", set[1])]
         .into_iter()
         .map(|(name, v)| match root.attribute_node(name) {
             Some(a) => (a.range_value().start, a.range_value().len(), format!("{v}")),
             None => (source::tag_name_end(doc, root), 0, format!(" {name}=\"{v}\"")),
         })
-        .collect()
+        .collect();
+    (edits, px_per_unit)
 }
 
 /// What the user is told when nothing can be drawn.
@@ -176,23 +188,29 @@ fn nothing_found(src: &Source, invisible: usize) -> String {
     }
 }
 
-/// usvg tree walker; output in page pixels (y down).
+/// usvg tree walker; output in usvg's root units (y down).
 struct Walk<'a, 'input> {
     src: &'a Source,
     doc: &'a roxmltree::Document<'input>,
-    tol_px: f64,
+    /// Flattening tolerance in root units.
+    tol_units: f64,
+    /// Arc-to-cubic tolerance, metres.
     arc_tol_m: f64,
-    m_per_px: f64,
+    /// Metres per root unit.
+    m_per_unit: f64,
     out: Vec<Polyline>,
     invisible: usize,
 }
 
 impl Walk<'_, '_> {
-    fn group(&mut self, g: &usvg::Group) -> Result<(), PatternError> {
+    /// `instance` is the innermost `<use>` the group belongs to.
+    fn group(&mut self, g: &usvg::Group, instance: Option<&ElementRef>) -> Result<(), PatternError> {
+        let src = self.src;
+        let instance = src.uses.get(g.id()).or(instance);
         for node in g.children() {
             match node {
-                usvg::Node::Group(child) => self.group(child)?,
-                usvg::Node::Path(p) if p.is_visible() => self.path(p)?,
+                usvg::Node::Group(child) => self.group(child, instance)?,
+                usvg::Node::Path(p) if p.is_visible() => self.path(p, instance)?,
                 usvg::Node::Path(_) => self.invisible += 1,
                 usvg::Node::Image(_) | usvg::Node::Text(_) => {}
             }
@@ -200,21 +218,28 @@ impl Walk<'_, '_> {
         Ok(())
     }
 
-    fn path(&mut self, p: &usvg::Path) -> Result<(), PatternError> {
+    /// A path traced to its element by id; an id-less one (inside a `<use>`
+    /// instance, or a marker) keeps usvg's geometry, whose arcs are within
+    /// 0.1 user units.
+    fn path(&mut self, p: &usvg::Path, instance: Option<&ElementRef>) -> Result<(), PatternError> {
         let transform = affine(p.abs_transform());
         let stretch = max_stretch(transform);
         if stretch <= 0.0 {
             return Ok(()); // a zero scale collapses the shape: nothing is rendered
         }
-        let arc_tol_local = self.arc_tol_m / (self.m_per_px * stretch);
+        let arc_tol_local = self.arc_tol_m / (self.m_per_unit * stretch);
         let shape = self.src.shapes.get(p.id());
         let local = match shape {
             Some(s) => self.exact_geometry(s, p.data(), arc_tol_local)?,
             None => from_skia(p.data()),
         };
-        let label = shape.map_or_else(|| "marker".to_string(), |s| s.element.label());
+        let label = match (shape, instance) {
+            (Some(s), _) => s.element.label(),
+            (None, Some(u)) => u.label(),
+            (None, None) => "marker".to_string(),
+        };
         let first = self.out.len();
-        self.out.extend(flatten_subpaths(&(transform * local), self.tol_px, &label));
+        self.out.extend(flatten_subpaths(&(transform * local), self.tol_units, &label));
         let parts = self.out.len() - first;
         if parts > 1 {
             for (k, line) in self.out[first..].iter_mut().enumerate() {
@@ -242,7 +267,9 @@ impl Walk<'_, '_> {
             },
             ShapeKind::Circle | ShapeKind::Ellipse => {
                 let r = on_curve_bounds(&usvg_path);
-                kurbo::Ellipse::from_rect(r).path_elements(arc_tol).collect()
+                let mut e: BezPath = kurbo::Ellipse::from_rect(r).path_elements(arc_tol).collect();
+                e.close_path();
+                e
             }
             ShapeKind::Rect if has_curves(&usvg_path) => rounded_rect(&usvg_path, arc_tol),
             ShapeKind::Rect | ShapeKind::Straight => usvg_path,
@@ -356,15 +383,15 @@ fn flatten_subpaths(path: &BezPath, tol: f64, label: &str) -> Vec<Polyline> {
     out
 }
 
-/// Page pixels (y down) → pattern plane metres (y up, origin bottom-left).
-fn to_pattern_plane(mut lines: Vec<Polyline>, page: &size::Page, src: &Source) -> Flattened {
+/// Root units (y down) → pattern plane metres (y up, origin bottom-left).
+fn to_pattern_plane(mut lines: Vec<Polyline>, page: &size::Page, px_per_unit: f64, src: &Source) -> Flattened {
     let extent = |axis: usize| {
         lines.iter().flat_map(|l| l.points.iter().map(move |p| p[axis])).fold(0.0_f64, f64::max)
     };
     let mut rule = page.rule.clone();
-    let w = page.size_px[0].unwrap_or_else(|| extent(0));
-    let h = page.size_px[1].unwrap_or_else(|| extent(1));
-    let k = page.metres_per_px();
+    let w = page.size_px[0].map_or_else(|| extent(0), |px| px / px_per_unit);
+    let h = page.size_px[1].map_or_else(|| extent(1), |px| px / px_per_unit);
+    let k = page.metres_per_px() * px_per_unit;
     if page.size_px.contains(&None) {
         rule.push_str(&format!(
             "; page = drawing extent from the origin: {} mm x {} mm",

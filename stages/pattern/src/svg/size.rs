@@ -41,6 +41,8 @@ pub struct Page {
     pub uses_px: bool,
     /// Human sentence; rule 4 completes it once the extent is known.
     pub rule: String,
+    /// The root's `viewBox` `[min-x, min-y, width, height]`, if any.
+    pub view_box: Option<[f64; 4]>,
 }
 
 impl Page {
@@ -108,7 +110,7 @@ fn decide(lengths: [Length; 2], view_box: Option<[f64; 4]>, ppi: f64) -> Page {
         _ => format!("no viewBox: user units are px at {rate}"),
     };
     let uses_px = uses_px || view_box.is_none() || lengths.iter().all(|l| *l == Length::Relative);
-    Page { size_px, px_per_inch: ppi, uses_px, rule }
+    Page { size_px, px_per_inch: ppi, uses_px, rule, view_box }
 }
 
 fn mm_size(size_px: [Option<f64>; 2], m_per_px: f64) -> String {

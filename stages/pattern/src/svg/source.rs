@@ -1,9 +1,11 @@
 //! The SVG source text as the user wrote it: element positions for messages,
 //! and the small edits that let usvg's tree be mapped back to it.
 //!
-//! usvg keeps an element's `id` but no source position, so every shape
-//! element without an `id` gets a synthetic one (`robodraw-src-N`) before
-//! usvg sees the text; a usvg path is then traced to its element by id. The
+//! usvg keeps an element's `id` but no source position, so every shape and
+//! `<use>` element without an `id` gets a synthetic one (`robodraw-src-N`)
+//! before usvg sees the text; a usvg path is then traced to its element by
+//! id. Shapes instanced by `<use>` lose their ids in usvg (it strips them to
+//! avoid duplicates), so those are traced to the `<use>` group instead. The
 //! root's `width`/`height` are rewritten to the resolved page size in pixels
 //! (see [`super::size`]), and a missing SVG namespace is added, since usvg
 //! ignores elements outside it and a hand-written `<svg>` often lacks it.
@@ -44,6 +46,8 @@ pub struct Shape {
 pub struct Source {
     /// Shapes by the id usvg will report (real or synthetic).
     pub shapes: BTreeMap<String, Shape>,
+    /// `<use>` elements by id (real or synthetic).
+    pub uses: BTreeMap<String, ElementRef>,
     /// Rendered `<text>` elements, document order.
     pub texts: Vec<ElementRef>,
     /// Rendered `<image>` elements, document order.
@@ -62,6 +66,7 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
     let prefix = synthetic_prefix(doc);
     let mut source = Source {
         shapes: BTreeMap::new(),
+        uses: BTreeMap::new(),
         texts: Vec::new(),
         images: Vec::new(),
         shapes_in_defs: 0,
@@ -79,6 +84,12 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
             "circle" => ShapeKind::Circle,
             "ellipse" => ShapeKind::Ellipse,
             "line" | "polyline" | "polygon" => ShapeKind::Straight,
+            "use" => {
+                if let Some(id) = traced_id(doc, node, &prefix, n, &mut source.edits) {
+                    source.uses.entry(id).or_insert_with(|| element_ref(doc, node));
+                }
+                continue;
+            }
             "text" | "image" => {
                 if is_rendered(node) {
                     let list = if tag == "text" { &mut source.texts } else { &mut source.images };
@@ -92,14 +103,8 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
             source.shapes_in_defs += 1;
         }
         let element = element_ref(doc, node);
-        let key = match &element.id {
-            Some(id) => id.clone(),
-            None if node.has_attribute("id") => continue, // `id=""`: cannot be traced
-            None => {
-                let id = format!("{prefix}{n}");
-                source.edits.push((tag_name_end(doc, node), 0, format!(" id=\"{id}\"")));
-                id
-            }
+        let Some(key) = traced_id(doc, node, &prefix, n, &mut source.edits) else {
+            continue;
         };
         let d = node
             .attribute_node("d")
@@ -109,6 +114,26 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
         source.shapes.entry(key).or_insert(Shape { element, kind, d });
     }
     source
+}
+
+/// The id usvg will report for `node`: its own, or a synthetic one added by
+/// an edit. `None` for `id=""`, which cannot be traced.
+fn traced_id(
+    doc: &roxmltree::Document,
+    node: roxmltree::Node,
+    prefix: &str,
+    n: usize,
+    edits: &mut Vec<(usize, usize, String)>,
+) -> Option<String> {
+    match node.attribute("id") {
+        Some("") => None,
+        Some(id) => Some(id.to_string()),
+        None => {
+            let id = format!("{prefix}{n}");
+            edits.push((tag_name_end(doc, node), 0, format!(" id=\"{id}\"")));
+            Some(id)
+        }
+    }
 }
 
 fn in_svg_ns(node: roxmltree::Node) -> bool {
