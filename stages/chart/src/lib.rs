@@ -5,12 +5,16 @@
 //! Artifacts: [`Charts`] (segment), [`Atlas`] (flatten), [`SurfaceStrokes`]
 //! (map). They are the contract between these stages and `spline`.
 
+pub mod anchor;
 pub mod atlas;
 pub mod charts;
 pub mod flatten;
+pub mod segment;
 pub mod surface;
 
+pub use anchor::{Anchor, AnchorError, SnappedAnchor};
 pub use atlas::{Atlas, ChartMetrics, ChartUv};
 pub use charts::Charts;
 pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
+pub use segment::{Footprint, SegmentConfig, SegmentError, segment};
 pub use surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes};
