@@ -27,7 +27,11 @@ pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// Cross product.
 #[inline]
 pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// Dot product.
@@ -46,7 +50,11 @@ pub fn norm(a: [f64; 3]) -> f64 {
 #[inline]
 pub fn normalize(a: [f64; 3]) -> [f64; 3] {
     let n = norm(a);
-    if n > 0.0 { [a[0] / n, a[1] / n, a[2] / n] } else { [0.0; 3] }
+    if n > 0.0 {
+        [a[0] / n, a[1] / n, a[2] / n]
+    } else {
+        [0.0; 3]
+    }
 }
 
 impl Mesh {
@@ -54,7 +62,11 @@ impl Mesh {
     #[inline]
     pub fn corners(&self, f: usize) -> [[f64; 3]; 3] {
         let [a, b, c] = self.faces[f];
-        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
+        [
+            self.positions[a as usize],
+            self.positions[b as usize],
+            self.positions[c as usize],
+        ]
     }
 
     /// `(p1 - p0) × (p2 - p0)`: the face normal scaled by twice the area.

@@ -76,9 +76,14 @@ impl Topology {
         for f in 0..nf {
             for k in 0..3 {
                 let e = face_edges[f][k] as usize;
-                let around = &edge_faces[edge_face_offsets[e] as usize..edge_face_offsets[e + 1] as usize];
+                let around =
+                    &edge_faces[edge_face_offsets[e] as usize..edge_face_offsets[e + 1] as usize];
                 if around.len() == 2 {
-                    let other = if around[0] == f as u32 { around[1] } else { around[0] };
+                    let other = if around[0] == f as u32 {
+                        around[1]
+                    } else {
+                        around[0]
+                    };
                     face_neighbors[f][k] = other;
                 }
             }
@@ -105,12 +110,29 @@ impl Topology {
     /// Faces using vertex `v`.
     #[inline]
     pub fn faces_of_vertex(&self, v: usize) -> &[u32] {
-        &self.vertex_faces[self.vertex_face_offsets[v] as usize..self.vertex_face_offsets[v + 1] as usize]
+        &self.vertex_faces
+            [self.vertex_face_offsets[v] as usize..self.vertex_face_offsets[v + 1] as usize]
+    }
+
+    /// Reverses the winding of face `f` in `mesh` (`[a, b, c]` becomes
+    /// `[a, c, b]`) and permutes its rows of the per-half-edge tables to match,
+    /// so the tables stay valid without a rebuild.
+    pub fn flip_face(&mut self, mesh: &mut Mesh, f: usize) {
+        let [a, b, c] = mesh.faces[f];
+        mesh.faces[f] = [a, c, b];
+        // Half-edges a→b, b→c, c→a become a→c, c→b, b→a: old 2, 1, 0.
+        let [e0, e1, e2] = self.face_edges[f];
+        self.face_edges[f] = [e2, e1, e0];
+        let [n0, n1, n2] = self.face_neighbors[f];
+        self.face_neighbors[f] = [n2, n1, n0];
     }
 
     /// Edges shared by more than two faces.
     pub fn non_manifold_edges(&self) -> Vec<u32> {
-        (0..self.edges.len()).filter(|&e| self.faces_of_edge(e).len() > 2).map(|e| e as u32).collect()
+        (0..self.edges.len())
+            .filter(|&e| self.faces_of_edge(e).len() > 2)
+            .map(|e| e as u32)
+            .collect()
     }
 
     /// Closed loops of boundary half-edges (edges with exactly one face) of
@@ -149,7 +171,10 @@ impl Topology {
                 let to = out[cur].1;
                 // Next unused half-edge leaving `to` (several at a pinched vertex).
                 let lo = out.partition_point(|h| h.0 < to);
-                match (lo..out.len()).take_while(|&i| out[i].0 == to).find(|&i| !used[i]) {
+                match (lo..out.len())
+                    .take_while(|&i| out[i].0 == to)
+                    .find(|&i| !used[i])
+                {
                     Some(next) => cur = next,
                     None => break,
                 }
@@ -192,7 +217,12 @@ mod tests {
     /// Two triangles forming a unit square.
     fn square() -> Mesh {
         Mesh {
-            positions: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
+            positions: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
             faces: vec![[0, 1, 2], [0, 2, 3]],
         }
     }
@@ -215,6 +245,17 @@ mod tests {
         let m = square();
         let t = Topology::new(&m);
         assert_eq!(t.boundary_loops(&m, |f| f == 1), vec![vec![0, 2, 3]]);
+    }
+
+    #[test]
+    fn flipping_a_face_keeps_the_tables_valid() {
+        let mut m = square();
+        let mut t = Topology::new(&m);
+        t.flip_face(&mut m, 1);
+        assert_eq!(m.faces[1], [0, 3, 2]);
+        let rebuilt = Topology::new(&m);
+        assert_eq!(t.face_edges, rebuilt.face_edges);
+        assert_eq!(t.face_neighbors, rebuilt.face_neighbors);
     }
 
     #[test]
