@@ -30,7 +30,7 @@ pub const VERSION: u32 = 1;
 
 /// Refuse to produce more points than this (a spacing typo such as 1e-6 m
 /// on a large drawing would otherwise exhaust memory).
-pub const MAX_POINTS: usize = 20_000_000;
+pub const MAX_POINTS: usize = 5_000_000;
 
 /// Input format of a pattern file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -81,6 +81,7 @@ pub fn flatten(bytes: &[u8], tolerance: f64, px_per_inch: f64) -> Result<Flatten
     }
     let page = size::resolve(root, &root_ref, px_per_inch)?;
     let mut src = source::scan(&doc);
+    check_path_data(&src, &doc)?;
     let (size_edits, px_per_unit) = size_edits(&doc, &page);
     src.edits.extend(size_edits);
     let m_per_unit = page.metres_per_px() * px_per_unit;
@@ -109,6 +110,26 @@ pub fn flatten(bytes: &[u8], tolerance: f64, px_per_inch: f64) -> Result<Flatten
         });
     }
     Ok(to_pattern_plane(out, &page, px_per_unit, &src))
+}
+
+/// Every `<path>`'s data must parse, drawn or not: usvg silently drops a path
+/// that breaks before its first segment and cuts others short.
+fn check_path_data(src: &Source, doc: &roxmltree::Document) -> Result<(), PatternError> {
+    for shape in src.shapes.values() {
+        if let Some((d, offset)) = &shape.d {
+            pathdata::parse(d, f64::INFINITY).map_err(|e| path_data_error(shape, doc, *offset, e))?;
+        }
+    }
+    Ok(())
+}
+
+fn path_data_error(shape: &Shape, doc: &roxmltree::Document, offset: usize, e: pathdata::PathDataError) -> PatternError {
+    let pos = doc.text_pos_at(offset + e.offset);
+    PatternError::Element {
+        element: shape.element.clone(),
+        message: format!("bad path data at {}:{}: {}", pos.row, pos.col, e.message),
+        hint: "fix the `d` attribute (SVG path syntax)".into(),
+    }
 }
 
 const CONVERT_TEXT: &str =
@@ -255,14 +276,9 @@ impl Walk<'_, '_> {
         let usvg_path = from_skia(data);
         Ok(match shape.kind {
             ShapeKind::Path => match &shape.d {
-                Some((d, offset)) => pathdata::parse(d, arc_tol).map_err(|e| {
-                    let pos = self.doc.text_pos_at(offset + e.offset);
-                    PatternError::Element {
-                        element: shape.element.clone(),
-                        message: format!("bad path data at {}:{}: {}", pos.row, pos.col, e.message),
-                        hint: "fix the `d` attribute (SVG path syntax)".into(),
-                    }
-                })?,
+                Some((d, offset)) => {
+                    pathdata::parse(d, arc_tol).map_err(|e| path_data_error(shape, self.doc, *offset, e))?
+                }
                 None => usvg_path,
             },
             ShapeKind::Circle | ShapeKind::Ellipse => {
