@@ -519,9 +519,9 @@ fn line_intersection(
 fn derive_dh_base(chain: &Chain) -> Result<(Transform, DhParameters), ModelError> {
     let mut frames = [Transform::IDENTITY; N_JOINTS];
     let mut t = Transform::IDENTITY;
-    for i in 0..N_JOINTS {
-        t = t.compose(&chain.joints[i]);
-        frames[i] = t;
+    for (frame, joint) in frames.iter_mut().zip(chain.joints.iter()) {
+        t = t.compose(joint);
+        *frame = t;
     }
     let axis = |i: usize| frames[i].rotation.column(2).into_owned();
     let point = |i: usize| frames[i].translation;

@@ -87,7 +87,7 @@ pub enum PathIkReason {
     },
     /// Staying feasible needs a jump in joint space.
     #[error(
-        "configuration {config}: joint {joint} would jump by {step:.4} rad (more than {max:.4}) to stay within limits"
+        "configuration {config}: joint {joint} would jump by {step:.4} rad between consecutive poses (more than {max:.4}); near a singularity or a limit"
     )]
     Jump {
         /// The configuration tracked.

@@ -139,7 +139,8 @@ impl Plant {
                 config.period
             )));
         }
-        if !(config.friction.smoothing_velocity > 0.0) {
+        if config.friction.smoothing_velocity.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
             return Err(PlantError::Config(
                 "friction smoothing velocity must be positive".into(),
             ));

@@ -315,13 +315,13 @@ fn joint_limits(j: &urdf_rs::Joint) -> Result<JointLimitsOne, UrdfError> {
             "position limits lower = {lower}, upper = {upper} do not span a range"
         )));
     }
-    if !(l.velocity > 0.0) {
+    if l.velocity.is_nan() || l.velocity <= 0.0 {
         return Err(bad(format!(
             "velocity limit {} is not positive",
             l.velocity
         )));
     }
-    if !(l.effort > 0.0) {
+    if l.effort.is_nan() || l.effort <= 0.0 {
         return Err(bad(format!("effort limit {} is not positive", l.effort)));
     }
     Ok(JointLimitsOne {

@@ -1,0 +1,287 @@
+//! Arm-angle IK (2.1.2): round trips on random reachable poses, the flip rule
+//! (2.23)–(2.24), unreachable and singular poses, and IK along a path.
+
+use nalgebra::Vector3;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use robodraw_runtime::spatial::{Transform, rot_x};
+use robodraw_runtime::{
+    ArmPose, ConfigError, GlobalConfig, IkConfig, IkError, Joints, PathIkConfig, PathIkReason,
+    RobotModel, arm_angle, ik, solve_path,
+};
+use std::f64::consts::PI;
+
+fn random_q(rng: &mut ChaCha8Rng, m: &RobotModel) -> Joints {
+    let l = m.limits();
+    Joints::from_fn(|i, _| rng.random_range(l.lower[i]..l.upper[i]))
+}
+
+fn same_angle(a: f64, b: f64) -> bool {
+    robodraw_runtime::ik::circ_dist(a, b) < 1e-9
+}
+
+#[test]
+fn ik_fk_round_trip_on_100k_random_reachable_poses() {
+    let m = RobotModel::iiwa14();
+    let cfg = IkConfig::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let (mut poses, mut solutions, mut own_found) = (0usize, 0usize, 0usize);
+    let (mut worst_p, mut worst_r): (f64, f64) = (0.0, 0.0);
+    while poses < 100_000 {
+        let q = random_q(&mut rng, &m);
+        let pose = m.tool_pose(&q);
+        let psi = arm_angle(&m, &q);
+        let Ok(arm) = ArmPose::new(&m, &pose, &cfg) else {
+            continue; // singular by the tolerances (wrist on axis 1, stretched elbow)
+        };
+        poses += 1;
+        let sols = arm.solve_all(psi);
+        for (gc, qq) in sols.valid() {
+            let (dp, dr) = m.tool_pose(&qq).distance(&pose);
+            worst_p = worst_p.max(dp);
+            worst_r = worst_r.max(dr);
+            assert!(m.within_limits(&qq), "{gc}: {qq:?}");
+            assert_eq!(GlobalConfig::of(&qq), Some(gc));
+            solutions += 1;
+        }
+        let own = GlobalConfig::of(&q).unwrap();
+        match &sols.results[own.index()] {
+            Ok(qq) => {
+                own_found += 1;
+                for i in 0..7 {
+                    assert!(
+                        same_angle(qq[i], q[i]),
+                        "joint {}: {} vs {}",
+                        i + 1,
+                        qq[i],
+                        q[i]
+                    );
+                }
+            }
+            Err(ConfigError::Singular { .. }) => {}
+            Err(e) => panic!("the sampled configuration {q:?} was refused: {e}"),
+        }
+    }
+    eprintln!(
+        "{poses} poses, {solutions} solutions, own configuration recovered {own_found} times; worst {worst_p:.2e} m, {worst_r:.2e} rad"
+    );
+    assert!(
+        worst_p < 1e-10 && worst_r < 1e-10,
+        "{worst_p:e} m, {worst_r:e} rad"
+    );
+    assert!(own_found > 99_000);
+}
+
+#[test]
+fn pose_reachable_only_after_the_flip_rule() {
+    let m = RobotModel::iiwa14();
+    // q1 near the lower end: the (−,+,+) branch puts q1 = q1 + π beyond +170°
+    let valid = Joints::from([-0.14, 0.8, 0.3, 1.2, 0.5, 0.9, 0.2]);
+    let pose = m.tool_pose(&valid);
+    let psi = arm_angle(&m, &valid);
+    let arm = ArmPose::new(&m, &pose, &IkConfig::default()).unwrap();
+    let first = GlobalConfig {
+        shoulder: -1,
+        elbow: 1,
+        wrist: 1,
+    };
+    let raw = arm.solve_checked(psi, first);
+    assert!(
+        matches!(raw, Err(ConfigError::Limit { joint: 1, .. })),
+        "{raw:?}"
+    );
+    let (q, gc) = arm.solve_with_flips(psi, first).unwrap();
+    assert_eq!(
+        gc,
+        GlobalConfig {
+            shoulder: 1,
+            elbow: 1,
+            wrist: 1
+        }
+    );
+    assert!((q - valid).norm() < 1e-12);
+
+    // the wrist flip: q5 beyond −170° on the (+,+,−) branch
+    let valid = Joints::from([0.4, 0.8, 0.3, 1.2, 0.1, 0.9, 0.2]);
+    let pose = m.tool_pose(&valid);
+    let psi = arm_angle(&m, &valid);
+    let arm = ArmPose::new(&m, &pose, &IkConfig::default()).unwrap();
+    let first = GlobalConfig {
+        shoulder: 1,
+        elbow: 1,
+        wrist: -1,
+    };
+    let raw = arm.solve_checked(psi, first);
+    assert!(
+        matches!(raw, Err(ConfigError::Limit { joint: 5, .. })),
+        "{raw:?}"
+    );
+    let (q, _) = arm.solve_with_flips(psi, first).unwrap();
+    assert!((q - valid).norm() < 1e-12);
+}
+
+#[test]
+fn poses_out_of_reach_say_why_with_distances() {
+    let m = RobotModel::iiwa14();
+    let cfg = IkConfig::default();
+    let down = rot_x(PI); // pen pointing down (−z)
+    let far = Transform::new(down, Vector3::new(1.0, 0.3, 0.1));
+    match ik(&m, &far, 0.0, &cfg) {
+        Err(IkError::TooFar { distance, reach }) => {
+            assert!(distance > reach && (reach - 0.82).abs() < 1e-12);
+        }
+        other => panic!("{other:?}"),
+    }
+    // the wrist 0.30 m from the shoulder: the elbow would have to fold past 120°
+    let close = Transform::new(down, Vector3::new(0.30, 0.0, 0.36 - 0.276));
+    match ik(&m, &close, 0.0, &cfg) {
+        Err(e @ IkError::TooClose { .. }) => {
+            let text = e.to_string();
+            assert!(
+                text.contains("too close") && text.contains("0.3000"),
+                "{text}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // stretched straight up: elbow singularity
+    let up = Transform::from_translation(Vector3::new(0.0, 0.0, 0.36 + 0.82 + 0.276));
+    assert!(matches!(
+        ik(&m, &up, 0.0, &cfg),
+        Err(IkError::ElbowSingular { .. })
+    ));
+    // wrist centre right above the shoulder: shoulder singularity
+    let above = Transform::from_translation(Vector3::new(0.0, 0.0, 0.36 + 0.6 + 0.276));
+    assert!(matches!(
+        ik(&m, &above, 0.0, &cfg),
+        Err(IkError::ShoulderSingular { .. })
+    ));
+}
+
+#[test]
+fn wrist_singularity_is_refused_by_name() {
+    let m = RobotModel::iiwa14();
+    let q = Joints::from([0.3, 0.9, -0.4, -1.1, 0.7, 0.0, 0.2]);
+    let pose = m.tool_pose(&q);
+    let psi = arm_angle(&m, &q);
+    let arm = ArmPose::new(&m, &pose, &IkConfig::default()).unwrap();
+    let r = arm.solve_checked(
+        psi,
+        GlobalConfig {
+            shoulder: 1,
+            elbow: -1,
+            wrist: 1,
+        },
+    );
+    assert!(
+        matches!(r, Err(ConfigError::Singular { joint: 6, .. })),
+        "{r:?}"
+    );
+}
+
+#[test]
+fn pen_pointing_back_at_the_shoulder_is_blocked_by_joint_6() {
+    let m = RobotModel::iiwa14();
+    // wrist centre 0.7 m in front of the shoulder, pen pointing back at it
+    let w = Vector3::new(0.7, 0.0, 0.36);
+    let z = Vector3::new(-1.0, 0.0, 0.0);
+    let r = nalgebra::Matrix3::from_columns(&[
+        Vector3::new(0.0, 0.0, 1.0),
+        Vector3::new(0.0, 1.0, 0.0).cross(&z).cross(&z) * -1.0,
+        z,
+    ]);
+    let r = nalgebra::Matrix3::from_columns(&[r.column(1).cross(&z), r.column(1).into_owned(), z]);
+    let pose = Transform::new(r, w + z * 0.276);
+    let arm = ArmPose::new(&m, &pose, &IkConfig::default()).unwrap();
+    for gc in GlobalConfig::ALL {
+        let f = arm.feasible_arm_angles(gc);
+        assert!(f.intervals.is_empty(), "{gc}: {:?}", f.intervals);
+        assert!(f.blocking_joints.contains(&6));
+    }
+    let e = solve_path(&m, &[pose], None, &PathIkConfig::default()).unwrap_err();
+    assert_eq!(e.index, 0);
+    assert!(
+        matches!(e.reason, PathIkReason::Blocked { ref joints, .. } if joints.contains(&6)),
+        "{e}"
+    );
+}
+
+/// A drawing-like path: pen down, a 0.3 m line at 1 mm spacing in front of the robot.
+fn line(m: &RobotModel, from: Vector3<f64>, to: Vector3<f64>, n: usize) -> Vec<Transform> {
+    let _ = m;
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / (n - 1) as f64;
+            Transform::new(rot_x(PI), from + (to - from) * t)
+        })
+        .collect()
+}
+
+#[test]
+fn path_ik_is_continuous_and_exact() {
+    let m = RobotModel::iiwa14();
+    let poses = line(
+        &m,
+        Vector3::new(0.55, -0.25, 0.2),
+        Vector3::new(0.55, 0.25, 0.2),
+        500,
+    );
+    let cfg = PathIkConfig::default();
+    let sol = solve_path(&m, &poses, None, &cfg).unwrap();
+    assert_eq!(sol.joints.len(), 500);
+    for (k, q) in sol.joints.iter().enumerate() {
+        let q = Joints::from(*q);
+        let (dp, dr) = m.tool_pose(&q).distance(&poses[k]);
+        assert!(dp < 1e-10 && dr < 1e-10);
+        assert!(m.within_limits(&q));
+        assert_eq!(GlobalConfig::of(&q), Some(sol.config));
+        if k > 0 {
+            let prev = Joints::from(sol.joints[k - 1]);
+            assert!((q - prev).amax() <= cfg.max_joint_step);
+            assert!(
+                robodraw_runtime::ik::circ_dist(sol.arm_angles[k], sol.arm_angles[k - 1])
+                    <= cfg.max_psi_step + 1e-15
+            );
+        }
+    }
+    // from a given start configuration the configuration and ψ are kept
+    let start = Joints::from(sol.joints[0]);
+    let again = solve_path(&m, &poses, Some(&start), &cfg).unwrap();
+    assert_eq!(again.config, sol.config);
+    assert!((Joints::from(again.joints[0]) - start).amax() <= cfg.max_joint_step);
+}
+
+#[test]
+fn path_leaving_the_workspace_fails_at_the_first_unreachable_pose() {
+    let m = RobotModel::iiwa14();
+    let poses = line(
+        &m,
+        Vector3::new(0.5, 0.0, 0.3),
+        Vector3::new(1.4, 0.0, 0.3),
+        901,
+    );
+    // the first unreachable pose: wrist (pen down, d_e above the tip) beyond 0.82 m
+    let first_far = poses
+        .iter()
+        .position(|p| (p.translation + Vector3::new(0.0, 0.0, 0.276 - 0.36)).norm() > 0.82)
+        .unwrap();
+    // with the default jump threshold the straightening elbow (q4 → 0, the
+    // elbow singularity) already needs joint steps beyond it before the border
+    let e = solve_path(&m, &poses, None, &PathIkConfig::default()).unwrap_err();
+    assert!(
+        matches!(e.reason, PathIkReason::Jump { joint: 4, .. }),
+        "{e}"
+    );
+    assert!(e.index > 0 && e.index < first_far);
+    // allowing any step, the path fails exactly at the border
+    let lax = PathIkConfig {
+        max_joint_step: 10.0,
+        ..PathIkConfig::default()
+    };
+    let e = solve_path(&m, &poses, None, &lax).unwrap_err();
+    assert!(
+        matches!(e.reason, PathIkReason::Unreachable(IkError::TooFar { .. })),
+        "{e}"
+    );
+    assert_eq!(e.index, first_far);
+}
