@@ -348,3 +348,75 @@ pub fn path_png(path: &impl PathPicture, mesh: &Mesh, view: &View) -> Result<Vec
         message: e.to_string(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures::{self, Body};
+    use crate::{SplineConfig, TimingConfig, spline, timing, transform};
+
+    fn traj() -> (Trajectory, Mesh) {
+        let body = Body::Cylinder(0.04);
+        let mesh = body.mesh(0.15, 12);
+        let curves = spline(
+            &body.wrap(&fixtures::pattern(3, 20)),
+            &mesh,
+            &SplineConfig::default(),
+        )
+        .unwrap();
+        let path = timing(&curves, &TimingConfig::default()).unwrap();
+        (transform(&path, &crate::pose::default_t_0_m()), mesh)
+    }
+
+    #[test]
+    fn csv_has_the_header_and_one_row_per_tick() {
+        let (t, _) = traj();
+        let text = csv(&t, 125.0).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(
+            lines.next(),
+            Some("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,mode,force_n")
+        );
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+            .collect();
+        let ticks = (t.duration() * 125.0).floor() as usize + 1;
+        assert!(rows.len() == ticks || rows.len() == ticks + 1);
+        assert_eq!(rows[0][0], 0.0);
+        assert!((rows.last().unwrap()[0] - t.duration()).abs() < 1e-6);
+        let s = t.sample(rows[10][0]);
+        assert!(
+            (rows[10][1] - s.position[0]).abs() < 1e-9 && (rows[10][12] - s.force).abs() < 1e-6
+        );
+        assert!(rows.iter().all(|r| r.len() == 13));
+        assert!(csv(&t, 0.0).is_err());
+    }
+
+    #[test]
+    fn pictures_show_mesh_and_both_kinds_of_segment() {
+        let (t, mesh) = traj();
+        let view = View::facing(&t);
+        let svg = path_svg(&t, &mesh, &view).unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        assert!(svg.contains("rgb(31,78,156)") && svg.contains("stroke-dasharray"));
+        assert!(
+            svg.matches("<path").count() > 50,
+            "mesh triangles are drawn"
+        );
+        let png = path_png(&t, &mesh, &view).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        // Deterministic bytes.
+        assert_eq!(png, path_png(&t, &mesh, &view).unwrap());
+        assert!(
+            path_svg(
+                &t,
+                &mesh,
+                &View {
+                    width_px: 2,
+                    ..view
+                }
+            )
+            .is_err()
+        );
+    }
+}

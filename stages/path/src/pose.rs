@@ -799,3 +799,364 @@ pub fn object_in_base(
 ) -> Isometry3<f64> {
     t_0_m * t_m_r * t_r_j
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TAKE: &[u8] = include_bytes!("../../../examples/motive_take.csv");
+    const POSE_JSON: &[u8] = include_bytes!("../../../examples/pose.json");
+
+    fn opts(name: &str) -> MotiveOptions {
+        MotiveOptions {
+            rigid_body: name.into(),
+            window: FrameWindow::All,
+            max_marker_error: 0.001,
+        }
+    }
+
+    fn take() -> String {
+        String::from_utf8(TAKE.to_vec()).unwrap()
+    }
+
+    /// The rabbit's pose as written into the example take (mm, w x y z).
+    const RABBIT_MM: [f64; 3] = [-52.4, 447.1, 1493.8];
+    const RABBIT_Q: [f64; 4] = [0.0, 0.173_648_177_666_930_3, 0.0, -0.984_807_753_012_208];
+
+    fn angle_deg(a: [f64; 4], b: [f64; 4]) -> f64 {
+        (2.0 * a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| x * y)
+            .sum::<f64>()
+            .abs()
+            .min(1.0)
+            .acos())
+        .to_degrees()
+    }
+
+    #[test]
+    fn example_take_averages_the_rabbit_and_drops_bad_frames() {
+        let m = parse_motive_csv(TAKE, &opts("Rabbit")).unwrap();
+        // 48 frames: 9, 10, 11 and 30 occluded; 22 and 41 with 2.4–3.1 mm marker error.
+        assert_eq!(
+            (m.frames_used, m.frames_missing, m.frames_marker_error),
+            (42, 4, 2)
+        );
+        for k in 0..3 {
+            assert!(
+                (m.t_m_r.position[k] * 1e3 - RABBIT_MM[k]).abs() < 0.05,
+                "{:?}",
+                m.t_m_r.position
+            );
+        }
+        assert!(angle_deg(m.t_m_r.orientation, RABBIT_Q) < 0.01);
+        let s = m.spread.unwrap();
+        assert!(
+            s.position_std_mm.iter().all(|&v| v > 0.01 && v < 0.1),
+            "{s:?}"
+        );
+        assert!(s.angle_max_deg < 0.1 && s.angle_rms_deg > 0.0, "{s:?}");
+        assert!(
+            m.warnings
+                .iter()
+                .any(|w| w.contains("6 of 48 frames dropped")),
+            "{:?}",
+            m.warnings
+        );
+    }
+
+    #[test]
+    fn example_take_has_a_second_rigid_body() {
+        let m = parse_motive_csv(TAKE, &opts("Pen")).unwrap();
+        assert_eq!((m.frames_used, m.frames_missing), (47, 1));
+        assert!((m.t_m_r.position[1] - 0.7802).abs() < 1e-4);
+    }
+
+    #[test]
+    fn window_by_frames_and_by_seconds() {
+        let w = MotiveOptions {
+            window: FrameWindow::Frames { first: 0, last: 5 },
+            ..opts("Rabbit")
+        };
+        assert_eq!(parse_motive_csv(TAKE, &w).unwrap().frames_used, 6);
+        let w = MotiveOptions {
+            window: FrameWindow::Seconds {
+                start: 0.0,
+                end: 0.1,
+            },
+            ..opts("Rabbit")
+        };
+        // Frames 0..=12 lie in 0..0.1 s; 9, 10, 11 are occluded.
+        assert_eq!(parse_motive_csv(TAKE, &w).unwrap().frames_used, 10);
+    }
+
+    #[test]
+    fn only_occluded_frames_is_an_error() {
+        let w = MotiveOptions {
+            window: FrameWindow::Frames { first: 9, last: 11 },
+            ..opts("Rabbit")
+        };
+        let err = parse_motive_csv(TAKE, &w).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                PoseError::NoValidFrames {
+                    in_window: 3,
+                    missing: 3,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn raising_the_marker_error_limit_keeps_the_noisy_frames() {
+        let o = MotiveOptions {
+            max_marker_error: 0.005,
+            ..opts("Rabbit")
+        };
+        let m = parse_motive_csv(TAKE, &o).unwrap();
+        assert_eq!((m.frames_used, m.frames_marker_error), (44, 0));
+        // The two noisy frames are 3 mm off in y: the spread shows it.
+        assert!(m.spread.unwrap().position_max_mm > 2.5);
+    }
+
+    #[test]
+    fn absent_rigid_body_lists_the_names_present() {
+        let err = parse_motive_csv(TAKE, &opts("Bunny")).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.contains("\"Bunny\"") && msg.contains("Rabbit, Pen"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn empty_and_foreign_files_are_errors() {
+        assert!(matches!(
+            parse_motive_csv(b"", &opts("Rabbit")),
+            Err(PoseError::EmptyMotiveCsv)
+        ));
+        assert!(matches!(
+            parse_motive_csv(b" \r\n\n", &opts("Rabbit")),
+            Err(PoseError::EmptyMotiveCsv)
+        ));
+        let err = parse_motive_csv(b"t,x,y,z\n0,1,2,3\n", &opts("Rabbit")).unwrap_err();
+        assert!(
+            err.to_string().contains("line 1") && err.to_string().contains("Format Version"),
+            "{err}"
+        );
+        let only_meta = take().lines().next().unwrap().to_string();
+        let err = parse_motive_csv(only_meta.as_bytes(), &opts("Rabbit")).unwrap_err();
+        assert!(err.to_string().contains("Frame"), "{err}");
+    }
+
+    #[test]
+    fn euler_exports_are_refused() {
+        let t = take().replace("Rotation Type,Quaternion", "Rotation Type,XYZ");
+        let err = parse_motive_csv(t.as_bytes(), &opts("Rabbit")).unwrap_err();
+        assert!(err.to_string().contains("Quaternion"), "{err}");
+    }
+
+    #[test]
+    fn metres_are_read_as_metres() {
+        let t = take().replace("Length Units,Millimeters", "Length Units,Meters");
+        let m = parse_motive_csv(
+            t.as_bytes(),
+            &MotiveOptions {
+                max_marker_error: 1.0,
+                ..opts("Rabbit")
+            },
+        )
+        .unwrap();
+        assert!((m.t_m_r.position[2] - 1493.8).abs() < 0.05);
+    }
+
+    /// Replaces the rabbit's rotation W cell of frame `frame` (column 6).
+    fn with_w(frame: usize, w: &str) -> String {
+        let mut lines: Vec<String> = take().lines().map(str::to_string).collect();
+        let row = 7 + frame;
+        let mut cells: Vec<String> = lines[row].split(',').map(str::to_string).collect();
+        cells[5] = w.into();
+        lines[row] = cells.join(",");
+        lines.join("\n")
+    }
+
+    #[test]
+    fn quaternion_far_from_unit_names_the_line() {
+        let t = with_w(3, "0.5");
+        let err = parse_motive_csv(t.as_bytes(), &opts("Rabbit")).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.contains("line 11") && msg.contains("frame 3") && msg.contains("xyzw"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn quaternion_slightly_off_is_normalised_with_a_warning() {
+        // |q| = sqrt(1 + 0.02²) ≈ 1.0002: inside the 1e-3 limit.
+        let t = with_w(3, "0.020000");
+        let m = parse_motive_csv(t.as_bytes(), &opts("Rabbit")).unwrap();
+        assert_eq!(m.frames_used, 42);
+        assert!(
+            m.warnings.iter().any(|w| w.contains("normalised")),
+            "{:?}",
+            m.warnings
+        );
+        let n: f64 = m.t_m_r.orientation.iter().map(|v| v * v).sum();
+        assert!((n - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn other_layouts_parent_row_timecode_and_error_in_the_name_row() {
+        // Motive 3 style: a Parent row, a TimeCode column, and "Mean Marker
+        // Error" as a column name instead of a group name.
+        let csv = "Format Version,1.24,Take Name,t,Rotation Type,Quaternion,Length Units,Meters,Coordinate Space,Global\n\
+                   \n\
+                   ,Type,,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body,Rigid Body\n\
+                   ,Name,,Board,Board,Board,Board,Board,Board,Board,Board\n\
+                   ,ID,,7,7,7,7,7,7,7,7\n\
+                   ,Parent,,,,,,,,,\n\
+                   ,,,Rotation,Rotation,Rotation,Rotation,Position,Position,Position,\n\
+                   Frame,Time (Seconds),TimeCode,X,Y,Z,W,X,Y,Z,Mean Marker Error\n\
+                   0,0.000000,15:26:46:12.02,0,0,0,1,0.5,0.25,-1.0,0.0001\n\
+                   1,0.008333,15:26:46:12.03,0,0,0,1,0.5,0.25,-1.0,0.0050\n";
+        let m = parse_motive_csv(csv.as_bytes(), &opts("Board")).unwrap();
+        assert_eq!((m.frames_used, m.frames_marker_error), (1, 1));
+        assert_eq!(m.t_m_r.position, [0.5, 0.25, -1.0]);
+        assert_eq!(m.t_m_r.orientation, [1.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn garbage_cell_names_line_and_column() {
+        let t = with_w(0, "abc");
+        let err = parse_motive_csv(t.as_bytes(), &opts("Rabbit")).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                PoseError::MotiveCell {
+                    line: 8,
+                    column: 6,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn json_pose_reads_the_example() {
+        let m = parse_pose_json(POSE_JSON).unwrap();
+        assert!((m.t_m_r.position[0] + 0.0524).abs() < 1e-12);
+        assert!(angle_deg(m.t_m_r.orientation, RABBIT_Q) < 1e-3);
+        assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    }
+
+    #[test]
+    fn json_pose_errors_name_the_place() {
+        let err = parse_pose_json(b"{\n  \"position_mm\": [1, 2],\n}").unwrap_err();
+        assert!(matches!(err, PoseError::Json { line: 2, .. }), "{err}");
+        let err = parse_pose_json(br#"{"position_m":[0,0,0],"quaternion":[1,0,0,0],"quaternion_order":"wxyz","frame":"m"}"#)
+            .unwrap_err();
+        assert!(err.to_string().contains("frame"), "{err}");
+        let err =
+            parse_pose_json(br#"{"quaternion":[1,0,0,0],"quaternion_order":"wxyz"}"#).unwrap_err();
+        assert!(err.to_string().contains("exactly one"), "{err}");
+        let err = parse_pose_json(
+            br#"{"position_m":[0,0,0],"quaternion":[2,0,0,0],"quaternion_order":"wxyz"}"#,
+        )
+        .unwrap_err();
+        assert!(matches!(err, PoseError::NotUnit { .. }), "{err}");
+    }
+
+    #[test]
+    fn inline_quaternion_orders_and_normalisation() {
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let (a, wa) =
+            Pose::from_position_quaternion([0.0; 3], [h, 0.0, 0.0, h], QuaternionOrder::Wxyz, "a")
+                .unwrap();
+        let (b, _) =
+            Pose::from_position_quaternion([0.0; 3], [0.0, 0.0, h, h], QuaternionOrder::Xyzw, "b")
+                .unwrap();
+        assert!(wa.is_none());
+        assert!(angle_deg(a.orientation, b.orientation) < 1e-9);
+        let (_, w) = Pose::from_position_quaternion(
+            [0.0; 3],
+            [1.0005, 0.0, 0.0, 0.0],
+            QuaternionOrder::Wxyz,
+            "pose.t_m_r",
+        )
+        .unwrap();
+        assert!(w.unwrap().contains("pose.t_m_r"));
+        let err = Pose::from_position_quaternion(
+            [0.0; 3],
+            [0.9, 0.0, 0.0, 0.0],
+            QuaternionOrder::Wxyz,
+            "pose.t_m_r",
+        )
+        .unwrap_err();
+        assert!(
+            err.to_string().contains("pose.t_m_r") && err.to_string().contains("0.9"),
+            "{err}"
+        );
+        let err = Pose::from_position_quaternion(
+            [f64::NAN, 0.0, 0.0],
+            [1.0, 0.0, 0.0, 0.0],
+            QuaternionOrder::Wxyz,
+            "p",
+        )
+        .unwrap_err();
+        assert!(matches!(err, PoseError::NonFinite { .. }));
+    }
+
+    #[test]
+    fn default_chain_by_hand() {
+        // With T_m^r = I: R_0^m = Rz(-90)Rx(-90) = [[0,0,1],[-1,0,0],[0,-1,0]],
+        // R_r^j = Rx(-90)Rz(-90) = [[0,1,0],[0,0,1],[1,0,0]], so
+        // R_0^j = diag(1, -1, -1) and t = R_0^m (2, 62, -2) + (-945, -45, 645)
+        // = (-2, -2, -62) + (-945, -45, 645) = (-947, -47, 583) mm.
+        let t = object_in_base(&default_t_0_m(), &Isometry3::identity(), &default_t_r_j());
+        let r = t.rotation.to_rotation_matrix();
+        let expect = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!(
+                    (r[(i, j)] - expect[i][j]).abs() < 1e-12,
+                    "R[{i}][{j}] = {}",
+                    r[(i, j)]
+                );
+            }
+        }
+        let d = t.translation.vector * 1e3;
+        assert!(
+            (d - Vector3::new(-947.0, -47.0, 583.0)).norm() < 1e-9,
+            "{d}"
+        );
+        // The example pose puts the object upright, turned 20° about z, in front of the robot.
+        let m = parse_pose_json(POSE_JSON).unwrap();
+        let t = object_in_base(&default_t_0_m(), &m.t_m_r.isometry(), &default_t_r_j());
+        let z = t.rotation * Vector3::z();
+        assert!(z.z > 0.9999, "{z}");
+        let x = t.rotation * Vector3::x();
+        assert!((x.y.atan2(x.x).to_degrees() - 20.0).abs() < 0.01);
+        let p = t.translation.vector;
+        assert!(p.x > 0.4 && p.x < 0.7, "{p}");
+    }
+
+    #[test]
+    fn pose_isometry_round_trip() {
+        let (p, _) = Pose::from_position_quaternion(
+            [0.1, -0.2, 0.3],
+            [0.5, 0.5, -0.5, 0.5],
+            QuaternionOrder::Wxyz,
+            "p",
+        )
+        .unwrap();
+        let back = Pose::from_isometry(&p.isometry());
+        assert!(angle_deg(p.orientation, back.orientation) < 1e-9);
+        assert_eq!(p.position, back.position);
+    }
+}

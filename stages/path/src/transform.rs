@@ -98,3 +98,78 @@ impl Trajectory {
         self.timeline.sampler()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures::{self, Body};
+    use crate::geom::{dist, dot4};
+    use crate::{SplineConfig, TimingConfig, spline, timing};
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    fn path() -> TimedPath {
+        let body = Body::Sphere(0.05);
+        let strokes = body.wrap(&fixtures::pattern(3, 30));
+        let curves = spline(&strokes, &body.mesh(0.0, 24), &SplineConfig::default()).unwrap();
+        timing(&curves, &TimingConfig::default()).unwrap()
+    }
+
+    fn times(p: &TimedPath) -> impl Iterator<Item = f64> + '_ {
+        (0..=500).map(move |k| p.duration() * k as f64 / 500.0)
+    }
+
+    #[test]
+    fn round_trip_is_the_identity() {
+        let p = path();
+        let t = Isometry3::from_parts(
+            Translation3::new(0.6, -0.1, 0.25),
+            UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0),
+        );
+        let there = transform(&p, &t);
+        let back = transform(
+            &TimedPath {
+                timeline: there.timeline.clone(),
+                ..p.clone()
+            },
+            &t.inverse(),
+        );
+        for t in times(&p) {
+            let (a, b) = (p.sample(t), back.sample(t));
+            assert!(dist(a.position, b.position) < 1e-12);
+            assert!(dist(a.velocity, b.velocity) < 1e-12);
+            assert!(dist(a.acceleration, b.acceleration) < 1e-10);
+            assert!(dist(a.angular_velocity, b.angular_velocity) < 1e-10);
+            assert!(dot4(a.orientation, b.orientation) > 1.0 - 1e-12);
+            assert_eq!(a.mode, b.mode);
+        }
+    }
+
+    #[test]
+    fn hand_computed_quarter_turn() {
+        // T_0^j: 90° about z, then shift by (0.5, 0, 0.2). A point (x, y, z)
+        // goes to (0.5 − y, x, z + 0.2); vectors (a, b, c) to (−b, a, c);
+        // orientations are premultiplied by (cos 45°, 0, 0, sin 45°).
+        let p = path();
+        let t = Isometry3::from_parts(
+            Translation3::new(0.5, 0.0, 0.2),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2),
+        );
+        let traj = transform(&p, &t);
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        for t in times(&p) {
+            let (a, b) = (p.sample(t), traj.sample(t));
+            let [x, y, z] = a.position;
+            assert!(dist(b.position, [0.5 - y, x, z + 0.2]) < 1e-12);
+            let [vx, vy, vz] = a.velocity;
+            assert!(dist(b.velocity, [-vy, vx, vz]) < 1e-12);
+            let [wx, wy, wz] = a.angular_velocity;
+            assert!(dist(b.angular_velocity, [-wy, wx, wz]) < 1e-10);
+            let q = crate::geom::qmul([h, 0.0, 0.0, h], a.orientation);
+            assert!(dot4(q, b.orientation) > 1.0 - 1e-12);
+            assert_eq!(a.force, b.force);
+        }
+        assert_eq!(traj.duration(), p.duration());
+        let mut s = traj.sampler();
+        assert_eq!(s.sample(1.0), traj.sample(1.0));
+    }
+}
