@@ -843,12 +843,8 @@ mod tests {
             (m.frames_used, m.frames_missing, m.frames_marker_error),
             (42, 4, 2)
         );
-        for k in 0..3 {
-            assert!(
-                (m.t_m_r.position[k] * 1e3 - RABBIT_MM[k]).abs() < 0.05,
-                "{:?}",
-                m.t_m_r.position
-            );
+        for (got, want) in m.t_m_r.position.iter().zip(RABBIT_MM) {
+            assert!((got * 1e3 - want).abs() < 0.05, "{:?}", m.t_m_r.position);
         }
         assert!(angle_deg(m.t_m_r.orientation, RABBIT_Q) < 0.01);
         let s = m.spread.unwrap();
