@@ -22,9 +22,10 @@ fn page(strokes: &Strokes) -> [f64; 2] {
     [extent(0), extent(1)]
 }
 
-/// Millimetres, shortest text that reads back to the same f64.
+/// Millimetres rounded to the nanometre: clean numbers (no `9.000000000000002`
+/// from the y flip), far below any tolerance.
 fn mm(v: f64) -> f64 {
-    v * 1e3
+    (v * 1e9).round() / 1e6
 }
 
 /// SVG with `width`/`height` in mm and a `viewBox` in mm, y flipped back to

@@ -133,7 +133,7 @@ pub fn load(bytes: &[u8], format: PatternFormat, opts: &PatternOptions) -> Resul
     opts.validate()?;
     let (polylines, mut info) = match format {
         PatternFormat::Svg => {
-            let flat = svg::flatten(bytes, opts.tolerance, opts.px_per_inch())?;
+            let flat = svg::flatten(bytes, opts.tolerance, opts.spacing, opts.px_per_inch())?;
             (flat.polylines, flat.info)
         }
         PatternFormat::Json => from_json(bytes, opts.px_per_inch())?,

@@ -169,6 +169,7 @@ fn beziers_are_flattened_within_tolerance() {
     let coarse = robodraw_pattern::svg::flatten(
         page_mm(100.0, 100.0, r#"<path d="M10 80 C 40 -10, 65 110, 95 20" stroke="black"/>"#).as_bytes(),
         0.5 * MM,
+        1.0,
         96.0,
     )
     .unwrap();

@@ -6,7 +6,7 @@
 //! every usvg path is traced back to its source element by id, its geometry
 //! taken exactly (own path-data parser for `<path>`, exact ellipses for
 //! `<circle>`/`<ellipse>`/rounded `<rect>`), mapped through its absolute
-//! transform and flattened by kurbo.
+//! transform and flattened ([`flatten`]).
 //!
 //! What is drawn (a plotter draws outlines):
 //! - every rendered shape's outline, filled or stroked alike (as vpype
@@ -19,9 +19,10 @@
 //!   would silently go missing) with the hint to convert text to paths.
 //!
 //! Tolerance budget: arcs become cubics within 10 % of the tolerance (in the
-//! element's units, scaled by the largest stretch of its transform), kurbo
-//! flattens within the other 90 %.
+//! element's units, scaled by the largest stretch of its transform), the
+//! flattening takes the other 90 %.
 
+pub mod flatten;
 pub mod pathdata;
 pub mod size;
 pub mod source;
@@ -51,9 +52,10 @@ pub struct Flattened {
     pub info: PatternInfo,
 }
 
-/// Reads an SVG (plain or gzip-compressed) and flattens it to `tolerance`
-/// metres.
-pub fn flatten(bytes: &[u8], tolerance: f64, px_per_inch: f64) -> Result<Flattened, PatternError> {
+/// Reads an SVG (plain or gzip-compressed) and flattens it: within
+/// `tolerance` metres of every curve, vertices on the curves at most
+/// `max_step` metres apart (straight segments stay whole).
+pub fn flatten(bytes: &[u8], tolerance: f64, max_step: f64, px_per_inch: f64) -> Result<Flattened, PatternError> {
     let unzipped;
     let bytes = if bytes.starts_with(&[0x1f, 0x8b]) {
         unzipped = usvg::decompress_svgz(bytes).map_err(|e| PatternError::Svg(format!("cannot decompress .svgz: {e}")))?;
@@ -92,6 +94,7 @@ pub fn flatten(bytes: &[u8], tolerance: f64, px_per_inch: f64) -> Result<Flatten
         src: &src,
         doc: &doc,
         tol_units: 0.9 * tolerance / m_per_unit,
+        max_step_units: max_step / m_per_unit,
         arc_tol_m: 0.1 * tolerance,
         m_per_unit,
         out: Vec::new(),
@@ -215,6 +218,8 @@ struct Walk<'a, 'input> {
     doc: &'a roxmltree::Document<'input>,
     /// Flattening tolerance in root units.
     tol_units: f64,
+    /// Longest chord on a curve, root units.
+    max_step_units: f64,
     /// Arc-to-cubic tolerance, metres.
     arc_tol_m: f64,
     /// Metres per root unit.
@@ -260,7 +265,8 @@ impl Walk<'_, '_> {
             (None, None) => "marker".to_string(),
         };
         let first = self.out.len();
-        self.out.extend(flatten_subpaths(&(transform * local), self.tol_units, &label));
+        let subpaths = flatten::flatten(&(transform * local), self.tol_units, self.max_step_units);
+        self.out.extend(subpaths.into_iter().map(|(points, closed)| Polyline { points, closed, source: label.clone() }));
         let parts = self.out.len() - first;
         if parts > 1 {
             for (k, line) in self.out[first..].iter_mut().enumerate() {
@@ -366,36 +372,6 @@ fn rounded_rect(path: &BezPath, arc_tol: f64) -> BezPath {
         out.line_to(next);
     }
     out.close_path();
-    out
-}
-
-/// Flattens to polylines, one per subpath. A subpath that is only a moveto
-/// renders nothing and is dropped; a zero-length one (`M p L p`) is a dot.
-fn flatten_subpaths(path: &BezPath, tol: f64, label: &str) -> Vec<Polyline> {
-    let mut out = Vec::new();
-    let mut current: Option<(Vec<[f64; 2]>, usize)> = None;
-    let finish = |cur: Option<(Vec<[f64; 2]>, usize)>, closed: bool, out: &mut Vec<Polyline>| {
-        if let Some((points, segments)) = cur
-            && (segments > 0 || closed)
-        {
-            out.push(Polyline { points, closed, source: label.to_string() });
-        }
-    };
-    kurbo::flatten(path.elements().iter().copied(), tol, |el| match el {
-        PathEl::MoveTo(p) => {
-            finish(current.take(), false, &mut out);
-            current = Some((vec![[p.x, p.y]], 0));
-        }
-        PathEl::LineTo(p) => {
-            if let Some((points, segments)) = current.as_mut() {
-                points.push([p.x, p.y]);
-                *segments += 1;
-            }
-        }
-        PathEl::ClosePath => finish(current.take(), true, &mut out),
-        PathEl::QuadTo(..) | PathEl::CurveTo(..) => unreachable!("kurbo::flatten emits lines only"),
-    });
-    finish(current.take(), false, &mut out);
     out
 }
 

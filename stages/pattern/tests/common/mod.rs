@@ -10,9 +10,10 @@ pub fn svg(text: &str) -> Strokes {
     load(text.as_bytes(), PatternFormat::Svg, &PatternOptions::default()).unwrap()
 }
 
-/// Flattens an SVG string without smoothing (default tolerance, 96 px/in).
+/// Flattens an SVG string without smoothing (default tolerance, 96 px/in),
+/// chords limited only by the tolerance (a 1 m step limit never binds).
 pub fn flat(text: &str) -> robodraw_pattern::svg::Flattened {
-    robodraw_pattern::svg::flatten(text.as_bytes(), PatternOptions::default().tolerance, 96.0).unwrap()
+    robodraw_pattern::svg::flatten(text.as_bytes(), PatternOptions::default().tolerance, 1.0, 96.0).unwrap()
 }
 
 /// A page of `w` x `h` mm with viewBox in mm around `body`.
