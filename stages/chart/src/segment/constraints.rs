@@ -38,8 +38,17 @@ enum Verdict {
 /// Checks every chart of `labels` and splits the ones that break a rule.
 /// `exempt_face` is a face whose chart is exempt from the caps (the anchor
 /// face). Returns the charts as face lists, ordered by their smallest face.
-pub(crate) fn enforce(ctx: &Context, labels: &[u32], exempt_face: Option<u32>, geo: &mut Geodesic) -> Vec<Vec<u32>> {
-    let mut by_label: Vec<(u32, u32)> = labels.iter().enumerate().map(|(f, &l)| (l, f as u32)).collect();
+pub(crate) fn enforce(
+    ctx: &Context,
+    labels: &[u32],
+    exempt_face: Option<u32>,
+    geo: &mut Geodesic,
+) -> Vec<Vec<u32>> {
+    let mut by_label: Vec<(u32, u32)> = labels
+        .iter()
+        .enumerate()
+        .map(|(f, &l)| (l, f as u32))
+        .collect();
     by_label.sort_unstable();
     let mut stack: Vec<Work> = Vec::new();
     for group in by_label.chunk_by(|a, b| a.0 == b.0) {
@@ -48,21 +57,27 @@ pub(crate) fn enforce(ctx: &Context, labels: &[u32], exempt_face: Option<u32>, g
         stack.push(Work { faces, exempt });
     }
     stack.reverse();
-    let mut checker = Checker { ctx, mark: vec![NONE; ctx.mesh.faces.len()], stamp: 0 };
+    let mut checker = Checker {
+        ctx,
+        mark: vec![NONE; ctx.mesh.faces.len()],
+        stamp: 0,
+    };
     let mut done = Vec::new();
     while let Some(w) = stack.pop() {
         match checker.verdict(&w, geo) {
             Verdict::Keep => done.push(w.faces),
             Verdict::Components(parts) => {
                 for faces in parts.into_iter().rev() {
-                    let exempt = w.exempt && exempt_face.is_some_and(|a| faces.binary_search(&a).is_ok());
+                    let exempt =
+                        w.exempt && exempt_face.is_some_and(|a| faces.binary_search(&a).is_ok());
                     stack.push(Work { faces, exempt });
                 }
             }
             Verdict::Split(a, b) => {
                 let parts = checker.voronoi_split(&w.faces, a, b, geo);
                 for faces in parts.into_iter().rev() {
-                    let exempt = w.exempt && exempt_face.is_some_and(|x| faces.binary_search(&x).is_ok());
+                    let exempt =
+                        w.exempt && exempt_face.is_some_and(|x| faces.binary_search(&x).is_ok());
                     stack.push(Work { faces, exempt });
                 }
             }
@@ -165,7 +180,13 @@ impl Checker<'_, '_> {
     fn has_boundary(&self, faces: &[u32]) -> bool {
         faces.iter().any(|&f| {
             self.ctx.topo.face_edges[f as usize].iter().any(|&e| {
-                self.ctx.topo.faces_of_edge(e as usize).iter().filter(|&&g| self.inside(g)).count() == 1
+                self.ctx
+                    .topo
+                    .faces_of_edge(e as usize)
+                    .iter()
+                    .filter(|&&g| self.inside(g))
+                    .count()
+                    == 1
             })
         })
     }
@@ -185,7 +206,11 @@ impl Checker<'_, '_> {
             faces
                 .iter()
                 .copied()
-                .min_by(|&a, &b| dot(n[a as usize], axis).total_cmp(&dot(n[b as usize], axis)).then(a.cmp(&b)))
+                .min_by(|&a, &b| {
+                    dot(n[a as usize], axis)
+                        .total_cmp(&dot(n[b as usize], axis))
+                        .then(a.cmp(&b))
+                })
                 .expect("a chart has faces")
         };
         let a = most_off(mean);
@@ -202,10 +227,20 @@ impl Checker<'_, '_> {
     /// Splits the selected chart into the faces nearer to `a` and those
     /// nearer to `b` (geodesically, inside the chart).
     fn voronoi_split(&self, faces: &[u32], a: u32, b: u32, geo: &mut Geodesic) -> Vec<Vec<u32>> {
-        geo.run(&self.ctx.graph, &[(a, 0.0), (b, 0.0)], f64::INFINITY, |g| self.inside(g), |_, _| true);
+        geo.run(
+            &self.ctx.graph,
+            &[(a, 0.0), (b, 0.0)],
+            f64::INFINITY,
+            |g| self.inside(g),
+            |_, _| true,
+        );
         let (mut pa, mut pb) = (Vec::new(), Vec::new());
         for &f in faces {
-            if geo.source(f) == 1 { pb.push(f) } else { pa.push(f) }
+            if geo.source(f) == 1 {
+                pb.push(f)
+            } else {
+                pa.push(f)
+            }
         }
         vec![pa, pb]
     }

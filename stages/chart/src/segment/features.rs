@@ -42,7 +42,9 @@ pub(crate) struct FeatureParams {
 pub(crate) fn sharpness(topo: &Topology, normals: &[[f64; 3]]) -> Vec<f64> {
     (0..topo.edges.len())
         .map(|e| match *topo.faces_of_edge(e) {
-            [f, g] => dot(normals[f as usize], normals[g as usize]).clamp(-1.0, 1.0).acos(),
+            [f, g] => dot(normals[f as usize], normals[g as usize])
+                .clamp(-1.0, 1.0)
+                .acos(),
             _ => -1.0,
         })
         .collect()
@@ -72,7 +74,10 @@ impl VertexEdges {
                 fill[v as usize] += 1;
             }
         }
-        VertexEdges { offsets, edges: out }
+        VertexEdges {
+            offsets,
+            edges: out,
+        }
     }
 
     fn around(&self, v: u32) -> &[u32] {
@@ -105,9 +110,20 @@ struct Best {
 }
 
 /// Feature edges of the mesh (true per edge of `topo.edges`).
-pub(crate) fn detect(mesh: &Mesh, topo: &Topology, sharp: &[f64], params: FeatureParams) -> Vec<bool> {
-    let mut order: Vec<u32> = (0..sharp.len() as u32).filter(|&e| sharp[e as usize] > params.angle).collect();
-    order.sort_by(|&a, &b| sharp[b as usize].total_cmp(&sharp[a as usize]).then(a.cmp(&b)));
+pub(crate) fn detect(
+    mesh: &Mesh,
+    topo: &Topology,
+    sharp: &[f64],
+    params: FeatureParams,
+) -> Vec<bool> {
+    let mut order: Vec<u32> = (0..sharp.len() as u32)
+        .filter(|&e| sharp[e as usize] > params.angle)
+        .collect();
+    order.sort_by(|&a, &b| {
+        sharp[b as usize]
+            .total_cmp(&sharp[a as usize])
+            .then(a.cmp(&b))
+    });
     let nv = mesh.positions.len();
     let mut d = Detector {
         mesh,
@@ -179,7 +195,9 @@ impl Detector<'_> {
                     break; // reached another feature: a junction
                 }
                 let dir = sub(self.pos(v), self.pos(prev));
-                let Some(best) = self.best_string(v, dir, far_end) else { break };
+                let Some(best) = self.best_string(v, dir, far_end) else {
+                    break;
+                };
                 if best.score < best.len as f64 * self.params.tau {
                     break;
                 }
@@ -202,7 +220,9 @@ impl Detector<'_> {
     fn best_string(&self, v: u32, dir: [f64; 3], far_end: u32) -> Option<Best> {
         let mut best: Option<Best> = None;
         for &e in self.around.around(v) {
-            let Some(score) = self.step_score(e, v, dir, far_end) else { continue };
+            let Some(score) = self.step_score(e, v, dir, far_end) else {
+                continue;
+            };
             if score < self.params.tau {
                 continue; // the edge added must itself be sharp, not a shortcut
             }
@@ -210,12 +230,22 @@ impl Detector<'_> {
             let (rest, len) = if w == far_end {
                 (0.0, 0)
             } else {
-                self.search(w, sub(self.pos(w), self.pos(v)), far_end, self.params.depth - 1, v)
+                self.search(
+                    w,
+                    sub(self.pos(w), self.pos(v)),
+                    far_end,
+                    self.params.depth - 1,
+                    v,
+                )
             };
             let total = score + rest;
             // Ties go to the shorter string: flat edges add nothing.
             if best.is_none_or(|b| total > b.score || (total == b.score && len + 1 < b.len)) {
-                best = Some(Best { first: e, score: total, len: len + 1 });
+                best = Some(Best {
+                    first: e,
+                    score: total,
+                    len: len + 1,
+                });
             }
         }
         best
@@ -241,7 +271,14 @@ impl Detector<'_> {
 
     /// Best total sharpness of a string of at most `depth` edges from `v`,
     /// and the number of edges of that string.
-    fn search(&self, v: u32, dir: [f64; 3], far_end: u32, depth: usize, came_from: u32) -> (f64, usize) {
+    fn search(
+        &self,
+        v: u32,
+        dir: [f64; 3],
+        far_end: u32,
+        depth: usize,
+        came_from: u32,
+    ) -> (f64, usize) {
         if depth == 0 {
             return (0.0, 0);
         }
@@ -251,7 +288,9 @@ impl Detector<'_> {
             if w == came_from {
                 continue;
             }
-            let Some(score) = self.step_score(e, v, dir, far_end) else { continue };
+            let Some(score) = self.step_score(e, v, dir, far_end) else {
+                continue;
+            };
             let (rest, len) = if w == far_end {
                 (0.0, 0)
             } else {
@@ -272,7 +311,12 @@ mod tests {
 
     fn params(angle_deg: f64, min_length: f64) -> FeatureParams {
         let angle = angle_deg.to_radians();
-        FeatureParams { angle, tau: 0.5 * angle, depth: 5, min_length }
+        FeatureParams {
+            angle,
+            tau: 0.5 * angle,
+            depth: 5,
+            min_length,
+        }
     }
 
     fn detect_on(mesh: &Mesh, p: FeatureParams) -> (Topology, Vec<bool>) {
@@ -302,7 +346,10 @@ mod tests {
         assert_eq!(feature_edges.len(), 6, "{feature_edges:?}");
         for e in feature_edges {
             let [a, b] = topo.edges[e];
-            assert!(m.positions[a as usize][0].abs() < 1e-12 && m.positions[b as usize][0].abs() < 1e-12);
+            assert!(
+                m.positions[a as usize][0].abs() < 1e-12
+                    && m.positions[b as usize][0].abs() < 1e-12
+            );
         }
     }
 

@@ -59,9 +59,15 @@ pub(crate) fn merge(ctx: &Context, labels: &mut [u32], disc: &[u32], anchor_face
         return;
     }
     let in_union = |l: u32| touched.binary_search(&l).is_ok();
-    let union: Vec<u32> = (0..labels.len() as u32).filter(|&f| in_union(labels[f as usize])).collect();
+    let union: Vec<u32> = (0..labels.len() as u32)
+        .filter(|&f| in_union(labels[f as usize]))
+        .collect();
     let keep_whole = union.len() <= ctx.max_faces && ctx.within_cap(&union);
-    let anchor_chart = if keep_whole { union } else { grow_from_disc(ctx, labels, disc, anchor_face, &touched) };
+    let anchor_chart = if keep_whole {
+        union
+    } else {
+        grow_from_disc(ctx, labels, disc, anchor_face, &touched)
+    };
     for f in anchor_chart {
         labels[f as usize] = fresh;
     }
@@ -69,7 +75,13 @@ pub(crate) fn merge(ctx: &Context, labels: &mut [u32], disc: &[u32], anchor_face
 
 /// The disc plus faces of the touched charts, nearest to the anchor first,
 /// while the running mean normal and the face count stay within the caps.
-fn grow_from_disc(ctx: &Context, labels: &[u32], disc: &[u32], anchor_face: u32, touched: &[u32]) -> Vec<u32> {
+fn grow_from_disc(
+    ctx: &Context,
+    labels: &[u32],
+    disc: &[u32],
+    anchor_face: u32,
+    touched: &[u32],
+) -> Vec<u32> {
     let nf = labels.len();
     let mut taken = vec![false; nf];
     let mut dist = vec![f64::INFINITY; nf];
@@ -87,13 +99,17 @@ fn grow_from_disc(ctx: &Context, labels: &[u32], disc: &[u32], anchor_face: u32,
         take(f, &mut taken, &mut sum, &mut out);
     }
     dist[anchor_face as usize] = 0.0;
-    heap.push(Near { dist: 0.0, face: anchor_face });
+    heap.push(Near {
+        dist: 0.0,
+        face: anchor_face,
+    });
     while let Some(Near { dist: d, face }) = heap.pop() {
         if d > dist[face as usize] {
             continue;
         }
         if !taken[face as usize] {
-            let fits = out.len() < ctx.max_faces && dot(ctx.normals[face as usize], normalize(sum)) >= ctx.cos_cap;
+            let fits = out.len() < ctx.max_faces
+                && dot(ctx.normals[face as usize], normalize(sum)) >= ctx.cos_cap;
             if !fits {
                 continue; // a wall: do not grow past a face the cap refuses
             }

@@ -48,7 +48,10 @@ impl Eq for Near {}
 
 impl Ord for Near {
     fn cmp(&self, other: &Self) -> Ordering {
-        other.dist.total_cmp(&self.dist).then(other.face.cmp(&self.face))
+        other
+            .dist
+            .total_cmp(&self.dist)
+            .then(other.face.cmp(&self.face))
     }
 }
 

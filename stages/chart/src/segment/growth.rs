@@ -64,7 +64,10 @@ pub(crate) fn heights(ctx: &Context, geo: &mut Geodesic) -> Heights {
             if ctx.feature[e] || ctx.topo.faces_of_edge(e).len() != 2 {
                 let [a, b] = ctx.topo.edges[e];
                 sources.push((f as u32, sites.len() as u32));
-                sites.push([ctx.mesh.positions[a as usize], ctx.mesh.positions[b as usize]]);
+                sites.push([
+                    ctx.mesh.positions[a as usize],
+                    ctx.mesh.positions[b as usize],
+                ]);
             }
         }
     }
@@ -78,7 +81,13 @@ pub(crate) fn heights(ctx: &Context, geo: &mut Geodesic) -> Heights {
         // farthest faces (3.2.2, "in case no feature is detected").
         let free = |g: u32| height[g as usize].is_infinite();
         let (a, b) = farthest_pair(geo, &ctx.graph, f, free);
-        geo.run(&ctx.graph, &[(a, 0.0), (b, 0.0)], f64::INFINITY, free, |_, _| true);
+        geo.run(
+            &ctx.graph,
+            &[(a, 0.0), (b, 0.0)],
+            f64::INFINITY,
+            free,
+            |_, _| true,
+        );
         for &g in geo.settled() {
             height[g as usize] = -geo.dist(g);
         }
@@ -87,7 +96,10 @@ pub(crate) fn heights(ctx: &Context, geo: &mut Geodesic) -> Heights {
             forced_seeds.pop();
         }
     }
-    Heights { height, forced_seeds }
+    Heights {
+        height,
+        forced_seeds,
+    }
 }
 
 /// Distance from every face centroid to its nearest site (a feature or
@@ -96,12 +108,17 @@ pub(crate) fn heights(ctx: &Context, geo: &mut Geodesic) -> Heights {
 /// Summing centroid-to-centroid steps instead, as a plain Dijkstra does,
 /// overestimates distances by up to 25 % along grid diagonals and leaves
 /// spurious local maxima there, each of which would seed a chart.
-fn nearest_site_distance(ctx: &Context, sites: &[[[f64; 3]; 2]], sources: &[(u32, u32)]) -> Vec<f64> {
+fn nearest_site_distance(
+    ctx: &Context,
+    sites: &[[[f64; 3]; 2]],
+    sources: &[(u32, u32)],
+) -> Vec<f64> {
     let nf = ctx.mesh.faces.len();
     let mut dist = vec![f64::INFINITY; nf];
     let mut site = vec![NONE; nf];
     let mut heap = BinaryHeap::new();
-    let d = |f: u32, s: u32| point_segment_distance(ctx.graph.centroids[f as usize], sites[s as usize]);
+    let d =
+        |f: u32, s: u32| point_segment_distance(ctx.graph.centroids[f as usize], sites[s as usize]);
     for &(f, s) in sources {
         let v = d(f, s);
         if v < dist[f as usize] {
@@ -152,7 +169,11 @@ fn higher(height: &[f64], f: u32, g: u32) -> bool {
 pub(crate) fn seeds(ctx: &Context, h: &Heights, geo: &mut Geodesic) -> Vec<u32> {
     let nf = ctx.mesh.faces.len() as u32;
     let mut order: Vec<u32> = (0..nf).filter(|&f| h.height[f as usize] >= 0.0).collect();
-    order.sort_by(|&a, &b| h.height[b as usize].total_cmp(&h.height[a as usize]).then(a.cmp(&b)));
+    order.sort_by(|&a, &b| {
+        h.height[b as usize]
+            .total_cmp(&h.height[a as usize])
+            .then(a.cmp(&b))
+    });
     let mut suppressed = vec![false; nf as usize];
     let mut seeds = h.forced_seeds.clone();
     for f in order {
@@ -245,7 +266,11 @@ pub(crate) fn grow(ctx: &Context, h: &Heights, seeds: &[u32]) -> Vec<u32> {
     g.drain();
     // Faces no chart took start charts of their own, highest first.
     let mut order: Vec<u32> = (0..nf as u32).collect();
-    order.sort_by(|&a, &b| h.height[b as usize].total_cmp(&h.height[a as usize]).then(a.cmp(&b)));
+    order.sort_by(|&a, &b| {
+        h.height[b as usize]
+            .total_cmp(&h.height[a as usize])
+            .then(a.cmp(&b))
+    });
     for f in order {
         if g.chart_of[f as usize] == NONE {
             g.new_chart(f, h.height[f as usize] < 0.0);
@@ -290,13 +315,21 @@ impl Grower<'_, '_> {
         for k in 0..3 {
             let g = self.ctx.topo.face_neighbors[f as usize][k];
             if self.ctx.crossable(f, k) && self.chart_of[g as usize] != c {
-                self.heap.push(Front { key: self.height[g as usize], face: g, chart: c, from: f });
+                self.heap.push(Front {
+                    key: self.height[g as usize],
+                    face: g,
+                    chart: c,
+                    from: f,
+                });
             }
         }
     }
 
     fn drain(&mut self) {
-        while let Some(Front { face, chart, from, .. }) = self.heap.pop() {
+        while let Some(Front {
+            face, chart, from, ..
+        }) = self.heap.pop()
+        {
             let c = self.find(chart);
             match self.chart_of[face as usize] {
                 NONE => {
@@ -335,7 +368,9 @@ impl Grower<'_, '_> {
             let s = self.normal_sum[c as usize];
             let t = self.normal_sum[d as usize];
             let mean = normalize([s[0] + t[0], s[1] + t[1], s[2] + t[2]]);
-            mc.iter().chain(md).all(|&f| dot(self.ctx.normals[f as usize], mean) >= self.ctx.cos_cap)
+            mc.iter()
+                .chain(md)
+                .all(|&f| dot(self.ctx.normals[f as usize], mean) >= self.ctx.cos_cap)
         };
         if !fits {
             self.refused.insert(key);
@@ -348,7 +383,59 @@ impl Grower<'_, '_> {
         for k in 0..3 {
             self.normal_sum[big as usize][k] += t[k];
         }
-        self.seed_height[big as usize] = self.seed_height[c as usize].max(self.seed_height[d as usize]);
+        self.seed_height[big as usize] =
+            self.seed_height[c as usize].max(self.seed_height[d as usize]);
         self.parent[small as usize] = big;
+    }
+}
+
+/// Step 4: charts smaller than `min_faces` (slivers the normal cap left
+/// between charts, pockets between noise features) join the neighbour they
+/// share the most edges with, if the union still respects the caps. Charts
+/// are visited smallest first, ties by label; labels change in place.
+pub(crate) fn absorb_small(ctx: &Context, labels: &mut [u32], min_faces: usize) {
+    let count = labels.iter().copied().max().map_or(0, |m| m as usize + 1);
+    let mut members: Vec<Vec<u32>> = vec![Vec::new(); count];
+    for (f, &l) in labels.iter().enumerate() {
+        members[l as usize].push(f as u32);
+    }
+    let mut order: Vec<u32> = (0..count as u32)
+        .filter(|&c| !members[c as usize].is_empty())
+        .collect();
+    order.sort_by_key(|&c| (members[c as usize].len(), c));
+    for c in order {
+        let faces = &members[c as usize];
+        if faces.is_empty() || faces.len() >= min_faces {
+            continue;
+        }
+        // Shared edge count per neighbouring chart, most shared first.
+        let mut shared: Vec<u32> = Vec::new();
+        for &f in faces {
+            for k in 0..3 {
+                let g = ctx.topo.face_neighbors[f as usize][k];
+                // Feature edges may be crossed here: a pocket between
+                // feature curves is as useless as any other sliver.
+                if g != NONE && labels[g as usize] != c {
+                    shared.push(labels[g as usize]);
+                }
+            }
+        }
+        shared.sort_unstable();
+        let mut runs: Vec<(usize, u32)> = shared
+            .chunk_by(|a, b| a == b)
+            .map(|r| (r.len(), r[0]))
+            .collect();
+        runs.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        for (_, d) in runs {
+            let union: Vec<u32> = members[d as usize].iter().chain(faces).copied().collect();
+            if union.len() <= ctx.max_faces && ctx.within_cap(&union) {
+                for &f in faces {
+                    labels[f as usize] = d;
+                }
+                let moved = std::mem::take(&mut members[c as usize]);
+                members[d as usize].extend(moved);
+                break;
+            }
+        }
     }
 }

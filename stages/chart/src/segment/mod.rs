@@ -7,6 +7,7 @@
 //!    the sharpest edges, short curves dropped (3.2.1).
 //! 2. [`growth`]: distance to features per face, seeds at its local maxima,
 //!    multi-source heap growth with Lévy's merge rule (3.2.2).
+//!    Charts smaller than `min_chart_faces` then join a neighbour.
 //! 3. [`footprint`]: the charts the pattern's footprint overlaps are merged
 //!    into one (3.2.2, last paragraph).
 //! 4. [`constraints`]: every chart is made connected, manifold, open and
@@ -69,13 +70,17 @@ pub struct SegmentConfig {
     /// distance-to-features within this fraction of both seeds' own distance.
     /// Also the plateau radius of the seed selection. Default 0.3.
     pub merge_distance_ratio: f64,
-    /// No face normal of a chart deviates more than this from the chart's
-    /// mean normal (degrees). Keeps LSCM distortion low: a chart within
+    /// No face normal of a chart (smoothed over its vertices' one-rings, so
+    /// scan noise does not count) deviates more than this from the chart's
+    /// area-weighted mean normal (degrees). Keeps LSCM distortion low: a chart within
     /// 50° of its mean normal flattens with an area-weighted σ1/σ2 of a few
     /// percent. The anchor chart is exempt. Default 50°.
     pub max_normal_deviation_deg: f64,
     /// Most faces in one chart (bounds the LSCM solve). Default 30,000.
     pub max_chart_faces: u32,
+    /// Charts with fewer faces join a neighbour when the union respects the
+    /// caps (slivers between charts are useless to draw on). Default 50.
+    pub min_chart_faces: u32,
     /// The pattern's footprint; charts it overlaps are merged.
     pub footprint: Option<Footprint>,
 }
@@ -90,6 +95,7 @@ impl Default for SegmentConfig {
             merge_distance_ratio: 0.3,
             max_normal_deviation_deg: 50.0,
             max_chart_faces: 30_000,
+            min_chart_faces: 50,
             footprint: None,
         }
     }
@@ -159,7 +165,8 @@ impl Context<'_> {
     /// Whether growth may cross half-edge `(f, k)`: a manifold, non-feature edge.
     #[inline]
     fn crossable(&self, f: u32, k: usize) -> bool {
-        self.topo.face_neighbors[f as usize][k] != NONE && !self.feature[self.topo.face_edges[f as usize][k] as usize]
+        self.topo.face_neighbors[f as usize][k] != NONE
+            && !self.feature[self.topo.face_edges[f as usize][k] as usize]
     }
 
     /// Whether no face of `faces` deviates from their mean normal by more
@@ -172,7 +179,9 @@ impl Context<'_> {
             }
         }
         let mean = normalize(sum);
-        faces.iter().all(|&f| dot(self.normals[f as usize], mean) >= self.cos_cap)
+        faces
+            .iter()
+            .all(|&f| dot(self.normals[f as usize], mean) >= self.cos_cap)
     }
 }
 
@@ -196,12 +205,16 @@ pub fn segment(mesh: &Mesh, cfg: &SegmentConfig) -> Result<Charts, SegmentError>
         .collect();
 
     let sharp = features::sharpness(&topo, &normals);
+    let cap_normals = smoothed_normals(mesh);
     let feature = features::detect(mesh, &topo, &sharp, feature_params(mesh, cfg));
     let ctx = Context {
         mesh,
         topo: &topo,
-        graph: FaceGraph { neighbors: &topo.face_neighbors, centroids: &centroids },
-        normals: &normals,
+        graph: FaceGraph {
+            neighbors: &topo.face_neighbors,
+            centroids: &centroids,
+        },
+        normals: &cap_normals,
         areas: &areas,
         feature: &feature,
         cos_cap: cfg.max_normal_deviation_deg.to_radians().cos(),
@@ -212,6 +225,7 @@ pub fn segment(mesh: &Mesh, cfg: &SegmentConfig) -> Result<Charts, SegmentError>
     let heights = growth::heights(&ctx, &mut geo);
     let seeds = growth::seeds(&ctx, &heights, &mut geo);
     let mut labels = growth::grow(&ctx, &heights, &seeds);
+    growth::absorb_small(&ctx, &mut labels, cfg.min_chart_faces as usize);
 
     let anchor_face = match &cfg.footprint {
         Some(fp) => {
@@ -231,13 +245,31 @@ pub fn segment(mesh: &Mesh, cfg: &SegmentConfig) -> Result<Charts, SegmentError>
             face_chart[f as usize] = c as u32;
         }
     }
-    let feature_edges = (0..topo.edges.len()).filter(|&e| feature[e]).map(|e| topo.edges[e]).collect();
+    let feature_edges = (0..topo.edges.len())
+        .filter(|&e| feature[e])
+        .map(|e| topo.edges[e])
+        .collect();
     Ok(Charts {
         anchor_chart: anchor_face.map(|f| face_chart[f as usize]),
         face_chart,
         chart_count: charts.len() as u32,
         feature_edges,
     })
+}
+
+/// Face normals smoothed over the one-rings of the face's vertices: the
+/// mean of the three area-weighted vertex normals. The normal cap is checked
+/// on these, so a single noisy triangle of a scan (whose own normal may be
+/// off by 60° or more) does not become a chart of its own.
+pub(crate) fn smoothed_normals(mesh: &Mesh) -> Vec<[f64; 3]> {
+    let vn = mesh.vertex_normals();
+    mesh.faces
+        .iter()
+        .map(|f| {
+            let [a, b, c] = f.map(|v| vn[v as usize]);
+            normalize(std::array::from_fn(|k| a[k] + b[k] + c[k]))
+        })
+        .collect()
 }
 
 fn feature_params(mesh: &Mesh, cfg: &SegmentConfig) -> features::FeatureParams {
@@ -258,16 +290,43 @@ fn validate(mesh: &Mesh, cfg: &SegmentConfig) -> Result<(), SegmentError> {
     let count = mesh.positions.len();
     for (f, face) in mesh.faces.iter().enumerate() {
         if let Some(&vertex) = face.iter().find(|&&v| v as usize >= count) {
-            return Err(SegmentError::FaceIndex { face: f as u32, vertex, count });
+            return Err(SegmentError::FaceIndex {
+                face: f as u32,
+                vertex,
+                count,
+            });
         }
     }
-    if let Some((v, p)) = mesh.positions.iter().enumerate().find(|(_, p)| p.iter().any(|c| !c.is_finite())) {
-        return Err(SegmentError::NonFinite { vertex: v as u32, position: *p });
+    if let Some((v, p)) = mesh
+        .positions
+        .iter()
+        .enumerate()
+        .find(|(_, p)| p.iter().any(|c| !c.is_finite()))
+    {
+        return Err(SegmentError::NonFinite {
+            vertex: v as u32,
+            position: *p,
+        });
     }
     let checks: [(&'static str, f64, bool, &'static str); 7] = [
-        ("feature_angle_deg", cfg.feature_angle_deg, (0.0..=180.0).contains(&cfg.feature_angle_deg), "in [0, 180]"),
-        ("search_depth", cfg.search_depth as f64, (1..=12).contains(&cfg.search_depth), "an integer in 1..=12"),
-        ("continuation_ratio", cfg.continuation_ratio, (0.0..=1.0).contains(&cfg.continuation_ratio), "in [0, 1]"),
+        (
+            "feature_angle_deg",
+            cfg.feature_angle_deg,
+            (0.0..=180.0).contains(&cfg.feature_angle_deg),
+            "in [0, 180]",
+        ),
+        (
+            "search_depth",
+            cfg.search_depth as f64,
+            (1..=12).contains(&cfg.search_depth),
+            "an integer in 1..=12",
+        ),
+        (
+            "continuation_ratio",
+            cfg.continuation_ratio,
+            (0.0..=1.0).contains(&cfg.continuation_ratio),
+            "in [0, 1]",
+        ),
         (
             "min_feature_length_ratio",
             cfg.min_feature_length_ratio,
@@ -286,11 +345,20 @@ fn validate(mesh: &Mesh, cfg: &SegmentConfig) -> Result<(), SegmentError> {
             cfg.max_normal_deviation_deg > 0.0 && cfg.max_normal_deviation_deg < 90.0,
             "in (0, 90): a chart must stay on one side of a plane to flatten",
         ),
-        ("max_chart_faces", cfg.max_chart_faces as f64, cfg.max_chart_faces >= 1, "at least 1"),
+        (
+            "max_chart_faces",
+            cfg.max_chart_faces as f64,
+            cfg.max_chart_faces >= 1,
+            "at least 1",
+        ),
     ];
     for (key, value, ok, expected) in checks {
         if !ok {
-            return Err(SegmentError::Config { key, value, expected });
+            return Err(SegmentError::Config {
+                key,
+                value,
+                expected,
+            });
         }
     }
     if let Some(fp) = &cfg.footprint

@@ -10,7 +10,8 @@ pub(crate) fn grid(nx: usize, ny: usize, w: f64, h: f64) -> Mesh {
     let mut m = Mesh::default();
     for j in 0..=ny {
         for i in 0..=nx {
-            m.positions.push([w * i as f64 / nx as f64, h * j as f64 / ny as f64, 0.0]);
+            m.positions
+                .push([w * i as f64 / nx as f64, h * j as f64 / ny as f64, 0.0]);
         }
     }
     let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
@@ -29,7 +30,11 @@ pub(crate) fn folded_sheet(nx_half: usize, ny: usize, fold: f64) -> Mesh {
     let mut m = grid(2 * nx_half, ny, 2.0, 1.0);
     for p in &mut m.positions {
         let x = p[0] - 1.0;
-        *p = if x > 0.0 { [x * fold.cos(), p[1], x * fold.sin()] } else { [x, p[1], 0.0] };
+        *p = if x > 0.0 {
+            [x * fold.cos(), p[1], x * fold.sin()]
+        } else {
+            [x, p[1], 0.0]
+        };
     }
     m
 }
@@ -45,7 +50,14 @@ pub(crate) fn cube(n: usize) -> Mesh {
         })
     };
     // (normal axis, side, u axis, v axis) with u × v pointing outward.
-    let sides = [(0, n, 1, 2), (0, 0, 2, 1), (1, n, 2, 0), (1, 0, 0, 2), (2, n, 0, 1), (2, 0, 1, 0)];
+    let sides = [
+        (0, n, 1, 2),
+        (0, 0, 2, 1),
+        (1, n, 2, 0),
+        (1, 0, 0, 2),
+        (2, n, 0, 1),
+        (2, 0, 1, 0),
+    ];
     for (axis, level, ua, va) in sides {
         for j in 0..n {
             for i in 0..n {
@@ -68,12 +80,16 @@ pub(crate) fn cube(n: usize) -> Mesh {
 /// A unit sphere with `nu` longitudes and `nv` latitude bands, outward facing.
 pub(crate) fn sphere(nu: usize, nv: usize) -> Mesh {
     use std::f64::consts::PI;
-    let mut m = Mesh { positions: vec![[0.0, 0.0, 1.0]], faces: Vec::new() };
+    let mut m = Mesh {
+        positions: vec![[0.0, 0.0, 1.0]],
+        faces: Vec::new(),
+    };
     for j in 1..nv {
         let th = PI * j as f64 / nv as f64;
         for i in 0..nu {
             let ph = 2.0 * PI * i as f64 / nu as f64;
-            m.positions.push([th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()]);
+            m.positions
+                .push([th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()]);
         }
     }
     m.positions.push([0.0, 0.0, -1.0]);
@@ -85,8 +101,10 @@ pub(crate) fn sphere(nu: usize, nv: usize) -> Mesh {
     }
     for j in 1..nv - 1 {
         for i in 0..nu {
-            m.faces.push([ring(j, i), ring(j + 1, i), ring(j + 1, i + 1)]);
-            m.faces.push([ring(j, i), ring(j + 1, i + 1), ring(j, i + 1)]);
+            m.faces
+                .push([ring(j, i), ring(j + 1, i), ring(j + 1, i + 1)]);
+            m.faces
+                .push([ring(j, i), ring(j + 1, i + 1), ring(j, i + 1)]);
         }
     }
     m
@@ -108,7 +126,11 @@ pub(crate) fn read_obj(text: &str) -> Mesh {
                 let idx: Vec<u32> = it
                     .map(|t| {
                         let i: i64 = t.split('/').next().unwrap().parse().expect("index");
-                        (if i < 0 { positions.len() as i64 + i } else { i - 1 }) as u32
+                        (if i < 0 {
+                            positions.len() as i64 + i
+                        } else {
+                            i - 1
+                        }) as u32
                     })
                     .collect();
                 for k in 1..idx.len() - 1 {
@@ -141,7 +163,10 @@ pub(crate) fn extra_meshes(test: &str) -> Option<Vec<(String, Mesh)>> {
         return None;
     };
     let mut out = Vec::new();
-    let mut entries: Vec<_> = std::fs::read_dir(&dir).expect("ROBODRAW_EXTRA_MESHES is a folder").flatten().collect();
+    let mut entries: Vec<_> = std::fs::read_dir(&dir)
+        .expect("ROBODRAW_EXTRA_MESHES is a folder")
+        .flatten()
+        .collect();
     entries.sort_by_key(|e| e.file_name());
     for e in entries {
         let name = e.file_name().to_string_lossy().into_owned();

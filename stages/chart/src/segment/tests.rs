@@ -21,6 +21,7 @@ pub(crate) fn check_invariants(mesh: &Mesh, charts: &Charts, cfg: &SegmentConfig
     let topo = Topology::new(mesh);
     assert_eq!(charts.face_chart.len(), mesh.faces.len());
     let cos_cap = cfg.max_normal_deviation_deg.to_radians().cos();
+    let normals = smoothed_normals(mesh);
     for (c, faces) in chart_faces(charts).iter().enumerate() {
         assert!(!faces.is_empty(), "chart {c} is empty");
         let inside = |f: u32| charts.face_chart[f as usize] == c as u32;
@@ -53,14 +54,19 @@ pub(crate) fn check_invariants(mesh: &Mesh, charts: &Charts, cfg: &SegmentConfig
             let mut sum = [0.0; 3];
             for &f in faces {
                 let a = mesh.face_area(f as usize);
-                let n = mesh.face_normal(f as usize);
+                let n = normals[f as usize];
                 for k in 0..3 {
                     sum[k] += a * n[k];
                 }
             }
             let mean = normalize(sum);
             for &f in faces {
-                assert!(dot(mesh.face_normal(f as usize), mean) >= cos_cap - 1e-12, "chart {c} breaks the normal cap");
+                assert!(
+                    dot(normals[f as usize], mean) >= cos_cap - 1e-12,
+                    "chart {c} ({} faces) breaks the normal cap: {} < {cos_cap}",
+                    faces.len(),
+                    dot(normals[f as usize], mean)
+                );
             }
         }
     }
@@ -87,7 +93,11 @@ fn a_cube_gives_its_six_sides() {
     // Each chart is one side: all its normals are equal.
     for faces in chart_faces(&c) {
         let n0 = m.face_normal(faces[0] as usize);
-        assert!(faces.iter().all(|&f| dot(m.face_normal(f as usize), n0) > 1.0 - 1e-12));
+        assert!(
+            faces
+                .iter()
+                .all(|&f| dot(m.face_normal(f as usize), n0) > 1.0 - 1e-12)
+        );
     }
 }
 
@@ -108,7 +118,10 @@ fn a_fold_is_cut_along_its_crease() {
 fn a_closed_smooth_surface_is_always_cut() {
     let m = testmesh::sphere(32, 16);
     for deviation in [50.0, 89.0] {
-        let cfg = SegmentConfig { max_normal_deviation_deg: deviation, ..Default::default() };
+        let cfg = SegmentConfig {
+            max_normal_deviation_deg: deviation,
+            ..Default::default()
+        };
         let c = segment(&m, &cfg).unwrap();
         assert!(c.chart_count >= 2, "sphere in {} charts", c.chart_count);
         check_invariants(&m, &c, &cfg);
@@ -136,10 +149,16 @@ fn the_normal_cap_splits_a_curved_sheet() {
 #[test]
 fn footprint_across_a_crease_merges_the_two_charts() {
     let m = testmesh::folded_sheet(6, 6, 45f64.to_radians());
-    let base = SegmentConfig { feature_angle_deg: 30.0, ..Default::default() };
+    let base = SegmentConfig {
+        feature_angle_deg: 30.0,
+        ..Default::default()
+    };
     assert_eq!(segment(&m, &base).unwrap().chart_count, 2);
     let cfg = SegmentConfig {
-        footprint: Some(Footprint { anchor: Anchor::Point([0.0, 0.5, 0.0]), radius: 0.2 }),
+        footprint: Some(Footprint {
+            anchor: Anchor::Point([0.0, 0.5, 0.0]),
+            radius: 0.2,
+        }),
         ..base
     };
     let c = segment(&m, &cfg).unwrap();
@@ -154,16 +173,25 @@ fn footprint_on_a_cube_corner_keeps_the_disc_in_one_chart() {
     let radius = 0.3;
     let corner = [1.0, 1.0, 1.0];
     let cfg = SegmentConfig {
-        footprint: Some(Footprint { anchor: Anchor::Point(corner), radius }),
+        footprint: Some(Footprint {
+            anchor: Anchor::Point(corner),
+            radius,
+        }),
         ..Default::default()
     };
     let c = segment(&m, &cfg).unwrap();
     check_invariants(&m, &c, &cfg);
     let anchor = c.anchor_chart.expect("anchor chart");
     for f in 0..m.faces.len() {
-        let near = m.corners(f).iter().all(|p| robodraw_mesh::mesh::norm(robodraw_mesh::mesh::sub(*p, corner)) < radius);
+        let near = m
+            .corners(f)
+            .iter()
+            .all(|p| robodraw_mesh::mesh::norm(robodraw_mesh::mesh::sub(*p, corner)) < radius);
         if near {
-            assert_eq!(c.face_chart[f], anchor, "disc face {f} outside the anchor chart");
+            assert_eq!(
+                c.face_chart[f], anchor,
+                "disc face {f} outside the anchor chart"
+            );
         }
     }
     // The three sides are not merged whole: the union breaks the 50° cap.
@@ -182,27 +210,50 @@ fn bad_input_is_named() {
     let m = testmesh::grid(2, 2, 1.0, 1.0);
     let err = segment(&Mesh::default(), &SegmentConfig::default()).unwrap_err();
     assert_eq!(err, SegmentError::EmptyMesh);
-    let cfg = SegmentConfig { feature_angle_deg: -1.0, ..Default::default() };
+    let cfg = SegmentConfig {
+        feature_angle_deg: -1.0,
+        ..Default::default()
+    };
     let msg = segment(&m, &cfg).unwrap_err().to_string();
     assert!(msg.contains("segment.feature_angle_deg = -1"), "{msg}");
     let cfg = SegmentConfig {
-        footprint: Some(Footprint { anchor: Anchor::Point([0.5, 0.5, 0.01]), radius: 0.1 }),
+        footprint: Some(Footprint {
+            anchor: Anchor::Point([0.5, 0.5, 0.01]),
+            radius: 0.1,
+        }),
         ..Default::default()
     };
     let msg = segment(&m, &cfg).unwrap_err().to_string();
     assert!(msg.contains("10.00 mm off the object surface"), "{msg}");
     let mut bad = m.clone();
     bad.faces[1][2] = 99;
-    assert!(matches!(segment(&bad, &SegmentConfig::default()), Err(SegmentError::FaceIndex { face: 1, vertex: 99, .. })));
+    assert!(matches!(
+        segment(&bad, &SegmentConfig::default()),
+        Err(SegmentError::FaceIndex {
+            face: 1,
+            vertex: 99,
+            ..
+        })
+    ));
 }
 
 #[test]
 fn real_meshes_keep_the_chart_invariants() {
-    let Some(meshes) = testmesh::extra_meshes("real_meshes_keep_the_chart_invariants") else { return };
+    let Some(meshes) = testmesh::extra_meshes("real_meshes_keep_the_chart_invariants") else {
+        return;
+    };
     for (name, m) in meshes {
         let cfg = SegmentConfig::default();
         let c = segment(&m, &cfg).unwrap_or_else(|e| panic!("{name}: {e}"));
-        eprintln!("{name}: {} charts, {} feature edges", c.chart_count, c.feature_edges.len());
+        let mut sizes: Vec<usize> = chart_faces(&c).iter().map(Vec::len).collect();
+        sizes.sort_unstable();
+        let small = sizes.iter().filter(|&&s| s < 20).count();
+        eprintln!(
+            "{name}: {} charts ({small} under 20 faces, largest {:?}), {} feature edges",
+            c.chart_count,
+            &sizes[sizes.len().saturating_sub(5)..],
+            c.feature_edges.len()
+        );
         check_invariants(&m, &c, &cfg);
     }
 }
