@@ -407,7 +407,7 @@ fn summarise(mesh: &Mesh, topo: &Topology) -> OutputSummary {
 
     let nm_edges = topo.non_manifold_edges();
     let nm_vertices = non_manifold_vertices(mesh, topo);
-    let loops = topo.boundary_loops(mesh, |_| true);
+    let loops = boundary_loop_lengths(topo);
     let (bounds_min, bounds_max) = mesh.bounds().expect("cleaned mesh has vertices");
     OutputSummary {
         vertices: nv as u32,
@@ -416,7 +416,7 @@ fn summarise(mesh: &Mesh, topo: &Topology) -> OutputSummary {
         components,
         closed_components,
         euler_characteristic: nv as i64 - ne as i64 + nf as i64,
-        boundary_loops: loops.iter().map(|l| l.len() as u32).collect(),
+        boundary_loops: loops,
         non_manifold_edges: nm_edges.len() as u32,
         non_manifold_edge_examples: nm_edges
             .iter()
@@ -429,6 +429,50 @@ fn summarise(mesh: &Mesh, topo: &Topology) -> OutputSummary {
         bounds_max,
         area: mesh.area(),
     }
+}
+
+/// Lengths (in edges) of the boundary loops, found by walking boundary
+/// edges (edges with one face) without regard to their direction, so parts
+/// whose orientation is inconsistent still give whole loops; a walk closes
+/// when it is back at its first vertex, so two holes touching at a vertex
+/// count as two. At a vertex with several boundary edges the walk takes
+/// the lowest-numbered unused one. Loops are ordered by their first edge.
+fn boundary_loop_lengths(topo: &Topology) -> Vec<u32> {
+    let boundary: Vec<u32> = (0..topo.edges.len())
+        .filter(|&e| topo.faces_of_edge(e).len() == 1)
+        .map(|e| e as u32)
+        .collect();
+    // Boundary edges at each vertex, as (vertex, edge) pairs sorted by vertex.
+    let mut at: Vec<(u32, u32)> = boundary
+        .iter()
+        .flat_map(|&e| topo.edges[e as usize].map(|v| (v, e)))
+        .collect();
+    at.sort_unstable();
+    let mut used = vec![false; topo.edges.len()];
+    let mut lengths = Vec::new();
+    for &start in &boundary {
+        if used[start as usize] {
+            continue;
+        }
+        used[start as usize] = true;
+        let [first, mut cur] = topo.edges[start as usize];
+        let mut len = 1;
+        while cur != first {
+            let lo = at.partition_point(|&(v, _)| v < cur);
+            let next = at[lo..]
+                .iter()
+                .take_while(|&&(v, _)| v == cur)
+                .map(|&(_, e)| e)
+                .find(|&e| !used[e as usize]);
+            let Some(e) = next else { break }; // an open chain ending at a non-manifold edge
+            used[e as usize] = true;
+            let [a, b] = topo.edges[e as usize];
+            cur = if a == cur { b } else { a };
+            len += 1;
+        }
+        lengths.push(len);
+    }
+    lengths
 }
 
 /// Vertices whose faces form more than one fan: corners at a vertex are
@@ -490,5 +534,313 @@ impl UnionFind {
         let (ra, rb) = (self.find(a), self.find(b));
         let (lo, hi) = (ra.min(rb), ra.max(rb));
         self.parent[hi as usize] = lo;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Unit cube, outward, 8 vertices and 12 triangles.
+    fn cube() -> Mesh {
+        let positions = (0..8)
+            .map(|i| {
+                [
+                    f64::from(i & 1),
+                    f64::from((i >> 1) & 1),
+                    f64::from((i >> 2) & 1),
+                ]
+            })
+            .collect();
+        // Quads counter-clockwise seen from outside, split on a diagonal.
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let faces = quads
+            .iter()
+            .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
+            .collect();
+        Mesh { positions, faces }
+    }
+
+    fn volume6(m: &Mesh) -> f64 {
+        (0..m.faces.len())
+            .map(|f| {
+                let [a, b, c] = m.corners(f);
+                dot(a, cross(b, c))
+            })
+            .sum()
+    }
+
+    #[test]
+    fn a_clean_cube_is_unchanged_and_closed() {
+        let m = cube();
+        assert!(volume6(&m) > 0.0);
+        let a = clean(&m).unwrap();
+        assert_eq!(a.mesh, m);
+        let o = &a.report.output;
+        assert_eq!(
+            (o.vertices, o.faces, o.edges, o.euler_characteristic),
+            (8, 12, 18, 2)
+        );
+        assert_eq!((o.components, o.closed_components), (1, 1));
+        assert!(o.boundary_loops.is_empty());
+        assert_eq!(
+            a.report.orientation,
+            OrientationReport {
+                faces_flipped: 0,
+                parts_turned_outward: 0,
+                non_orientable_parts: 0,
+                parts: 1
+            }
+        );
+        assert!((o.area - 6.0).abs() < 1e-12);
+        assert_eq!((o.bounds_min, o.bounds_max), ([0.0; 3], [1.0; 3]));
+    }
+
+    #[test]
+    fn a_triangle_soup_is_welded_back() {
+        let m = cube();
+        let soup = Mesh {
+            positions: m
+                .faces
+                .iter()
+                .flat_map(|f| f.map(|v| m.positions[v as usize]))
+                .collect(),
+            faces: (0..12u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect(),
+        };
+        let a = clean(&soup).unwrap();
+        assert_eq!(a.report.welded_vertices, 36 - 8);
+        assert_eq!(a.report.unreferenced_vertices, 0);
+        assert_eq!((a.mesh.positions.len(), a.mesh.faces.len()), (8, 12));
+        assert_eq!(a.report.output.euler_characteristic, 2);
+        // Same faces as the cube, up to the vertex numbering.
+        for (f, g) in a.mesh.faces.iter().zip(&m.faces) {
+            assert_eq!(
+                f.map(|v| a.mesh.positions[v as usize]),
+                g.map(|v| m.positions[v as usize])
+            );
+        }
+    }
+
+    #[test]
+    fn negative_zero_welds_with_zero() {
+        let m = Mesh {
+            positions: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [-0.0, 0.0, -0.0],
+            ],
+            faces: vec![[0, 1, 2], [3, 2, 1]],
+        };
+        let a = clean(&m).unwrap();
+        assert_eq!(a.report.welded_vertices, 1);
+        assert_eq!(a.report.duplicate_faces, 1);
+    }
+
+    #[test]
+    fn bad_faces_and_unreferenced_vertices_are_dropped_and_counted() {
+        let mut m = cube();
+        m.positions.push([5.0, 5.0, 5.0]); // 8: unreferenced
+        m.positions.push([0.5, 0.0, 0.0]); // 9: on the edge 0–1
+        m.faces.push([0, 0, 1]); // repeated vertex
+        m.faces.push([0, 9, 1]); // zero area
+        m.faces.push([3, 0, 2]); // face 0 ([0, 2, 3]) in another order
+        let a = clean(&m).unwrap();
+        let r = &a.report;
+        assert_eq!(
+            (
+                r.repeated_vertex_faces,
+                r.zero_area_faces,
+                r.duplicate_faces
+            ),
+            (1, 1, 1)
+        );
+        // Vertex 9 was only used by the zero-area face, 8 by nothing.
+        assert_eq!(r.unreferenced_vertices, 2);
+        assert_eq!(a.mesh, cube());
+    }
+
+    #[test]
+    fn inconsistent_faces_are_flipped_to_the_majority() {
+        let mut m = cube();
+        m.faces[3] = [m.faces[3][0], m.faces[3][2], m.faces[3][1]];
+        m.faces[7] = [m.faces[7][1], m.faces[7][0], m.faces[7][2]];
+        let a = clean(&m).unwrap();
+        assert_eq!(a.report.orientation.faces_flipped, 2);
+        assert_eq!(a.report.orientation.parts_turned_outward, 0);
+        assert!(volume6(&a.mesh) > 0.0);
+        let t = Topology::new(&a.mesh);
+        assert!(t.boundary_loops(&a.mesh, |_| true).is_empty());
+        // [a, c, b] flips back to [a, b, c]; [b, a, c] to its rotation [b, c, a].
+        assert_eq!(a.mesh.faces[3], cube().faces[3]);
+        let [x, y, z] = cube().faces[7];
+        assert_eq!(a.mesh.faces[7], [y, z, x]);
+    }
+
+    #[test]
+    fn an_inward_closed_part_is_turned_outward() {
+        let mut m = cube();
+        for f in &mut m.faces {
+            f.swap(1, 2);
+        }
+        let a = clean(&m).unwrap();
+        assert_eq!(a.report.orientation.faces_flipped, 0);
+        assert_eq!(a.report.orientation.parts_turned_outward, 1);
+        assert_eq!(a.mesh, cube());
+    }
+
+    /// A strip of 6 quads whose ends are glued with a half twist.
+    fn mobius() -> Mesh {
+        let n = 6;
+        let mut positions = Vec::new();
+        for i in 0..n {
+            let x = i as f64;
+            positions.push([x, 0.0, (x * 0.7).sin()]);
+            positions.push([x, 1.0, (x * 1.3).cos()]);
+        }
+        let mut faces = Vec::new();
+        for i in 0..n {
+            let (a, b) = (2 * i as u32, 2 * i as u32 + 1);
+            // The last quad joins bottom to top and top to bottom.
+            let (c, d) = if i + 1 < n { (a + 2, b + 2) } else { (1, 0) };
+            faces.push([a, c, d]);
+            faces.push([a, d, b]);
+        }
+        Mesh { positions, faces }
+    }
+
+    #[test]
+    fn a_mobius_strip_is_reported_non_orientable_and_kept_as_is() {
+        let m = mobius();
+        let a = clean(&m).unwrap();
+        assert_eq!(a.report.orientation.non_orientable_parts, 1);
+        assert_eq!(a.report.orientation.faces_flipped, 0);
+        assert_eq!(a.mesh, m);
+        assert_eq!(
+            a.report.output.boundary_loops.len(),
+            1,
+            "a Möbius strip has one boundary"
+        );
+        assert!(
+            a.report
+                .summary_lines()
+                .iter()
+                .any(|l| l.contains("cannot be oriented"))
+        );
+    }
+
+    #[test]
+    fn non_manifold_edges_and_vertices_are_reported_with_examples() {
+        // Three triangles on the edge 0–1.
+        let fin = Mesh {
+            positions: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.5, 1.0, 0.0],
+                [0.5, -1.0, 0.0],
+                [0.5, 0.0, 1.0],
+            ],
+            faces: vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]],
+        };
+        let r = clean(&fin).unwrap().report;
+        assert_eq!(r.output.non_manifold_edges, 1);
+        assert_eq!(r.output.non_manifold_edge_examples, vec![[0, 1]]);
+        assert!(
+            r.summary_lines()
+                .iter()
+                .any(|l| l.starts_with("warning: 1 non-manifold edges"))
+        );
+
+        // Two cubes touching at one corner: vertex 7 of the first is vertex 0 of the second.
+        let mut two = cube();
+        let second = cube();
+        two.positions
+            .extend(second.positions.iter().skip(1).map(|p| p.map(|c| c + 1.0)));
+        let map = |v: u32| if v == 0 { 7 } else { v + 7 };
+        two.faces.extend(second.faces.iter().map(|f| f.map(map)));
+        let r = clean(&two).unwrap().report;
+        assert_eq!(r.output.non_manifold_vertices, 1);
+        assert_eq!(r.output.non_manifold_vertex_examples, vec![7]);
+        assert_eq!(r.output.non_manifold_edges, 0);
+        assert_eq!((r.output.components, r.output.closed_components), (1, 1));
+        assert_eq!(r.orientation.parts, 2);
+    }
+
+    #[test]
+    fn nothing_left_is_an_error_that_says_why() {
+        let m = Mesh {
+            positions: vec![[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]],
+            faces: vec![[0, 1, 2], [0, 0, 1]],
+        };
+        let e = clean(&m).unwrap_err();
+        assert!(e.to_string().contains("all 2 triangles were dropped (1 with a repeated vertex, 1 with zero area, 0 duplicates)"), "{e}");
+    }
+
+    #[test]
+    fn in_memory_problems_name_vertex_and_face() {
+        let mut m = cube();
+        m.positions[5][2] = f64::NAN;
+        assert!(matches!(
+            clean(&m),
+            Err(MeshError::NonFiniteCoordinate {
+                vertex: 5,
+                place: Place::Memory,
+                axis: 'z',
+                ..
+            })
+        ));
+        let mut m = cube();
+        m.faces[4][1] = 8;
+        assert_eq!(
+            clean(&m).unwrap_err(),
+            MeshError::IndexOutOfRange {
+                face: 4,
+                place: Place::Memory,
+                index: 8,
+                available: 8
+            }
+        );
+    }
+
+    #[test]
+    fn units_must_be_positive_and_finite() {
+        for u in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let mut raw = RawMesh::new(None, None);
+            raw.positions = cube().positions;
+            raw.triangles = cube().faces;
+            assert!(matches!(clean_raw(raw, u), Err(MeshError::InvalidUnits(_))));
+        }
+    }
+
+    #[test]
+    fn vertex_and_face_counts_add_up() {
+        let mut m = cube();
+        m.positions.push([0.0; 3]); // duplicate of vertex 0
+        m.positions.push([9.0; 3]); // unreferenced
+        m.faces.push([8, 2, 3]); // welds into a duplicate of face 0
+        let r = clean(&m).unwrap().report;
+        assert_eq!(
+            r.input.vertices,
+            r.output.vertices + r.welded_vertices + r.unreferenced_vertices
+        );
+        assert_eq!(
+            r.input.triangles,
+            r.output.faces + r.repeated_vertex_faces + r.zero_area_faces + r.duplicate_faces
+        );
+        assert_eq!(
+            (
+                r.welded_vertices,
+                r.unreferenced_vertices,
+                r.duplicate_faces
+            ),
+            (1, 1, 1)
+        );
     }
 }

@@ -138,8 +138,10 @@ pub struct OutputSummary {
     pub closed_components: u32,
     /// Euler characteristic V − E + F (2 for one closed genus-0 surface).
     pub euler_characteristic: i64,
-    /// Number of edges of each boundary loop (holes and open borders), in the
-    /// deterministic order of [`crate::Topology::boundary_loops`].
+    /// Number of edges of each boundary loop (holes and open borders),
+    /// ordered by their lowest-numbered edge. Counted without regard to edge
+    /// direction, so also right on non-orientable parts; two holes touching
+    /// at a vertex count as two loops.
     pub boundary_loops: Vec<u32>,
     /// Edges shared by more than two faces.
     pub non_manifold_edges: u32,
