@@ -3,10 +3,11 @@
 //! Each coordinate is written as the shortest plain decimal (no exponent)
 //! that the loader turns back into exactly the same metres value
 //! (`parse(text) * metres_per_unit == p`), so `load(write_obj(m, u), u)`
-//! gives `m` bit for bit. When no decimal with up to 17 fraction digits
-//! does (possible only for tiny values or unusual units), the shortest
-//! round-trip form of `p / metres_per_unit` is written; it is then within
-//! an ulp or so.
+//! gives `m` bit for bit whenever `m` came from a file in those units (every
+//! position is then some decimal times `metres_per_unit`). For other meshes
+//! such a decimal may not exist (multiplication does not reach every
+//! double); the shortest round-trip form of `p / metres_per_unit` is then
+//! written, which loads back within an ulp or so.
 
 use std::fmt::Write;
 
@@ -51,7 +52,15 @@ fn decimal(metres: f64, mpu: f64, buf: &mut String) {
         let _ = write!(buf, "{value}");
         return;
     }
-    for digits in 0..=17 {
+    // 17 significant digits always suffice for the value itself; below 0.1
+    // the leading zeros of the fraction come on top.
+    let mut leading = 0;
+    let mut a = value.abs();
+    while a < 0.1 && leading < 330 {
+        a *= 10.0;
+        leading += 1;
+    }
+    for digits in 0..=17 + leading {
         buf.clear();
         let _ = write!(buf, "{value:.digits$}");
         if buf.parse::<f64>().is_ok_and(|v| v * mpu == metres) {
