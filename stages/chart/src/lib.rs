@@ -9,6 +9,7 @@ pub mod anchor;
 pub mod atlas;
 pub mod charts;
 pub mod flatten;
+pub mod map;
 pub mod segment;
 pub mod surface;
 
@@ -16,5 +17,6 @@ pub use anchor::{Anchor, AnchorError, SnappedAnchor};
 pub use atlas::{Atlas, ChartMetrics, ChartUv};
 pub use charts::Charts;
 pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
+pub use map::{MapError, NormalMode, Placement, map};
 pub use segment::{Footprint, SegmentConfig, SegmentError, segment};
 pub use surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes};

@@ -1,0 +1,92 @@
+//! Distortion of the pattern itself, per stroke.
+//!
+//! - Length ratio: the surface polyline's length over the placed pattern
+//!   polyline's length (pattern length times the placement scale), so 1
+//!   means the stroke is drawn as long as the user asked.
+//! - Corner angle error: at every interior point the turning angle of the
+//!   pattern polyline is compared with the turning angle of the surface
+//!   polyline measured in the tangent plane at that point (the two segments
+//!   projected onto it, signed about the point's normal); the largest
+//!   difference, in degrees. Signs are comparable because the placement
+//!   never mirrors the pattern as seen from outside.
+
+use robodraw_mesh::mesh::{cross, dot, norm, sub};
+
+use crate::surface::SurfacePoint;
+
+/// Surface length / placed pattern length; 1 for a stroke of no length.
+pub(crate) fn length_ratio(surface: &[SurfacePoint], pattern: &[[f64; 2]], scale: f64) -> f64 {
+    let s: f64 = surface
+        .windows(2)
+        .map(|w| norm(sub(w[1].position, w[0].position)))
+        .sum();
+    let p: f64 = pattern
+        .windows(2)
+        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt())
+        .sum();
+    if p * scale > 0.0 {
+        s / (p * scale)
+    } else {
+        1.0
+    }
+}
+
+/// Largest difference of turning angles, degrees (0 for fewer than 3 points).
+/// `closed`: the stroke's last point returns to its first, which is then a
+/// corner too.
+pub(crate) fn max_corner_error_deg(
+    surface: &[SurfacePoint],
+    pattern: &[[f64; 2]],
+    closed: bool,
+) -> f64 {
+    let n = surface.len();
+    let mut worst = 0.0f64;
+    let mut corner = |a: usize, b: usize, c: usize| {
+        let tp = turn_2d(pattern[a], pattern[b], pattern[c]);
+        let ts = turn_3d(
+            surface[a].position,
+            surface[b].position,
+            surface[c].position,
+            surface[b].normal,
+        );
+        if let (Some(tp), Some(ts)) = (tp, ts) {
+            worst = worst.max(wrap(ts - tp).abs());
+        }
+    };
+    for k in 1..n.saturating_sub(1) {
+        corner(k - 1, k, k + 1);
+    }
+    let returns = n >= 4 && norm(sub(surface[0].position, surface[n - 1].position)) < 1e-12;
+    if closed && returns {
+        corner(n - 2, 0, 1);
+    }
+    worst.to_degrees()
+}
+
+fn wrap(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (a + PI).rem_euclid(TAU) - PI
+}
+
+/// Signed turning angle at b of the polyline a → b → c in the plane.
+fn turn_2d(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> Option<f64> {
+    let u = [b[0] - a[0], b[1] - a[1]];
+    let v = [c[0] - b[0], c[1] - b[1]];
+    let cr = u[0] * v[1] - u[1] * v[0];
+    let d = u[0] * v[0] + u[1] * v[1];
+    (cr != 0.0 || d != 0.0).then(|| cr.atan2(d))
+}
+
+/// Signed turning angle at b about `n` of a → b → c, both segments
+/// projected onto the tangent plane.
+fn turn_3d(a: [f64; 3], b: [f64; 3], c: [f64; 3], n: [f64; 3]) -> Option<f64> {
+    let project = |x: [f64; 3]| {
+        let k = dot(x, n);
+        [x[0] - k * n[0], x[1] - k * n[1], x[2] - k * n[2]]
+    };
+    let u = project(sub(b, a));
+    let v = project(sub(c, b));
+    let cr = dot(cross(u, v), n);
+    let d = dot(u, v);
+    (cr != 0.0 || d != 0.0).then(|| cr.atan2(d))
+}

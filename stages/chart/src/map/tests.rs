@@ -1,0 +1,393 @@
+//! Tests of `map` on atlases built directly (UV known exactly) and on the
+//! real meshes through segment and flatten.
+
+use proptest::prelude::*;
+use robodraw_mesh::Mesh;
+use robodraw_mesh::mesh::{dot, norm, sub};
+use robodraw_pattern::{Stroke, Strokes};
+
+use super::*;
+use crate::atlas::{ChartMetrics, ChartUv};
+use crate::segment::testmesh;
+
+/// A one-chart atlas of the whole mesh with UV = `uv_of(position)`.
+fn atlas_with(mesh: &Mesh, uv_of: impl Fn([f64; 3]) -> [f64; 2]) -> Atlas {
+    let n = mesh.positions.len() as u32;
+    Atlas {
+        charts: vec![ChartUv {
+            id: 0,
+            source_chart: 0,
+            faces: (0..mesh.faces.len() as u32).collect(),
+            vertices: (0..n).collect(),
+            triangles: mesh.faces.clone(),
+            uv: mesh.positions.iter().map(|&p| uv_of(p)).collect(),
+            pins: [0, 1],
+            metrics: ChartMetrics {
+                area: mesh.area(),
+                ..Default::default()
+            },
+        }],
+    }
+}
+
+fn strokes(lines: Vec<Vec<[f64; 2]>>) -> Strokes {
+    Strokes {
+        strokes: lines
+            .into_iter()
+            .enumerate()
+            .map(|(i, points)| Stroke {
+                points,
+                closed: false,
+                corners: vec![],
+                source: format!("strokes[{i}]"),
+            })
+            .collect(),
+        info: Default::default(),
+    }
+}
+
+/// A zig-zag with sharp corners, 40 × 20 mm, centred on the origin.
+fn zigzag() -> Strokes {
+    let pts = (0..=8)
+        .map(|i| {
+            [
+                -0.02 + 0.005 * i as f64,
+                if i % 2 == 0 { -0.01 } else { 0.01 },
+            ]
+        })
+        .collect();
+    strokes(vec![pts, vec![[-0.02, 0.0], [0.02, 0.0]]])
+}
+
+fn close(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
+    norm(sub(a, b)) <= tol
+}
+
+proptest! {
+    /// A pattern mapped onto a plane reproduces the pattern exactly.
+    #[test]
+    fn a_plane_reproduces_the_pattern(
+        x in 0.03f64..0.07, y in 0.03f64..0.07, rot in -3.2f64..3.2, size in 0.005f64..0.05,
+    ) {
+        let mesh = testmesh::grid(13, 11, 0.1, 0.1);
+        let atlas = atlas_with(&mesh, |p| [p[0], p[1]]);
+        let pattern = zigzag();
+        let placement = Placement {
+            anchor: Some(Anchor::Point([x, y, 0.0])),
+            size: Some(size),
+            rotation: rot,
+            clip: true,
+            ..Default::default()
+        };
+        let out = map(&mesh, &atlas, &pattern, &placement).unwrap();
+        let s = size / 0.04;
+        let (sn, cs) = rot.sin_cos();
+        for st in &out.strokes {
+            prop_assert!((st.length_ratio - 1.0).abs() < 1e-9);
+            prop_assert!(st.max_corner_angle_error_deg < 1e-6);
+            for sp in &st.points {
+                prop_assert!(sp.position[2].abs() < 1e-15);
+                prop_assert!(close(sp.normal, [0.0, 0.0, 1.0], 1e-12));
+                prop_assert!((sp.position[0] - sp.uv[0]).abs() < 1e-15 && (sp.position[1] - sp.uv[1]).abs() < 1e-15);
+            }
+        }
+        // Without clipping, points of a pattern inside the plane are where
+        // the similarity puts them.
+        let inside = size * 0.56 < 0.03;
+        if inside {
+            let exact = map(&mesh, &atlas, &pattern, &Placement { clip: false, ..placement }).unwrap();
+            for (st, src) in exact.strokes.iter().zip(&pattern.strokes) {
+                for (sp, q) in st.points.iter().zip(&src.points) {
+                    let want = [x + s * (cs * q[0] - sn * q[1]), y + s * (sn * q[0] + cs * q[1]), 0.0];
+                    prop_assert!(close(sp.position, want, 1e-12));
+                }
+            }
+        }
+    }
+}
+
+/// A height field z = f(x, y) over a grid, with UV = (x, y).
+fn bumpy() -> (Mesh, Atlas) {
+    let mut mesh = testmesh::grid(20, 16, 0.2, 0.16);
+    for p in &mut mesh.positions {
+        p[2] = 0.02 * (12.0 * p[0]).sin() * (9.0 * p[1]).cos();
+    }
+    let atlas = atlas_with(&mesh, |p| [p[0], p[1]]);
+    (mesh, atlas)
+}
+
+#[test]
+fn every_face_centroid_round_trips_uv_to_3d_to_uv() {
+    let (mesh, atlas) = bumpy();
+    let chart = &atlas.charts[0];
+    let view = lift::ChartView::new(&mesh, chart, NormalMode::Interpolated);
+    for t in 0..chart.triangles.len() as u32 {
+        let c = view.loc.corners(t);
+        let uv = [
+            (c[0][0] + c[1][0] + c[2][0]) / 3.0,
+            (c[0][1] + c[1][1] + c[2][1]) / 3.0,
+        ];
+        let hit = view.loc.locate(uv).expect("centroid inside");
+        let sp = view.lift(uv, hit);
+        let [a, b, d] = mesh.corners(chart.faces[t as usize] as usize);
+        let centroid = std::array::from_fn(|k| (a[k] + b[k] + d[k]) / 3.0);
+        assert!(close(sp.position, centroid, 1e-12), "triangle {t}");
+        let back = view.uv_at(view.local_triangle(sp.face).unwrap(), sp.bary);
+        assert!((back[0] - uv[0]).abs() < 1e-12 && (back[1] - uv[1]).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn interpolated_normals_are_continuous_and_face_normals_are_the_faces() {
+    let (mesh, atlas) = bumpy();
+    let line: Vec<[f64; 2]> = (0..=400).map(|i| [i as f64 * 1e-4, 0.0]).collect();
+    let pattern = strokes(vec![line]);
+    let placement = Placement {
+        anchor: Some(Anchor::Point([0.1, 0.08, mesh_z(0.1, 0.08)])),
+        size: Some(0.04),
+        ..Default::default()
+    };
+    let smooth = map(&mesh, &atlas, &pattern, &placement).unwrap();
+    let flat = map(
+        &mesh,
+        &atlas,
+        &pattern,
+        &Placement {
+            normals: NormalMode::Face,
+            ..placement
+        },
+    )
+    .unwrap();
+    let pts = &smooth.strokes[0].points;
+    let step_max = pts
+        .windows(2)
+        .map(|w| norm(sub(w[1].normal, w[0].normal)))
+        .fold(0.0, f64::max);
+    let flat_pts = &flat.strokes[0].points;
+    let flat_step_max = flat_pts
+        .windows(2)
+        .map(|w| norm(sub(w[1].normal, w[0].normal)))
+        .fold(0.0, f64::max);
+    assert!(
+        step_max < 0.3 * flat_step_max,
+        "smooth {step_max} vs face {flat_step_max}"
+    );
+    for sp in flat_pts {
+        assert!(close(sp.normal, mesh.face_normal(sp.face as usize), 1e-15));
+    }
+    for sp in pts {
+        assert!((norm(sp.normal) - 1.0).abs() < 1e-12);
+        assert!(dot(sp.normal, mesh.face_normal(sp.face as usize)) > 0.9);
+    }
+}
+
+fn mesh_z(x: f64, y: f64) -> f64 {
+    0.02 * (12.0 * x).sin() * (9.0 * y).cos()
+}
+
+#[test]
+fn up_aligns_the_pattern_and_a_mirrored_chart_is_not_mirrored() {
+    let mesh = testmesh::grid(10, 10, 0.1, 0.1);
+    let pattern = strokes(vec![
+        vec![[0.0, 0.0], [0.0, 0.01]],
+        vec![[0.0, 0.0], [0.01, 0.0]],
+    ]);
+    for (name, uv_of) in [
+        (
+            "rotated",
+            Box::new(|p: [f64; 3]| [-p[1], p[0]]) as Box<dyn Fn([f64; 3]) -> [f64; 2]>,
+        ),
+        ("mirrored", Box::new(|p: [f64; 3]| [p[0], -p[1]])),
+    ] {
+        let atlas = atlas_with(&mesh, uv_of);
+        let placement = Placement {
+            anchor: Some(Anchor::Point([0.05, 0.05, 0.0])),
+            size: Some(0.01),
+            up: Some([0.0, 1.0, 0.3]),
+            ..Default::default()
+        };
+        let out = map(&mesh, &atlas, &pattern, &placement).unwrap();
+        let dir = |s: usize| {
+            let p = &out.strokes[s].points;
+            sub(p[1].position, p[0].position)
+        };
+        // Pattern +y runs along object +y, pattern +x along object +x
+        // (as seen from outside, +z): not mirrored.
+        assert!(
+            close(dir(0), [0.0, 0.01, 0.0], 1e-12),
+            "{name}: {:?}",
+            dir(0)
+        );
+        assert!(
+            close(dir(1), [0.01, 0.0, 0.0], 1e-12),
+            "{name}: {:?}",
+            dir(1)
+        );
+    }
+}
+
+#[test]
+fn the_thesis_default_centres_and_fits_the_pattern() {
+    let mesh = testmesh::grid(10, 10, 0.2, 0.1);
+    let atlas = atlas_with(&mesh, |p| [p[0], p[1]]);
+    let out = map(&mesh, &atlas, &zigzag(), &Placement::default()).unwrap();
+    // γ = 0.8 of min(0.2 / 0.04, 0.1 / 0.02) = 4: the 40 × 20 mm zig-zag
+    // becomes 160 × 80 mm around (0.1, 0.05).
+    let xs: Vec<f64> = out
+        .strokes
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.position[0]))
+        .collect();
+    let ys: Vec<f64> = out
+        .strokes
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.position[1]))
+        .collect();
+    let (xlo, xhi) = (
+        xs.iter().cloned().fold(1.0, f64::min),
+        xs.iter().cloned().fold(-1.0, f64::max),
+    );
+    let (ylo, yhi) = (
+        ys.iter().cloned().fold(1.0, f64::min),
+        ys.iter().cloned().fold(-1.0, f64::max),
+    );
+    assert!((xhi - xlo - 0.16).abs() < 1e-12 && (yhi - ylo - 0.08).abs() < 1e-12);
+    assert!(((xhi + xlo) / 2.0 - 0.1).abs() < 1e-12 && ((yhi + ylo) / 2.0 - 0.05).abs() < 1e-12);
+}
+
+/// An L-shaped plane: the square [0, 0.1]² without [0.05, 0.1]².
+fn l_shape() -> (Mesh, Atlas) {
+    let mut mesh = testmesh::grid(10, 10, 0.1, 0.1);
+    mesh.faces.retain(|f| {
+        let c: [f64; 3] = std::array::from_fn(|k| {
+            f.iter()
+                .map(|&v| mesh.positions[v as usize][k])
+                .sum::<f64>()
+                / 3.0
+        });
+        !(c[0] > 0.05 && c[1] > 0.05)
+    });
+    let atlas = atlas_with(&mesh, |p| [p[0], p[1]]);
+    (mesh, atlas)
+}
+
+#[test]
+fn points_outside_the_chart_are_named_or_clipped() {
+    // The vertices inside the hole stay in the chart with an empty one-ring,
+    // which exercises the locator's fallback.
+    let (mesh, atlas) = l_shape();
+    let line = strokes(vec![vec![[0.0, 0.0], [0.02, 0.02], [0.04, 0.04]]]);
+    let placement = Placement {
+        anchor: Some(Anchor::Point([0.04, 0.04, 0.0])),
+        size: Some(0.04),
+        ..Default::default()
+    };
+    let err = map(&mesh, &atlas, &line, &placement).unwrap_err();
+    match &err {
+        MapError::PointOutside {
+            stroke: 0,
+            point: 2,
+            distance,
+            ..
+        } => {
+            assert!((distance - 0.01).abs() < 1e-12, "{distance}");
+        }
+        other => panic!("unexpected {other}"),
+    }
+    assert!(
+        err.to_string()
+            .contains("stroke 0 (strokes[0]) point 2 falls 10.00 mm outside chart 0"),
+        "{err}"
+    );
+
+    let out = map(
+        &mesh,
+        &atlas,
+        &line,
+        &Placement {
+            clip: true,
+            ..placement
+        },
+    )
+    .unwrap();
+    assert_eq!(out.strokes.len(), 1);
+    let last = out.strokes[0].points.last().unwrap().position;
+    assert!(close(last, [0.05, 0.05, 0.0], 1e-9), "{last:?}");
+    // A stroke that leaves and re-enters becomes two pieces: a U from the
+    // upper arm across the missing square into the right arm (placed 1:1).
+    let mut u: Vec<[f64; 2]> = (3..=7).map(|i| [0.01 * i as f64, 0.08]).collect();
+    u.extend((3..=7).rev().map(|j| [0.07, 0.01 * j as f64]));
+    let across = strokes(vec![u]);
+    let place = Placement {
+        anchor: Some(Anchor::Point([0.05, 0.055, 0.0])),
+        size: Some(0.04),
+        clip: true,
+        ..Default::default()
+    };
+    let out = map(&mesh, &atlas, &across, &place).unwrap();
+    for s in &out.strokes {
+        for p in &s.points {
+            assert!(
+                !(p.position[0] > 0.05 + 1e-9 && p.position[1] > 0.05 + 1e-9),
+                "{:?} is in the hole",
+                p.position
+            );
+        }
+    }
+    assert!(out.strokes.iter().all(|s| s.pattern_stroke == 0));
+    assert_eq!(out.strokes.len(), 2);
+}
+
+#[test]
+fn bad_placements_get_clear_messages() {
+    let mesh = testmesh::grid(10, 10, 0.1, 0.1);
+    let atlas = atlas_with(&mesh, |p| [p[0], p[1]]);
+    let off = Placement {
+        anchor: Some(Anchor::Point([0.05, 0.05, 0.02])),
+        ..Default::default()
+    };
+    let msg = map(&mesh, &atlas, &zigzag(), &off).unwrap_err().to_string();
+    assert!(msg.contains("20.00 mm off the object surface"), "{msg}");
+    let big = Placement {
+        size: Some(0.3),
+        ..Default::default()
+    };
+    let msg = map(&mesh, &atlas, &zigzag(), &big).unwrap_err().to_string();
+    assert!(
+        msg.contains("(300.0 × 150.0 mm as placed) is larger than chart 0 (100.0 × 100.0 mm)"),
+        "{msg}"
+    );
+    let up = Placement {
+        up: Some([0.0, 0.0, 1.0]),
+        ..Default::default()
+    };
+    assert!(matches!(
+        map(&mesh, &atlas, &zigzag(), &up),
+        Err(MapError::UpAlongNormal { .. })
+    ));
+    let face = Placement {
+        anchor: Some(Anchor::Face {
+            face: 999,
+            bary: [1.0, 0.0, 0.0],
+        }),
+        ..Default::default()
+    };
+    assert!(matches!(
+        map(&mesh, &atlas, &zigzag(), &face),
+        Err(MapError::Anchor(AnchorError::FaceOutOfRange { .. }))
+    ));
+    let empty = Strokes {
+        strokes: vec![],
+        info: Default::default(),
+    };
+    assert_eq!(
+        map(&mesh, &atlas, &empty, &Placement::default()),
+        Err(MapError::EmptyPattern)
+    );
+    let mut folded = atlas.clone();
+    folded.charts[0].metrics.flipped = 3;
+    let msg = map(&mesh, &folded, &zigzag(), &Placement::default())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("3 of its triangles are flipped"), "{msg}");
+}
