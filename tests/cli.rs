@@ -12,10 +12,10 @@ fn a_typo_in_the_job_is_exit_2_with_line_column_and_nearest_key() {
     let out = sb.robodraw(&["run", job.to_str().unwrap()]);
     assert_code(&out, 2);
     let err = stderr(&out);
-    assert!(err.contains("job.toml:9:1"), "{err}");
+    assert!(err.contains("job.toml:8:1"), "{err}");
     assert!(err.contains("unknown field `lift`"), "{err}");
     assert!(err.contains("did you mean `lift_mm`?"), "{err}");
-    assert!(err.contains("9 | lift = 5"), "{err}");
+    assert!(err.contains("8 | lift = 5"), "{err}");
 }
 
 #[test]

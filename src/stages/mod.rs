@@ -10,6 +10,7 @@
 //! - `export(artifacts, job)`: files other tools open.
 
 mod mesh;
+mod pattern;
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -20,24 +21,39 @@ use crate::pipeline::{Artifacts, CachePolicy, ExportFile, Pipeline, StageDef, St
 /// Every stage, in topological order.
 pub static PIPELINE: Pipeline = Pipeline { stages: &STAGES };
 
-static STAGES: [StageDef; 1] = [StageDef {
-    name: "mesh",
-    version: 1,
-    inputs: &[],
-    summary: "load and clean the object's mesh",
-    artifact: "MeshArtifact",
-    params: mesh::params,
-    sources: mesh::sources,
-    run: mesh::run,
-    cache: CachePolicy::Cached,
-    export: mesh::export,
-}];
+static STAGES: [StageDef; 2] = [
+    StageDef {
+        name: "mesh",
+        version: 1,
+        inputs: &[],
+        summary: "load and clean the object's mesh",
+        artifact: "MeshArtifact",
+        params: mesh::params,
+        sources: mesh::sources,
+        run: mesh::run,
+        cache: CachePolicy::Cached,
+        export: mesh::export,
+    },
+    StageDef {
+        name: "pattern",
+        version: 1,
+        inputs: &[],
+        summary: "load the pattern, resample and smooth its strokes",
+        artifact: "Strokes",
+        params: pattern::params,
+        sources: pattern::sources,
+        run: pattern::run,
+        cache: CachePolicy::Cached,
+        export: pattern::export,
+    },
+];
 
 /// The JSON Schema of a stage's artifact.
 pub fn artifact_schema(stage: &str) -> Option<Value> {
     use crate::schema::schema_for;
     Some(match stage {
         "mesh" => schema_for::<robodraw_mesh::MeshArtifact>(),
+        "pattern" => schema_for::<robodraw_pattern::Strokes>(),
         _ => return None,
     })
 }

@@ -25,7 +25,10 @@ fn is_svg(job: &JobFile) -> bool {
 }
 
 pub fn sources(job: &JobFile) -> Vec<SourceSpec> {
-    vec![SourceSpec { key: "pattern.file", path: job.job.pattern.file.clone() }]
+    vec![SourceSpec {
+        key: "pattern.file",
+        path: job.job.pattern.file.clone(),
+    }]
 }
 
 pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
@@ -37,11 +40,19 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         corner_angle_deg: p.corner_angle_deg,
         min_stroke_length: p.min_stroke_length_mm * 1e-3,
     };
-    let format = if is_svg(ctx.job) { PatternFormat::Svg } else { PatternFormat::Json };
+    let format = if is_svg(ctx.job) {
+        PatternFormat::Svg
+    } else {
+        PatternFormat::Json
+    };
     let (path, bytes) = ctx.source("pattern.file")?;
-    let strokes = robodraw_pattern::load(bytes, format, &opts).map_err(|e| StageError::new(at_file(path, e)))?;
+    let strokes = robodraw_pattern::load(bytes, format, &opts)
+        .map_err(|e| StageError::new(at_file(path, e)))?;
     let points: usize = strokes.strokes.iter().map(|s| s.points.len()).sum();
-    ctx.note(format!("{} strokes, {points} points", strokes.strokes.len()));
+    ctx.note(format!(
+        "{} strokes, {points} points",
+        strokes.strokes.len()
+    ));
     Ok(StageOutput::new(strokes))
 }
 
