@@ -706,30 +706,45 @@ pub(crate) fn position_at(c: &CurvePiece, u: f64) -> [f64; 3] {
 /// Smallest signed distance to the mesh over the travel pieces, and where.
 ///
 /// Rigorous up to a 1/256 subdivision of a piece: the signed distance is
-/// 1-Lipschitz, so an interval whose start is `d` from the mesh and whose
-/// curve stays within `r` of that start is clear when `d - r ≥ required`;
-/// otherwise the interval is halved.
+/// 1-Lipschitz and the curve moves at most `speed · Δu` over `Δu`, so on an
+/// interval whose ends are `d0` and `d1` from the mesh every point is at
+/// least `(d0 + d1 − speed · Δu) / 2` away; an interval where that is below
+/// `required` is halved. Knot distances are shared by neighbouring pieces.
 fn travel_clearance(built: &Built, clearance: &Clearance, required: f64) -> (f64, [f64; 3]) {
     let mut worst = (f64::INFINITY, [0.0; 3]);
-    for (piece, _) in built.pieces.iter().zip(&built.travel).filter(|(_, t)| **t) {
+    let mut probe = |u: f64, piece: &CurvePiece| {
+        let p = position_at(piece, u);
+        let d = clearance.signed(p);
+        if d < worst.0 {
+            worst = (d, p);
+        }
+        d
+    };
+    let mut known: Option<(usize, f64)> = None;
+    let mut stack = Vec::new();
+    for (i, piece) in built
+        .pieces
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| built.travel[*i])
+    {
         let speed = speed_bound(piece);
-        let mut stack = vec![(0.0, piece.length, 0u32)];
-        while let Some((u0, u1, depth)) = stack.pop() {
-            let p = position_at(piece, u0);
-            let d = clearance.signed(p);
-            let end = position_at(piece, u1);
-            let d_end = clearance.signed(end);
-            for (dd, pp) in [(d, p), (d_end, end)] {
-                if dd < worst.0 {
-                    worst = (dd, pp);
-                }
+        let d0 = match known {
+            Some((j, d)) if j + 1 == i => d,
+            _ => probe(0.0, piece),
+        };
+        let d1 = probe(piece.length, piece);
+        known = Some((i, d1));
+        stack.push((0.0, d0, piece.length, d1, 0u32));
+        while let Some((u0, d0, u1, d1, depth)) = stack.pop() {
+            let clear = 0.5 * (d0 + d1 - speed * (u1 - u0)) >= required;
+            if clear || d0 < required || d1 < required || depth == 8 {
+                continue;
             }
-            let clear = d - speed * (u1 - u0) >= required;
-            if !clear && d >= required && d_end >= required && depth < 8 {
-                let mid = 0.5 * (u0 + u1);
-                stack.push((u0, mid, depth + 1));
-                stack.push((mid, u1, depth + 1));
-            }
+            let mid = 0.5 * (u0 + u1);
+            let dm = probe(mid, piece);
+            stack.push((u0, d0, mid, dm, depth + 1));
+            stack.push((mid, dm, u1, d1, depth + 1));
         }
     }
     worst

@@ -33,6 +33,12 @@ pub struct Timeline {
     /// Desired contact force at contact mode 1, N (`force.target_n`; the
     /// thesis uses −3 N: the force acts along the tool's −z).
     pub force_target: f64,
+    /// Search index (derived from `start`): `bucket[b]` is the piece that
+    /// holds time `b · bucket_width`. About one piece per bucket, so finding
+    /// the piece of a random instant takes O(1) steps.
+    pub bucket: Vec<u32>,
+    /// Width of a bucket, s.
+    pub bucket_width: f64,
 }
 
 /// A stretch of time on one spline piece.
@@ -76,6 +82,42 @@ pub struct Sample {
 }
 
 impl Timeline {
+    /// Assembles a timeline from its pieces (`start` strictly increasing
+    /// from 0, parallel to `pieces`) and builds the search index.
+    pub fn new(
+        start: Vec<f64>,
+        pieces: Vec<TimePiece>,
+        curves: Vec<CurvePiece>,
+        force_target: f64,
+    ) -> Self {
+        let duration = match (start.last(), pieces.last()) {
+            (Some(s), Some(p)) => s + p.duration,
+            _ => 0.0,
+        };
+        let count = pieces.len().max(1);
+        let bucket_width = if duration > 0.0 {
+            duration / count as f64
+        } else {
+            1.0
+        };
+        let bucket = (0..count)
+            .map(|b| {
+                start
+                    .partition_point(|&s| s <= b as f64 * bucket_width)
+                    .saturating_sub(1) as u32
+            })
+            .collect();
+        Self {
+            start,
+            pieces,
+            curves,
+            duration,
+            force_target,
+            bucket,
+            bucket_width,
+        }
+    }
+
     /// Total duration, s.
     pub fn duration(&self) -> f64 {
         self.duration
@@ -84,8 +126,21 @@ impl Timeline {
     /// Index of the piece that holds time `t` (clamped to the path).
     #[inline]
     pub fn piece_at(&self, t: f64) -> usize {
-        // `partition_point` is a branch-light binary search.
-        self.start.partition_point(|&s| s <= t).saturating_sub(1)
+        // The bucket bounds the search to the few pieces that overlap it;
+        // `as usize` saturates (negative and NaN give bucket 0).
+        let b = ((t / self.bucket_width) as usize).min(self.bucket.len() - 1);
+        let lo = self.bucket[b] as usize;
+        if self.start[lo] > t && lo > 0 {
+            // Rounding put `t` just before the bucket's first piece.
+            return self.start.partition_point(|&s| s <= t).saturating_sub(1);
+        }
+        let hi = self
+            .bucket
+            .get(b + 1)
+            .map_or(self.start.len(), |&h| h as usize + 1);
+        lo + self.start[lo..hi]
+            .partition_point(|&s| s <= t)
+            .saturating_sub(1)
     }
 
     /// The desired state at time `t`; before 0 and after the end the path
@@ -202,5 +257,66 @@ impl Sampler<'_> {
         }
         self.index = i;
         self.timeline.eval(i, t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn still(p: [f64; 3]) -> CurvePiece {
+        CurvePiece {
+            length: 0.0,
+            position: std::array::from_fn(|k| [p[k], 0.0, 0.0, 0.0]),
+            orientation: std::array::from_fn(|k| [if k == 0 { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0]),
+        }
+    }
+
+    fn timeline(durations: &[f64]) -> Timeline {
+        let mut start = Vec::new();
+        let mut t = 0.0;
+        for d in durations {
+            start.push(t);
+            t += d;
+        }
+        let pieces = (0..durations.len())
+            .map(|i| TimePiece {
+                duration: durations[i],
+                u: [0.0; 5],
+                curve: 0,
+                mode: [0.0, 0.0],
+            })
+            .collect();
+        Timeline::new(start, pieces, vec![still([0.0; 3])], 1.0)
+    }
+
+    proptest! {
+        #[test]
+        fn bucket_search_equals_binary_search(
+            durations in prop::collection::vec(1e-6f64..2.0, 1..200),
+            xs in prop::collection::vec(-0.1f64..1.1, 50),
+        ) {
+            let tl = timeline(&durations);
+            let plain = |t: f64| tl.start.partition_point(|&s| s <= t).saturating_sub(1);
+            let mut probes: Vec<f64> = xs.iter().map(|x| x * tl.duration).collect();
+            probes.extend(tl.start.iter().copied());
+            probes.extend((0..tl.bucket.len()).map(|b| b as f64 * tl.bucket_width));
+            probes.extend([0.0, tl.duration, -1.0, tl.duration + 1.0]);
+            for t in probes {
+                prop_assert_eq!(tl.piece_at(t), plain(t), "t = {}", t);
+            }
+        }
+    }
+
+    #[test]
+    fn smootherstep_is_c2_at_the_ends() {
+        // Near the ends it departs like 10 x³: slope and curvature vanish.
+        let h = 1e-3;
+        assert_eq!(smootherstep(0.0), 0.0);
+        assert_eq!(smootherstep(1.0), 1.0);
+        assert!((smootherstep(h) / (h * h * h) - 10.0).abs() < 0.1);
+        assert!(((1.0 - smootherstep(1.0 - h)) / (h * h * h) - 10.0).abs() < 0.1);
+        assert!((smootherstep(0.5) - 0.5).abs() < 1e-15);
     }
 }

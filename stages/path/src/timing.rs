@@ -216,13 +216,7 @@ pub fn timing(curves: &Curves, cfg: &TimingConfig) -> Result<TimedPath, PathErro
         out.push(0.0, [0.0; 5], 0, [0.0, 0.0]);
     }
     report.duration = out.t;
-    let timeline = Timeline {
-        start: out.start,
-        pieces: out.pieces,
-        curves: out.curves,
-        duration: out.t,
-        force_target: cfg.force_target,
-    };
+    let timeline = Timeline::new(out.start, out.pieces, out.curves, cfg.force_target);
     Ok(TimedPath {
         timeline,
         segments: out.segments,
