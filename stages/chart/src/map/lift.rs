@@ -125,6 +125,33 @@ impl<'a> ChartView<'a> {
         }
     }
 
+    /// √(3D area / UV area) of the triangles whose UV centroid lies within
+    /// `radius` of `centre` (the triangle `tri` when none does): the length
+    /// on the surface of a unit length in UV around `centre`. Flatten makes
+    /// the *total* UV area equal the 3D area, but a conformal map's scale
+    /// varies over a curved chart, so a size given in metres must be
+    /// corrected locally.
+    pub fn local_length_scale(&self, centre: [f64; 2], radius: f64, tri: u32) -> f64 {
+        let (mut a3, mut auv) = (0.0, 0.0);
+        for t in 0..self.chart.triangles.len() as u32 {
+            let c = self.loc.corners(t);
+            let g = [
+                (c[0][0] + c[1][0] + c[2][0]) / 3.0,
+                (c[0][1] + c[1][1] + c[2][1]) / 3.0,
+            ];
+            if (g[0] - centre[0]).powi(2) + (g[1] - centre[1]).powi(2) <= radius * radius {
+                a3 += self.mesh.face_area(self.chart.faces[t as usize] as usize);
+                auv += 0.5 * area2(c[0], c[1], c[2]).abs();
+            }
+        }
+        if auv <= 0.0 {
+            let c = self.loc.corners(tri);
+            a3 = self.mesh.face_area(self.chart.faces[tri as usize] as usize);
+            auv = 0.5 * area2(c[0], c[1], c[2]).abs();
+        }
+        if auv > 0.0 { (a3 / auv).sqrt() } else { 1.0 }
+    }
+
     /// How far (m) the UV point `h` is from the chart.
     pub fn distance_outside(&self, h: [f64; 2]) -> f64 {
         let edges = self

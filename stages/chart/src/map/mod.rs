@@ -57,7 +57,9 @@ pub struct Placement {
     /// the largest chart's UV bounding box (3.22).
     pub anchor: Option<Anchor>,
     /// Width of the pattern's bounding box on the surface, metres; `None`:
-    /// the γ-fit (3.25).
+    /// the γ-fit (3.25). The UV scale is corrected by the chart's local
+    /// length scale under the pattern (a conformal map's scale varies over a
+    /// curved chart), so this is the width on the surface, not in UV.
     pub size: Option<f64>,
     /// γ of (3.25), used when `size` is `None`. Default 0.8.
     pub gamma: f64,
@@ -236,16 +238,28 @@ pub fn map(
     let mirror = view.orientation();
     let theta = p.rotation + up_angle(mesh, &view, chart, centre_tri, p.up, mirror)?;
     let extent = rotated_extent(plo, phi, theta);
-    let scale = match p.size {
+    let half_diagonal = 0.5 * (extent[0].powi(2) + extent[1].powi(2)).sqrt();
+    // `surface_scale`: pattern metres → surface metres; `scale`: → UV metres.
+    let (scale, surface_scale) = match p.size {
         Some(w) => {
             let width = if phi[0] > plo[0] {
                 phi[0] - plo[0]
             } else {
                 phi[1] - plo[1]
             };
-            if width > 0.0 { w / width } else { 1.0 }
+            let s = if width > 0.0 { w / width } else { 1.0 };
+            (
+                s / view.local_length_scale(centre, s * half_diagonal, centre_tri),
+                s,
+            )
         }
-        None => fit_scale(p.gamma, chart_size, extent),
+        None => {
+            let s = fit_scale(p.gamma, chart_size, extent);
+            (
+                s,
+                s * view.local_length_scale(centre, s * half_diagonal, centre_tri),
+            )
+        }
     };
     let pattern_centre = [(plo[0] + phi[0]) / 2.0, (plo[1] + phi[1]) / 2.0];
     let sim = Similarity::new(scale, theta, mirror, pattern_centre, centre);
@@ -266,6 +280,7 @@ pub fn map(
     let lifter = Lifter {
         view: &view,
         sim,
+        surface_scale,
         clip: p.clip,
         atlas,
         chart_index,
@@ -420,6 +435,7 @@ fn up_angle(
 struct Lifter<'v, 'a> {
     view: &'v ChartView<'a>,
     sim: Similarity,
+    surface_scale: f64,
     clip: bool,
     atlas: &'a Atlas,
     chart_index: usize,
@@ -489,7 +505,11 @@ impl Lifter<'_, '_> {
         }
         out.push(SurfaceStroke {
             pattern_stroke: si as u32,
-            length_ratio: distortion::length_ratio(&piece.surface, &piece.pattern, self.sim.scale),
+            length_ratio: distortion::length_ratio(
+                &piece.surface,
+                &piece.pattern,
+                self.surface_scale,
+            ),
             max_corner_angle_error_deg: distortion::max_corner_error_deg(
                 &piece.surface,
                 &piece.pattern,

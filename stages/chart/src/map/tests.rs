@@ -391,3 +391,133 @@ fn bad_placements_get_clear_messages() {
         .to_string();
     assert!(msg.contains("3 of its triangles are flipped"), "{msg}");
 }
+
+/// segment → flatten → map on the real meshes: no flipped triangle in any
+/// chart, the anchor chart within σ1/σ2 ≤ 1.05 (area-weighted mean), every
+/// face centroid round-trips uv → 3D → uv, and a pattern maps.
+#[test]
+fn real_meshes_segment_flatten_and_map() {
+    use crate::flatten::{FlattenConfig, flatten};
+    use crate::segment::{Footprint, SegmentConfig, segment};
+    let Some(meshes) = testmesh::extra_meshes("real_meshes_segment_flatten_and_map") else {
+        return;
+    };
+    for (name, mesh) in meshes {
+        let (lo, hi) = mesh.bounds().unwrap();
+        let diag = norm(sub(hi, lo));
+        let c: [f64; 3] = std::array::from_fn(|k| 0.5 * (lo[k] + hi[k]));
+        for axis in [0, 1, 2] {
+            let mut probe = c;
+            probe[axis] = hi[axis];
+            let anchor = crate::anchor::closest_point_on_mesh(&mesh, probe).point;
+            let radius = 0.05 * diag;
+            let cfg = SegmentConfig {
+                footprint: Some(Footprint {
+                    anchor: Anchor::Point(anchor),
+                    radius,
+                }),
+                ..Default::default()
+            };
+            let charts = segment(&mesh, &cfg).unwrap();
+            let atlas = flatten(&mesh, &charts, &FlattenConfig::default()).unwrap();
+            for ch in &atlas.charts {
+                assert_eq!(
+                    ch.metrics.flipped, 0,
+                    "{name}: chart {} has flipped triangles",
+                    ch.id
+                );
+            }
+            let holder = atlas
+                .charts
+                .iter()
+                .find(|ch| ch.faces.binary_search(&charts_face(&mesh, anchor)).is_ok())
+                .unwrap();
+            eprintln!(
+                "{name} axis {axis}: {} charts, anchor chart {} faces, qc mean {:.4}",
+                atlas.charts.len(),
+                holder.faces.len(),
+                holder.metrics.qc_mean
+            );
+            assert!(
+                holder.metrics.qc_mean <= 1.05,
+                "{name}: anchor chart qc mean {}",
+                holder.metrics.qc_mean
+            );
+            let placement = Placement {
+                anchor: Some(Anchor::Point(anchor)),
+                size: Some(radius),
+                ..Default::default()
+            };
+            let out = map(&mesh, &atlas, &dense(&zigzag(), 200), &placement)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            // The length ratio is the conformal scale's variation under the
+            // pattern (reported, not a target); a gross value means a bug.
+            for s in &out.strokes {
+                eprintln!(
+                    "  stroke {}: length ratio {:.3}, corner error {:.1}°",
+                    s.pattern_stroke, s.length_ratio, s.max_corner_angle_error_deg
+                );
+                assert!(
+                    (0.5..2.0).contains(&s.length_ratio),
+                    "{name}: length ratio {}",
+                    s.length_ratio
+                );
+            }
+        }
+        // Centroid round trip on every chart of one atlas.
+        let atlas = flatten(
+            &mesh,
+            &segment(&mesh, &SegmentConfig::default()).unwrap(),
+            &FlattenConfig::default(),
+        )
+        .unwrap();
+        for ch in &atlas.charts {
+            let view = lift::ChartView::new(&mesh, ch, NormalMode::Face);
+            for t in 0..ch.triangles.len() as u32 {
+                let k = view.loc.corners(t);
+                let uv = [
+                    (k[0][0] + k[1][0] + k[2][0]) / 3.0,
+                    (k[0][1] + k[1][1] + k[2][1]) / 3.0,
+                ];
+                let hit = view
+                    .loc
+                    .locate(uv)
+                    .unwrap_or_else(|| panic!("{name}: chart {} centroid {t} not found", ch.id));
+                let sp = view.lift(uv, hit);
+                let back = view.uv_at(view.local_triangle(sp.face).unwrap(), sp.bary);
+                let scale = norm(sub(hi, lo));
+                assert!(
+                    (back[0] - uv[0]).abs() < 1e-9 * scale
+                        && (back[1] - uv[1]).abs() < 1e-9 * scale
+                );
+            }
+        }
+    }
+}
+
+fn charts_face(mesh: &Mesh, p: [f64; 3]) -> u32 {
+    crate::anchor::closest_point_on_mesh(mesh, p).face
+}
+
+/// `pattern` with every segment cut into `n` equal steps, as the pattern
+/// stage's resampling would (the length ratio measures point-to-point chords).
+fn dense(pattern: &Strokes, n: usize) -> Strokes {
+    let lines = pattern
+        .strokes
+        .iter()
+        .map(|s| {
+            let mut pts = vec![s.points[0]];
+            for w in s.points.windows(2) {
+                pts.extend((1..=n).map(|i| {
+                    let t = i as f64 / n as f64;
+                    [
+                        w[0][0] + t * (w[1][0] - w[0][0]),
+                        w[0][1] + t * (w[1][1] - w[0][1]),
+                    ]
+                }));
+            }
+            pts
+        })
+        .collect();
+    strokes(lines)
+}
