@@ -1,5 +1,7 @@
 //! The example bodies robodraw makes with its own code, so tests and example
-//! jobs need no third-party meshes. Both are in metres, z up, standing on
+//! jobs need no third-party meshes. They stand in for the two objects of the
+//! thesis's experiments (chapter 5): a whiteboard (§5.2.3) and a 3D-printed
+//! rabbit (Fig. 1.1, 5.1; its segmentation in Fig. 3.2). Both are in metres, z up, standing on
 //! `z = 0`; `examples/rabbit.obj` and `examples/whiteboard.obj` are these
 //! meshes written by [`crate::write_obj`] in millimetres.
 //!

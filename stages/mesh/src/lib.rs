@@ -5,7 +5,7 @@
 //!
 //! Design: a parser per format turns bytes into positions in file units and
 //! triangles, checking every value where it can still name the line or byte
-//! (see [`MeshError`]); one cleaning pipeline ([`clean`], steps in its module
+//! (see [`MeshError`]); one cleaning pipeline ([`clean`], steps in [`cleaning`]
 //! docs) then scales to metres, welds, drops degenerate, duplicate and
 //! unreferenced elements, orients, and reports topology. Problems a real mesh
 //! may have and later stages can live with (holes, non-manifold edges,
@@ -14,7 +14,7 @@
 //! Invariant: this crate does no I/O beyond what its callers hand it (bytes
 //! in, bytes out), so the engine controls files, caching and error context.
 
-pub mod clean;
+pub mod cleaning;
 mod error;
 pub mod examples;
 mod export;
@@ -30,7 +30,7 @@ pub mod topology;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-pub use clean::clean;
+pub use cleaning::clean;
 pub use error::{MeshError, Place};
 pub use export::write_obj;
 pub use mesh::Mesh;
@@ -76,5 +76,5 @@ pub fn load(
         MeshFormat::Stl => stl::parse(bytes)?,
         MeshFormat::Ply => ply::parse(bytes)?,
     };
-    clean::clean_raw(raw, opts.metres_per_unit)
+    cleaning::clean_raw(raw, opts.metres_per_unit)
 }

@@ -94,7 +94,7 @@ pub struct RepairReport {
     /// Faces dropped because two corners are the same vertex (after welding).
     pub repeated_vertex_faces: u32,
     /// Faces dropped because their area is zero: twice the area at most
-    /// [`crate::clean::ZERO_AREA_TOLERANCE`] times the squared bounding-box diagonal.
+    /// [`crate::cleaning::ZERO_AREA_TOLERANCE`] times the squared bounding-box diagonal.
     pub zero_area_faces: u32,
     /// Faces dropped because an earlier face uses the same three vertices
     /// (in any order).

@@ -3,9 +3,9 @@
 //! Binary and ASCII are told apart by content: a binary file is exactly
 //! `84 + 50·n` bytes where `n` is the little-endian count at byte 80. Binary
 //! files whose 80-byte header happens to start with `solid` are common, so
-//! the size test comes first; a file that starts with `solid` and does not
-//! have that size is read as ASCII, anything else as binary (whose size
-//! check then reports truncation or extra bytes).
+//! the size test comes first; a file that starts with `solid`, does not have
+//! that size and whose first kilobyte is text is read as ASCII, anything
+//! else as binary (whose size check then reports truncation or extra bytes).
 //!
 //! STL is a triangle soup: each triangle has its own three vertices
 //! (vertex `3·t + c` for corner `c` of triangle `t`), which cleaning welds.
@@ -39,7 +39,14 @@ fn is_binary(bytes: &[u8]) -> bool {
         .iter()
         .position(|b| !b.is_ascii_whitespace())
         .unwrap_or(bytes.len());
-    !bytes[start..].starts_with(b"solid")
+    // A cut-off binary file may still start with `solid`; its numbers hold
+    // control bytes (NUL above all) that text does not, so it is reported as
+    // a truncated binary file. Bytes ≥ 0x80 are allowed: UTF-8 names.
+    let looks_like_text = bytes
+        .iter()
+        .take(1024)
+        .all(|&b| !b.is_ascii_control() || b.is_ascii_whitespace());
+    !(bytes[start..].starts_with(b"solid") && looks_like_text)
 }
 
 fn triangle_count(bytes: &[u8]) -> Option<u32> {
@@ -212,6 +219,12 @@ mod tests {
     }
 
     #[test]
+    fn ascii_with_a_utf8_name_is_ascii() {
+        let raw = parse(ASCII.replace("solid tri", "solid Würfel").as_bytes()).unwrap();
+        assert_eq!(raw.input.encoding, Some(Encoding::Text));
+    }
+
+    #[test]
     fn binary_whose_header_starts_with_solid_is_binary() {
         let tri = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.5]];
         let raw = parse(&binary(&[tri, tri], b"solid exported by a CAD tool")).unwrap();
@@ -244,6 +257,17 @@ mod tests {
                 size: 40,
                 ..
             })
+        ));
+    }
+
+    #[test]
+    fn truncated_binary_starting_with_solid_is_reported_as_truncated() {
+        let tri = [[0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let mut b = binary(&[tri, tri], b"solid by some CAD");
+        b.truncate(b.len() - 10);
+        assert!(matches!(
+            parse(&b),
+            Err(MeshError::Truncated { offset: 134, .. })
         ));
     }
 
