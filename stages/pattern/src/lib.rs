@@ -196,9 +196,9 @@ fn from_json(bytes: &[u8], ppi: f64) -> Result<(Vec<svg::Polyline>, PatternInfo)
 }
 
 fn polyline_length(points: &[[f64; 2]], closed: bool) -> f64 {
-    let open: f64 = points.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
+    let open: f64 = points.windows(2).map(|w| smooth::dist(w[0], w[1])).sum();
     match (closed, points.first(), points.last()) {
-        (true, Some(a), Some(b)) => open + (a[0] - b[0]).hypot(a[1] - b[1]),
+        (true, Some(a), Some(b)) => open + smooth::dist(*a, *b),
         _ => open,
     }
 }

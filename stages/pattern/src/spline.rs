@@ -21,9 +21,10 @@ fn sub(a: P, b: P) -> P {
     [a[0] - b[0], a[1] - b[1]]
 }
 
+/// Euclidean distance (`sqrt` of the sum: `hypot` is several times slower).
 fn dist(a: P, b: P) -> f64 {
     let d = sub(a, b);
-    d[0].hypot(d[1])
+    (d[0] * d[0] + d[1] * d[1]).sqrt()
 }
 
 /// A spline through `points` at knots `t`, with second derivatives `m`.
@@ -64,11 +65,6 @@ impl Spline {
         Spline { t, points: closed, m }
     }
 
-    /// Parameter range end (the chord length of the knot polygon).
-    pub fn length_param(&self) -> f64 {
-        self.t[self.t.len() - 1]
-    }
-
     /// Position at parameter `s` in knot interval `i`.
     fn eval_in(&self, i: usize, s: f64) -> P {
         let h = self.t[i + 1] - self.t[i];
@@ -79,9 +75,10 @@ impl Spline {
         [0, 1].map(|k| a * p0[k] + b * p1[k] + ca * m0[k] + cb * m1[k])
     }
 
-    /// Samples at `n + 1` points equally spaced in arc length (to ~1e-5
-    /// relative), the first and last exactly the end knots. `n >= 1`.
-    pub fn resample(&self, n: usize) -> Vec<P> {
+    /// Samples at equal arc-length steps (to ~1e-5 relative), as many as
+    /// `steps(arc length)` says (at least 1); the first and last points are
+    /// exactly the end knots.
+    pub fn resample(&self, steps: impl Fn(f64) -> usize) -> Vec<P> {
         const SUB: usize = 8;
         // Dense table of (parameter, cumulative length, interval).
         let intervals = self.t.len() - 1;
@@ -98,6 +95,7 @@ impl Spline {
                 table.push((s, len, i));
             }
         }
+        let n = steps(len).max(1);
         let mut out = Vec::with_capacity(n + 1);
         out.push(self.points[0]);
         let mut j = 0;
@@ -113,22 +111,6 @@ impl Spline {
         }
         out.push(self.points[self.points.len() - 1]);
         out
-    }
-
-    /// Arc length of the spline (dense chord sum, as used by `resample`).
-    pub fn arc_length(&self) -> f64 {
-        const SUB: usize = 8;
-        let mut len = 0.0;
-        for i in 0..self.t.len() - 1 {
-            let mut prev = self.points[i];
-            for k in 1..=SUB {
-                let s = self.t[i] + (self.t[i + 1] - self.t[i]) * k as f64 / SUB as f64;
-                let p = if k == SUB { self.points[i + 1] } else { self.eval_in(i, s) };
-                len += dist(p, prev);
-                prev = p;
-            }
-        }
-        len
     }
 }
 
@@ -216,7 +198,7 @@ mod tests {
     #[test]
     fn two_points_give_a_straight_line() {
         let s = Spline::natural(&[[0.0, 0.0], [3.0, 4.0]]);
-        let pts = s.resample(5);
+        let pts = s.resample(|_| 5);
         for (k, p) in pts.iter().enumerate() {
             assert!(dist(*p, [0.6 * k as f64, 0.8 * k as f64]) < 1e-12);
         }
@@ -226,7 +208,7 @@ mod tests {
     fn collinear_points_stay_on_the_line() {
         let pts: Vec<P> = [0.0, 0.3, 1.0, 1.2, 3.0].iter().map(|&x| [x, 2.0 * x]).collect();
         let s = Spline::natural(&pts);
-        for p in s.resample(40) {
+        for p in s.resample(|_| 40) {
             assert!((p[1] - 2.0 * p[0]).abs() < 1e-12, "{p:?}");
         }
     }
@@ -234,7 +216,7 @@ mod tests {
     #[test]
     fn periodic_spline_reproduces_a_circle() {
         let s = Spline::periodic(&circle(24, 10.0));
-        let out = s.resample(100);
+        let out = s.resample(|_| 100);
         let worst = out.iter().map(|p| (p[0].hypot(p[1]) - 10.0).abs()).fold(0.0, f64::max);
         assert!(worst < 2e-4, "radial error {worst}");
         assert!(dist(out[0], out[100]) < 1e-12);

@@ -31,6 +31,7 @@ use crate::error::{ElementRef, PatternError};
 use crate::strokes::PatternInfo;
 use kurbo::{Affine, BezPath, PathEl, Point, Rect, Shape as _};
 use source::{Shape, ShapeKind, Source};
+use std::collections::BTreeMap;
 
 /// A flattened subpath before smoothing, in metres, pattern plane.
 #[derive(Clone, Debug, PartialEq)]
@@ -83,7 +84,7 @@ pub fn flatten(bytes: &[u8], tolerance: f64, max_step: f64, px_per_inch: f64) ->
     }
     let page = size::resolve(root, &root_ref, px_per_inch)?;
     let mut src = source::scan(&doc);
-    check_path_data(&src, &doc)?;
+    let parsed = check_path_data(&src, &doc)?;
     let (size_edits, px_per_unit) = size_edits(&doc, &page);
     src.edits.extend(size_edits);
     let m_per_unit = page.metres_per_px() * px_per_unit;
@@ -92,6 +93,7 @@ pub fn flatten(bytes: &[u8], tolerance: f64, max_step: f64, px_per_inch: f64) ->
 
     let mut walk = Walk {
         src: &src,
+        parsed: &parsed,
         doc: &doc,
         tol_units: 0.9 * tolerance / m_per_unit,
         max_step_units: max_step / m_per_unit,
@@ -116,14 +118,20 @@ pub fn flatten(bytes: &[u8], tolerance: f64, max_step: f64, px_per_inch: f64) ->
 }
 
 /// Every `<path>`'s data must parse, drawn or not: usvg silently drops a path
-/// that breaks before its first segment and cuts others short.
-fn check_path_data(src: &Source, doc: &roxmltree::Document) -> Result<(), PatternError> {
-    for shape in src.shapes.values() {
+/// that breaks before its first segment and cuts others short. Paths without
+/// arcs are kept by id (their geometry does not depend on the arc tolerance,
+/// which is known only with the transform).
+fn check_path_data(src: &Source, doc: &roxmltree::Document) -> Result<BTreeMap<String, BezPath>, PatternError> {
+    let mut parsed = BTreeMap::new();
+    for (id, shape) in &src.shapes {
         if let Some((d, offset)) = &shape.d {
-            pathdata::parse(d, f64::INFINITY).map_err(|e| path_data_error(shape, doc, *offset, e))?;
+            let path = pathdata::parse(d, f64::INFINITY).map_err(|e| path_data_error(shape, doc, *offset, e))?;
+            if !d.bytes().any(|b| b == b'A' || b == b'a') {
+                parsed.insert(id.clone(), path);
+            }
         }
     }
-    Ok(())
+    Ok(parsed)
 }
 
 fn path_data_error(shape: &Shape, doc: &roxmltree::Document, offset: usize, e: pathdata::PathDataError) -> PatternError {
@@ -215,6 +223,8 @@ fn nothing_found(src: &Source, invisible: usize) -> String {
 /// usvg tree walker; output in usvg's root units (y down).
 struct Walk<'a, 'input> {
     src: &'a Source,
+    /// Arc-free `<path>` geometry parsed during the syntax check, by id.
+    parsed: &'a BTreeMap<String, BezPath>,
     doc: &'a roxmltree::Document<'input>,
     /// Flattening tolerance in root units.
     tol_units: f64,
@@ -256,7 +266,7 @@ impl Walk<'_, '_> {
         let arc_tol_local = self.arc_tol_m / (self.m_per_unit * stretch);
         let shape = self.src.shapes.get(p.id());
         let local = match shape {
-            Some(s) => self.exact_geometry(s, p.data(), arc_tol_local)?,
+            Some(s) => self.exact_geometry(p.id(), s, p.data(), arc_tol_local)?,
             None => from_skia(p.data()),
         };
         let label = match (shape, instance) {
@@ -278,10 +288,17 @@ impl Walk<'_, '_> {
 
     /// The element's own geometry in its user units, arcs exact to
     /// `arc_tol` (usvg's are approximated at a fixed 0.1 user units).
-    fn exact_geometry(&self, shape: &Shape, data: &usvg::tiny_skia_path::Path, arc_tol: f64) -> Result<BezPath, PatternError> {
+    fn exact_geometry(
+        &self,
+        id: &str,
+        shape: &Shape,
+        data: &usvg::tiny_skia_path::Path,
+        arc_tol: f64,
+    ) -> Result<BezPath, PatternError> {
         let usvg_path = from_skia(data);
         Ok(match shape.kind {
             ShapeKind::Path => match &shape.d {
+                Some(_) if self.parsed.contains_key(id) => self.parsed[id].clone(),
                 Some((d, offset)) => {
                     pathdata::parse(d, arc_tol).map_err(|e| path_data_error(shape, self.doc, *offset, e))?
                 }

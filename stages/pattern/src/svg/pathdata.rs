@@ -28,6 +28,7 @@ pub fn parse(d: &str, arc_tolerance: f64) -> Result<BezPath, PathDataError> {
 }
 
 struct Parser<'a> {
+    text: &'a str,
     s: &'a [u8],
     pos: usize,
     arc_tolerance: f64,
@@ -46,6 +47,7 @@ struct Parser<'a> {
 impl<'a> Parser<'a> {
     fn new(d: &'a str, arc_tolerance: f64) -> Self {
         Parser {
+            text: d,
             s: d.as_bytes(),
             pos: 0,
             arc_tolerance,
@@ -279,7 +281,8 @@ impl<'a> Parser<'a> {
                 end = e_end;
             }
         }
-        let text = std::str::from_utf8(&s[start..end]).unwrap_or_default();
+        // Only ASCII was consumed, so these are char boundaries.
+        let text = &self.text[start..end];
         match text.parse::<f64>() {
             Ok(v) if v.is_finite() => {
                 self.pos = end;
