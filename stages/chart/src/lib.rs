@@ -8,6 +8,7 @@
 pub mod anchor;
 pub mod atlas;
 pub mod charts;
+pub mod export;
 pub mod flatten;
 pub mod map;
 pub mod segment;
