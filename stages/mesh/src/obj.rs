@@ -9,7 +9,10 @@
 //! comments, `vt`/`vn`/`vp`, grouping and material statements, and
 //! geometry without surface (`l`, `p`, free-form curves and surfaces, which
 //! are counted in the report). Any other statement is an error, so a corrupt
-//! file is not silently read as a partial mesh.
+//! file is not silently read as a partial mesh. Not supported: lines
+//! continued with a trailing `\` (rare; the `\` is reported as a bad token).
+//! Polygons are split as described in the `raw` module: fans for convex
+//! ones, ear clipping otherwise.
 
 use crate::error::{MeshError, Place};
 use crate::raw::RawMesh;

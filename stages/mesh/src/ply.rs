@@ -297,6 +297,14 @@ impl<'a> Body<'a> {
         }
     }
 
+    /// Bytes in the whole file (a bound on what any count can mean).
+    fn len(&self) -> usize {
+        match self {
+            Body::Text(toks) => toks.len(),
+            Body::Binary { bytes, .. } => bytes.len(),
+        }
+    }
+
     /// Errors if data is left after the last element.
     fn finish(&mut self) -> Result<(), MeshError> {
         match self {
@@ -392,7 +400,9 @@ fn read_vertices(body: &mut Body<'_>, el: &Element, raw: &mut RawMesh) -> Result
             }
         };
     }
-    raw.positions.reserve(el.count);
+    // The count comes from the header; a corrupt one must not allocate more
+    // than the file could hold (every vertex takes at least one byte).
+    raw.positions.reserve(el.count.min(body.len()));
     let mut list = Vec::new();
     for i in 0..el.count {
         let what = instance(el, i);
@@ -667,6 +677,16 @@ mod tests {
                 size: full.len() - 2
             }
         );
+    }
+
+    #[test]
+    fn a_huge_vertex_count_fails_as_truncated_instead_of_allocating() {
+        let src = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000000\nproperty float x\n\
+                   property float y\nproperty float z\nend_header\n";
+        assert!(matches!(
+            parse(src.as_bytes()),
+            Err(MeshError::Truncated { .. })
+        ));
     }
 
     #[test]

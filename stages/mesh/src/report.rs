@@ -178,18 +178,18 @@ impl RepairReport {
         let o = &self.orientation;
         lines.push(format!(
             "orientation: {} faces flipped to agree with their neighbours, {} closed parts turned \
-             outward, {} non-orientable parts (of {} parts)",
+             outward, {} non-orientable (of {})",
             group(o.faces_flipped),
             group(o.parts_turned_outward),
             group(o.non_orientable_parts),
-            group(o.parts)
+            counted(o.parts, "part")
         ));
         let out = &self.output;
         lines.push(format!(
-            "result: {} vertices, {} faces, {} components ({} closed), {}, Euler characteristic {}",
+            "result: {} vertices, {} faces, {} ({} closed), {}, Euler characteristic {}",
             group(out.vertices),
             group(out.faces),
-            group(out.components),
+            counted(out.components, "component"),
             group(out.closed_components),
             boundary_text(&out.boundary_loops),
             out.euler_characteristic
@@ -287,6 +287,15 @@ fn boundary_text(loops: &[u32]) -> String {
             let noun = if n == 1 { "loop" } else { "loops" };
             format!("{n} boundary {noun} of {} edges", lens.join(", "))
         }
+    }
+}
+
+/// "1 part", "2 parts".
+fn counted(n: u32, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{} {noun}s", group(n))
     }
 }
 

@@ -103,6 +103,7 @@ fn is_newline(b: &u8) -> bool {
 
 /// All tokens of a text, across lines.
 pub(crate) struct Tokens<'a> {
+    len: usize,
     lines: std::slice::Split<'a, u8, fn(&u8) -> bool>,
     current: Vec<Token<'a>>,
     next: usize,
@@ -115,11 +116,17 @@ impl<'a> Tokens<'a> {
     pub fn new(bytes: &'a [u8], first_line: usize) -> Tokens<'a> {
         let split: fn(&u8) -> bool = is_newline;
         Tokens {
+            len: bytes.len(),
             lines: bytes.split(split),
             current: Vec::new(),
             next: 0,
             line: first_line - 1,
         }
+    }
+
+    /// Bytes of the whole text.
+    pub fn len(&self) -> usize {
+        self.len
     }
 
     /// The next token, or `None` at the end of the text.
