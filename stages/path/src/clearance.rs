@@ -86,14 +86,26 @@ impl Clearance {
         self.probe(p).signed()
     }
 
-    /// Moves `p` along unit `up` by the least amount (found by marching in
-    /// steps of `target / 2`, then bisection) after which it lies outside the
-    /// object at least `target` from the surface. `None` if no such point is
-    /// within the mesh's size.
+    /// Moves `p` along unit `up` until it lies outside the object at least
+    /// `target` from the surface. `None` if no such point is within the
+    /// mesh's size.
+    ///
+    /// First guess: a point `d < target` outside, with `up` close to the
+    /// surface normal, needs about `target − d`; 10 % more is tried. If that
+    /// is not clear, march in steps of `target / 2` and bisect the last step
+    /// to 1/256 of it, so the raise is at most 0.2 % of `target` more than
+    /// needed.
     pub fn raise(&self, p: [f64; 3], up: [f64; 3], target: f64) -> Option<[f64; 3]> {
         let clear = |lambda: f64| self.signed(add_scaled(p, up, lambda)) >= target;
-        if clear(0.0) {
+        let d = self.signed(p);
+        if d >= target {
             return Some(p);
+        }
+        if d > 0.0 {
+            let guess = 1.1 * (target - d);
+            if clear(guess) {
+                return Some(add_scaled(p, up, guess));
+            }
         }
         let step = 0.5 * target;
         let limit = self.diagonal + 4.0 * target;
@@ -105,10 +117,52 @@ impl Clearance {
             }
         }
         let (mut bad, mut good) = (lambda - step, lambda);
-        for _ in 0..30 {
+        for _ in 0..8 {
             let mid = 0.5 * (bad + good);
             if clear(mid) { good = mid } else { bad = mid }
         }
         Some(add_scaled(p, up, good))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures::{plane_mesh, sphere_mesh};
+
+    #[test]
+    fn signed_distance_to_a_plane_and_a_sphere() {
+        let plane = Clearance::new(&plane_mesh(1.0, 4)).unwrap();
+        assert!((plane.signed([0.1, 0.2, 0.03]) - 0.03).abs() < 1e-12);
+        assert!((plane.signed([0.1, 0.2, -0.02]) + 0.02).abs() < 1e-12);
+        let sphere = Clearance::new(&sphere_mesh(0.1, 32)).unwrap();
+        // The inscribed mesh is at most the sagitta inside the sphere.
+        let d = sphere.signed([0.0, 0.0, 0.15]);
+        assert!(d > 0.05 - 1e-12 && d < 0.0505, "{d}");
+        assert!(sphere.signed([0.01, 0.0, 0.0]) < -0.08);
+        assert!(matches!(
+            Clearance::new(&Mesh::default()),
+            Err(PathError::EmptyMesh)
+        ));
+    }
+
+    #[test]
+    fn raise_reaches_the_target_and_not_much_more() {
+        let plane = Clearance::new(&plane_mesh(1.0, 4)).unwrap();
+        for z in [-0.3, -0.01, 0.0, 0.004, 0.0099] {
+            let p = plane.raise([0.1, 0.0, z], [0.0, 0.0, 1.0], 0.01).unwrap();
+            assert!(p[2] >= 0.01 && p[2] <= 0.0111, "from {z}: {p:?}");
+        }
+        // Already clear: unchanged.
+        assert_eq!(
+            plane.raise([0.0, 0.0, 0.5], [0.0, 0.0, 1.0], 0.01),
+            Some([0.0, 0.0, 0.5])
+        );
+        // Straight through the middle of a sphere and out of the far side.
+        let sphere = Clearance::new(&sphere_mesh(0.1, 32)).unwrap();
+        let p = sphere
+            .raise([0.0, 0.0, -0.05], [0.0, 0.0, 1.0], 0.01)
+            .unwrap();
+        assert!(p[2] > 0.109 && sphere.signed(p) >= 0.01, "{p:?}");
     }
 }
