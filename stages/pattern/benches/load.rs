@@ -20,12 +20,19 @@ fn spiral_json() -> String {
                 let a = k * 0.01;
                 let r = 5.0 + 0.6 * a;
                 let wobble = 0.05 * ((k * 12.9898).sin() * 43758.5453).fract();
-                format!("[{:.4}, {:.4}]", (r + wobble) * a.cos(), (r + wobble) * a.sin())
+                format!(
+                    "[{:.4}, {:.4}]",
+                    (r + wobble) * a.cos(),
+                    (r + wobble) * a.sin()
+                )
             })
             .collect();
         strokes.push(format!("[{}]", pts.join(", ")));
     }
-    format!("{{\"units\": \"mm\", \"strokes\": [{}]}}", strokes.join(",\n"))
+    format!(
+        "{{\"units\": \"mm\", \"strokes\": [{}]}}",
+        strokes.join(",\n")
+    )
 }
 
 fn zigzag_svg() -> String {

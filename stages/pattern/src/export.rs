@@ -49,7 +49,11 @@ pub fn to_svg(strokes: &Strokes) -> String {
         r#"  <g fill="none" stroke="black" stroke-width="0.3" stroke-linecap="round" stroke-linejoin="round">"#
     );
     for (i, stroke) in strokes.strokes.iter().enumerate() {
-        let _ = writeln!(out, r#"    <path id="stroke-{i}" d="{}"/>"#, path_data(stroke, h));
+        let _ = writeln!(
+            out,
+            r#"    <path id="stroke-{i}" d="{}"/>"#,
+            path_data(stroke, h)
+        );
     }
     out.push_str("  </g>\n</svg>\n");
     out
@@ -62,7 +66,13 @@ fn path_data(stroke: &Stroke, page_h: f64) -> String {
     }
     let mut d = String::new();
     for (j, p) in pts.iter().enumerate() {
-        let _ = write!(d, "{}{} {}", if j == 0 { "M" } else { " L" }, mm(p[0]), mm(page_h - p[1]));
+        let _ = write!(
+            d,
+            "{}{} {}",
+            if j == 0 { "M" } else { " L" },
+            mm(p[0]),
+            mm(page_h - p[1])
+        );
     }
     if pts.len() == 1 {
         let p = pts[0];
@@ -79,12 +89,23 @@ fn path_data(stroke: &Stroke, page_h: f64) -> String {
 pub fn to_json(strokes: &Strokes) -> String {
     let [w, h] = page(strokes);
     let mut out = String::new();
-    let _ = write!(out, "{{\n  \"units\": \"mm\",\n  \"size\": [{}, {}],\n  \"strokes\": [", mm(w), mm(h));
+    let _ = write!(
+        out,
+        "{{\n  \"units\": \"mm\",\n  \"size\": [{}, {}],\n  \"strokes\": [",
+        mm(w),
+        mm(h)
+    );
     for (i, stroke) in strokes.strokes.iter().enumerate() {
         out.push_str(if i == 0 { "\n    " } else { ",\n    " });
         let _ = write!(out, "{{\"closed\": {}, \"points\": [", stroke.closed);
         for (j, p) in stroke.points.iter().enumerate() {
-            let _ = write!(out, "{}[{}, {}]", if j == 0 { "" } else { ", " }, mm(p[0]), mm(p[1]));
+            let _ = write!(
+                out,
+                "{}[{}, {}]",
+                if j == 0 { "" } else { ", " },
+                mm(p[0]),
+                mm(p[1])
+            );
         }
         out.push_str("]}");
     }

@@ -145,7 +145,9 @@ pub fn parse(bytes: &[u8], px_per_inch: f64) -> Result<Parsed, PatternError> {
         .and_then(|raw| de.end().map(|_| raw))
         .map_err(|e| json_error(&e, place.get()))?;
     if raw.strokes.is_empty() {
-        return Err(PatternError::Empty("the JSON stroke list has no strokes; add at least one".into()));
+        return Err(PatternError::Empty(
+            "the JSON stroke list has no strokes; add at least one".into(),
+        ));
     }
     let k = raw.units.metres(px_per_inch);
     let strokes = raw
@@ -155,7 +157,10 @@ pub fn parse(bytes: &[u8], px_per_inch: f64) -> Result<Parsed, PatternError> {
             if closed && pts.len() > 1 && pts.first() == pts.last() {
                 pts.pop();
             }
-            (pts.into_iter().map(|p| [p[0] * k, p[1] * k]).collect(), closed)
+            (
+                pts.into_iter().map(|p| [p[0] * k, p[1] * k]).collect(),
+                closed,
+            )
         })
         .collect();
     Ok(Parsed {
@@ -225,7 +230,11 @@ impl<'de> Visitor<'de> for FileSeed<'_> {
 
     fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Raw, A::Error> {
         let strokes = StrokesSeed { place: self.place }.visit_seq(seq)?;
-        Ok(Raw { strokes, size: None, units: Units::Mm })
+        Ok(Raw {
+            strokes,
+            size: None,
+            units: Units::Mm,
+        })
     }
 
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Raw, A::Error> {
@@ -235,8 +244,9 @@ impl<'de> Visitor<'de> for FileSeed<'_> {
             match key.as_str() {
                 "units" => {
                     let u: String = map.next_value()?;
-                    units = Units::parse(&u)
-                        .ok_or_else(|| de::Error::custom(format!("units \"{u}\": use mm, cm, m, in or px")))?;
+                    units = Units::parse(&u).ok_or_else(|| {
+                        de::Error::custom(format!("units \"{u}\": use mm, cm, m, in or px"))
+                    })?;
                 }
                 "size" => {
                     let s: [f64; 2] = map.next_value()?;
@@ -245,7 +255,9 @@ impl<'de> Visitor<'de> for FileSeed<'_> {
                     }
                     size = Some(s);
                 }
-                "strokes" => strokes = Some(map.next_value_seed(StrokesSeed { place: self.place })?),
+                "strokes" => {
+                    strokes = Some(map.next_value_seed(StrokesSeed { place: self.place })?)
+                }
                 other => {
                     return Err(de::Error::custom(format!(
                         "unknown key \"{other}\"; expected units, size or strokes"
@@ -255,7 +267,11 @@ impl<'de> Visitor<'de> for FileSeed<'_> {
         }
         self.place.set(Place::Top);
         let strokes = strokes.ok_or_else(|| de::Error::custom("missing \"strokes\""))?;
-        Ok(Raw { strokes, size, units })
+        Ok(Raw {
+            strokes,
+            size,
+            units,
+        })
     }
 }
 
@@ -282,7 +298,10 @@ impl<'de> Visitor<'de> for StrokesSeed<'_> {
         loop {
             let index = out.len();
             self.place.set(Place::Stroke(index));
-            match seq.next_element_seed(StrokeSeed { place: self.place, index })? {
+            match seq.next_element_seed(StrokeSeed {
+                place: self.place,
+                index,
+            })? {
                 Some(s) => out.push(s),
                 None => break,
             }
@@ -311,7 +330,11 @@ impl<'de> Visitor<'de> for StrokeSeed<'_> {
     }
 
     fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Self::Value, A::Error> {
-        let points = PointsSeed { place: self.place, index: self.index }.visit_seq(seq)?;
+        let points = PointsSeed {
+            place: self.place,
+            index: self.index,
+        }
+        .visit_seq(seq)?;
         Ok((points, false))
     }
 
@@ -319,7 +342,12 @@ impl<'de> Visitor<'de> for StrokeSeed<'_> {
         let (mut points, mut closed) = (None, false);
         while let Some(key) = map.next_key::<String>()? {
             match key.as_str() {
-                "points" => points = Some(map.next_value_seed(PointsSeed { place: self.place, index: self.index })?),
+                "points" => {
+                    points = Some(map.next_value_seed(PointsSeed {
+                        place: self.place,
+                        index: self.index,
+                    })?)
+                }
                 "closed" => closed = map.next_value()?,
                 other => {
                     return Err(de::Error::custom(format!(
@@ -364,7 +392,9 @@ impl<'de> Visitor<'de> for PointsSeed<'_> {
         }
         self.place.set(Place::Stroke(self.index));
         if out.is_empty() {
-            return Err(de::Error::custom("points: empty; give at least one [x, y] (one point is a dot)"));
+            return Err(de::Error::custom(
+                "points: empty; give at least one [x, y] (one point is a dot)",
+            ));
         }
         Ok(out)
     }
@@ -397,7 +427,9 @@ impl<'de> Visitor<'de> for PointSeed {
             }
         }
         if seq.next_element::<IgnoredAny>()?.is_some() {
-            return Err(de::Error::custom("expected [x, y], got more than 2 numbers (3D points are not patterns)"));
+            return Err(de::Error::custom(
+                "expected [x, y], got more than 2 numbers (3D points are not patterns)",
+            ));
         }
         Ok(p)
     }
@@ -409,7 +441,11 @@ mod tests {
 
     fn err(text: &str) -> (usize, usize, String) {
         match parse(text.as_bytes(), 96.0).unwrap_err() {
-            PatternError::Json { line, column, message } => (line, column, message),
+            PatternError::Json {
+                line,
+                column,
+                message,
+            } => (line, column, message),
             other => panic!("expected a JSON error, got {other:?}"),
         }
     }
@@ -431,7 +467,8 @@ mod tests {
 
     #[test]
     fn nan_names_the_point_and_position() {
-        let (line, column, message) = err("{\"strokes\": [\n  [[0, 0], [1, 1]],\n  [[0, 0], [NaN, 1]]\n]}");
+        let (line, column, message) =
+            err("{\"strokes\": [\n  [[0, 0], [1, 1]],\n  [[0, 0], [NaN, 1]]\n]}");
         assert_eq!((line, column), (3, 13));
         assert!(message.starts_with("strokes[1].points[1]: "), "{message}");
         assert!(message.contains("NaN"), "{message}");
@@ -441,11 +478,20 @@ mod tests {
     fn shape_errors_name_the_point() {
         let (line, _, message) = err("[[[0, 0]], [[1, 2, 3]]]");
         assert_eq!(line, 1);
-        assert_eq!(message, "strokes[1].points[0]: expected [x, y], got more than 2 numbers (3D points are not patterns)");
+        assert_eq!(
+            message,
+            "strokes[1].points[0]: expected [x, y], got more than 2 numbers (3D points are not patterns)"
+        );
         let (_, _, message) = err("[[[0, 0], [1]]]");
-        assert!(message.starts_with("strokes[0].points[1]: expected [x, y], got 1"), "{message}");
+        assert!(
+            message.starts_with("strokes[0].points[1]: expected [x, y], got 1"),
+            "{message}"
+        );
         let (_, _, message) = err(r#"{"strokes": [{"points": []}]}"#);
-        assert!(message.starts_with("strokes[0]: points: empty"), "{message}");
+        assert!(
+            message.starts_with("strokes[0]: points: empty"),
+            "{message}"
+        );
         let (_, _, message) = err(r#"{"strokes": [{"point": [[0, 0]]}]}"#);
         assert!(message.contains("unknown key \"point\""), "{message}");
         let (_, _, message) = err("[[[0, 1e999]]]");
@@ -455,8 +501,36 @@ mod tests {
     }
 
     #[test]
+    fn schema_describes_both_forms() {
+        let schema = serde_json::to_string(&schemars::schema_for!(StrokeFile)).unwrap();
+        for word in ["\"strokes\"", "\"units\"", "\"closed\"", "anyOf"] {
+            assert!(schema.contains(word), "{word} missing in {schema}");
+        }
+    }
+
+    #[test]
+    fn writer_output_reads_back() {
+        let file = StrokeFile::Document(StrokeDocument {
+            units: Some(Units::Mm),
+            size: Some([10.0, 5.0]),
+            strokes: vec![StrokeEntry::Object(StrokeObject {
+                points: vec![[1.0, 2.0], [3.0, 4.0]],
+                closed: false,
+            })],
+        });
+        let p = parse(serde_json::to_string(&file).unwrap().as_bytes(), 96.0).unwrap();
+        assert_eq!(
+            p.strokes,
+            vec![(vec![[0.001, 0.002], [0.003, 0.004]], false)]
+        );
+    }
+
+    #[test]
     fn empty_list_is_an_error() {
         assert!(matches!(parse(b"[]", 96.0), Err(PatternError::Empty(_))));
-        assert!(matches!(parse(br#"{"strokes": []}"#, 96.0), Err(PatternError::Empty(_))));
+        assert!(matches!(
+            parse(br#"{"strokes": []}"#, 96.0),
+            Err(PatternError::Empty(_))
+        ));
     }
 }

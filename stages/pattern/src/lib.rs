@@ -98,7 +98,10 @@ impl PatternOptions {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(PatternError::Options(format!("pattern.{key}_mm must be > 0 (got {} mm)", v * 1e3)))
+                Err(PatternError::Options(format!(
+                    "pattern.{key}_mm must be > 0 (got {} mm)",
+                    v * 1e3
+                )))
             }
         };
         positive_mm("tolerance", self.tolerance)?;
@@ -106,7 +109,9 @@ impl PatternOptions {
         if let Some(ppi) = self.px_per_inch
             && !(ppi.is_finite() && ppi > 0.0)
         {
-            return Err(PatternError::Options(format!("pattern.px_per_inch must be > 0 (got {ppi})")));
+            return Err(PatternError::Options(format!(
+                "pattern.px_per_inch must be > 0 (got {ppi})"
+            )));
         }
         if !(self.corner_angle_deg > 0.0 && self.corner_angle_deg <= 180.0) {
             return Err(PatternError::Options(format!(
@@ -129,7 +134,11 @@ impl PatternOptions {
 ///
 /// Errors name the place: the SVG element with id and line:column, or
 /// `strokes[i].points[j]` with line:column for JSON.
-pub fn load(bytes: &[u8], format: PatternFormat, opts: &PatternOptions) -> Result<Strokes, PatternError> {
+pub fn load(
+    bytes: &[u8],
+    format: PatternFormat,
+    opts: &PatternOptions,
+) -> Result<Strokes, PatternError> {
     opts.validate()?;
     let (polylines, mut info) = match format {
         PatternFormat::Svg => {
@@ -138,7 +147,10 @@ pub fn load(bytes: &[u8], format: PatternFormat, opts: &PatternOptions) -> Resul
         }
         PatternFormat::Json => from_json(bytes, opts.px_per_inch())?,
     };
-    let length: f64 = polylines.iter().map(|l| polyline_length(&l.points, l.closed)).sum();
+    let length: f64 = polylines
+        .iter()
+        .map(|l| polyline_length(&l.points, l.closed))
+        .sum();
     if length / opts.spacing > MAX_POINTS as f64 {
         return Err(PatternError::Options(format!(
             "pattern.spacing_mm = {} mm would give {:.0} points over {} mm of strokes (limit {MAX_POINTS}); use a larger spacing",
@@ -155,7 +167,10 @@ pub fn load(bytes: &[u8], format: PatternFormat, opts: &PatternOptions) -> Resul
     let strokes: Vec<Stroke> = polylines
         .into_iter()
         .map(|l| smooth::smooth(&l.points, l.closed, l.source, params))
-        .filter(|s| opts.min_stroke_length == 0.0 || polyline_length(&s.points, false) >= opts.min_stroke_length)
+        .filter(|s| {
+            opts.min_stroke_length == 0.0
+                || polyline_length(&s.points, false) >= opts.min_stroke_length
+        })
         .collect();
     if strokes.is_empty() {
         return Err(PatternError::Empty(format!(
@@ -173,16 +188,33 @@ fn from_json(bytes: &[u8], ppi: f64) -> Result<(Vec<svg::Polyline>, PatternInfo)
         .strokes
         .into_iter()
         .enumerate()
-        .map(|(i, (points, closed))| svg::Polyline { points, closed, source: format!("strokes[{i}]") })
+        .map(|(i, (points, closed))| svg::Polyline {
+            points,
+            closed,
+            source: format!("strokes[{i}]"),
+        })
         .collect();
     let (size, size_rule) = match parsed.size {
-        Some(s) => (s, format!("JSON size: {} mm x {} mm", s[0] * 1e3, s[1] * 1e3)),
+        Some(s) => (
+            s,
+            format!("JSON size: {} mm x {} mm", s[0] * 1e3, s[1] * 1e3),
+        ),
         None => {
             let extent = |axis: usize| {
-                polylines.iter().flat_map(|l| l.points.iter().map(move |p| p[axis])).fold(0.0_f64, f64::max)
+                polylines
+                    .iter()
+                    .flat_map(|l| l.points.iter().map(move |p| p[axis]))
+                    .fold(0.0_f64, f64::max)
             };
             let s = [extent(0), extent(1)];
-            (s, format!("JSON without size: page = points' extent from the origin, {} mm x {} mm", s[0] * 1e3, s[1] * 1e3))
+            (
+                s,
+                format!(
+                    "JSON without size: page = points' extent from the origin, {} mm x {} mm",
+                    s[0] * 1e3,
+                    s[1] * 1e3
+                ),
+            )
         }
     };
     let info = PatternInfo {

@@ -52,7 +52,12 @@ pub fn smooth(points: &[P], closed: bool, source: String, params: SmoothParams) 
     let gap = params.spacing / 4.0;
     let thinned = thin(points, closed, gap);
     if thinned.len() == 1 {
-        return Stroke { points: thinned, closed: false, corners: Vec::new(), source };
+        return Stroke {
+            points: thinned,
+            closed: false,
+            corners: Vec::new(),
+            source,
+        };
     }
     let closed = closed && thinned.len() >= 2;
     let dense = densify(&thinned, closed, params.spacing);
@@ -82,7 +87,12 @@ pub fn smooth(points: &[P], closed: bool, source: String, params: SmoothParams) 
         corners.insert(0, 0);
         corners.push((points.len() - 1) as u32);
     }
-    Stroke { points, closed, corners, source }
+    Stroke {
+        points,
+        closed,
+        corners,
+        source,
+    }
 }
 
 /// Step 1. Keeps the first and last point; for a closed polyline also drops
@@ -145,13 +155,18 @@ fn find_corners(points: &[P], closed: bool, window: f64, threshold: f64) -> Vec<
             continue;
         }
         // Non-maximum suppression within the window; ties go to the earlier.
-        let beats = |j: usize, earlier: bool| if earlier { turn[j] >= turn[i] } else { turn[j] > turn[i] };
+        let beats = |j: usize, earlier: bool| {
+            if earlier {
+                turn[j] >= turn[i]
+            } else {
+                turn[j] > turn[i]
+            }
+        };
         let mut dominated = false;
         for dir in [-1isize, 1] {
             let mut j = i;
             let mut along = 0.0;
-            loop {
-                let Some(next) = step(j, dir, n, closed) else { break };
+            while let Some(next) = step(j, dir, n, closed) {
                 along += dist(points[j], points[next]);
                 if along >= window || next == i {
                     break;
@@ -233,7 +248,10 @@ fn open_smooth(points: &[P], cs: &[usize], spacing: f64) -> (Vec<P>, Vec<usize>)
 /// Steps 4–5 for a closed stroke without corners.
 fn closed_smooth(points: &[P], spacing: f64) -> (Vec<P>, Vec<usize>) {
     let spline = Spline::periodic(points);
-    (spline.resample(|len| steps_for(len, spacing).max(3)), Vec::new())
+    (
+        spline.resample(|len| steps_for(len, spacing).max(3)),
+        Vec::new(),
+    )
 }
 
 fn steps_for(length: f64, spacing: f64) -> usize {
@@ -245,17 +263,26 @@ fn steps_for(length: f64, spacing: f64) -> usize {
 mod tests {
     use super::*;
 
-    const PARAMS: SmoothParams = SmoothParams { spacing: 1.0, corner_angle: 35f64 * std::f64::consts::PI / 180.0 };
+    const PARAMS: SmoothParams = SmoothParams {
+        spacing: 1.0,
+        corner_angle: 35f64 * std::f64::consts::PI / 180.0,
+    };
 
     fn max_step(points: &[P]) -> f64 {
-        points.windows(2).map(|w| dist(w[0], w[1])).fold(0.0, f64::max)
+        points
+            .windows(2)
+            .map(|w| dist(w[0], w[1]))
+            .fold(0.0, f64::max)
     }
 
     #[test]
     fn thinning_keeps_ends() {
         let pts = [[0.0, 0.0], [0.1, 0.0], [0.5, 0.0], [0.55, 0.0], [0.6, 0.0]];
         assert_eq!(thin(&pts, false, 0.25), vec![[0.0, 0.0], [0.6, 0.0]]);
-        assert_eq!(thin(&[[1.0, 1.0], [1.0, 1.0]], false, 0.25), vec![[1.0, 1.0]]);
+        assert_eq!(
+            thin(&[[1.0, 1.0], [1.0, 1.0]], false, 0.25),
+            vec![[1.0, 1.0]]
+        );
     }
 
     #[test]
@@ -272,7 +299,9 @@ mod tests {
         }
         // Straight sides stay straight.
         for p in &s.points {
-            let on_side = [p[0], p[1], 10.0 - p[0], 10.0 - p[1]].iter().any(|d| d.abs() < 1e-9);
+            let on_side = [p[0], p[1], 10.0 - p[0], 10.0 - p[1]]
+                .iter()
+                .any(|d| d.abs() < 1e-9);
             assert!(on_side, "{p:?} off the square");
         }
     }
@@ -280,7 +309,9 @@ mod tests {
     #[test]
     fn jitter_is_not_a_corner() {
         // A straight line sampled every 0.3 with ±0.05 alternating jitter.
-        let pts: Vec<P> = (0..40).map(|i| [0.3 * i as f64, if i % 2 == 0 { 0.05 } else { -0.05 }]).collect();
+        let pts: Vec<P> = (0..40)
+            .map(|i| [0.3 * i as f64, if i % 2 == 0 { 0.05 } else { -0.05 }])
+            .collect();
         let s = smooth(&pts, false, "j".into(), PARAMS);
         assert!(s.corners.is_empty(), "{:?}", s.corners);
         assert!(s.points.iter().all(|p| p[1].abs() <= 0.06));
@@ -288,10 +319,12 @@ mod tests {
 
     #[test]
     fn open_ends_stay_put_and_spacing_holds() {
-        let pts: Vec<P> = (0..=20).map(|i| {
-            let a = i as f64 / 20.0 * 3.0;
-            [10.0 * a.cos(), 10.0 * a.sin()]
-        }).collect();
+        let pts: Vec<P> = (0..=20)
+            .map(|i| {
+                let a = i as f64 / 20.0 * 3.0;
+                [10.0 * a.cos(), 10.0 * a.sin()]
+            })
+            .collect();
         let s = smooth(&pts, false, "arc".into(), PARAMS);
         assert_eq!(s.points[0], pts[0]);
         assert_eq!(*s.points.last().unwrap(), pts[20]);
@@ -308,7 +341,12 @@ mod tests {
 
     #[test]
     fn hairpin_is_one_corner() {
-        let s = smooth(&[[0.0, 0.0], [5.0, 0.0], [0.0, 0.01]], false, "v".into(), PARAMS);
+        let s = smooth(
+            &[[0.0, 0.0], [5.0, 0.0], [0.0, 0.01]],
+            false,
+            "v".into(),
+            PARAMS,
+        );
         assert_eq!(s.corners.len(), 1);
         assert_eq!(s.points[s.corners[0] as usize], [5.0, 0.0]);
     }

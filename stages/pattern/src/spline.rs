@@ -48,7 +48,11 @@ impl Spline {
             let inner = solve_tridiagonal(&lower, &diag, &upper, rhs);
             m[1..n - 1].copy_from_slice(&inner);
         }
-        Spline { t, points: points.to_vec(), m }
+        Spline {
+            t,
+            points: points.to_vec(),
+            m,
+        }
     }
 
     /// Periodic spline through the closed polygon `points` (at least 3,
@@ -62,7 +66,11 @@ impl Spline {
         let (lower, diag, upper, rhs) = moment_system(&closed, &h, 0..n);
         let mut m = solve_cyclic(&lower, &diag, &upper, rhs);
         m.push(m[0]);
-        Spline { t, points: closed, m }
+        Spline {
+            t,
+            points: closed,
+            m,
+        }
     }
 
     /// Position at parameter `s` in knot interval `i`.
@@ -89,7 +97,11 @@ impl Spline {
         for i in 0..intervals {
             for k in 1..=SUB {
                 let s = self.t[i] + (self.t[i + 1] - self.t[i]) * k as f64 / SUB as f64;
-                let p = if k == SUB { self.points[i + 1] } else { self.eval_in(i, s) };
+                let p = if k == SUB {
+                    self.points[i + 1]
+                } else {
+                    self.eval_in(i, s)
+                };
                 len += dist(p, prev);
                 prev = p;
                 table.push((s, len, i));
@@ -106,7 +118,11 @@ impl Spline {
             }
             let (s0, l0, _) = table[j];
             let (s1, l1, i) = table[j + 1];
-            let f = if l1 > l0 { (target - l0) / (l1 - l0) } else { 0.0 };
+            let f = if l1 > l0 {
+                (target - l0) / (l1 - l0)
+            } else {
+                0.0
+            };
             out.push(self.eval_in(i, s0 + f * (s1 - s0)));
         }
         out.push(self.points[self.points.len() - 1]);
@@ -178,8 +194,13 @@ fn solve_cyclic(lower: &[f64], diag: &[f64], upper: &[f64], rhs: Vec<P>) -> Vec<
     u[0] = [gamma; 2];
     u[n - 1] = [alpha; 2];
     let z = solve_tridiagonal(lower, &bb, upper, u);
-    let fact = [0, 1].map(|k| (x[0][k] + beta * x[n - 1][k] / gamma) / (1.0 + z[0][k] + beta * z[n - 1][k] / gamma));
-    x.iter().zip(&z).map(|(xi, zi)| [0, 1].map(|k| xi[k] - fact[k] * zi[k])).collect()
+    let fact = [0, 1].map(|k| {
+        (x[0][k] + beta * x[n - 1][k] / gamma) / (1.0 + z[0][k] + beta * z[n - 1][k] / gamma)
+    });
+    x.iter()
+        .zip(&z)
+        .map(|(xi, zi)| [0, 1].map(|k| xi[k] - fact[k] * zi[k]))
+        .collect()
 }
 
 #[cfg(test)]
@@ -206,7 +227,10 @@ mod tests {
 
     #[test]
     fn collinear_points_stay_on_the_line() {
-        let pts: Vec<P> = [0.0, 0.3, 1.0, 1.2, 3.0].iter().map(|&x| [x, 2.0 * x]).collect();
+        let pts: Vec<P> = [0.0, 0.3, 1.0, 1.2, 3.0]
+            .iter()
+            .map(|&x| [x, 2.0 * x])
+            .collect();
         let s = Spline::natural(&pts);
         for p in s.resample(|_| 40) {
             assert!((p[1] - 2.0 * p[0]).abs() < 1e-12, "{p:?}");
@@ -217,12 +241,17 @@ mod tests {
     fn periodic_spline_reproduces_a_circle() {
         let s = Spline::periodic(&circle(24, 10.0));
         let out = s.resample(|_| 100);
-        let worst = out.iter().map(|p| (p[0].hypot(p[1]) - 10.0).abs()).fold(0.0, f64::max);
+        let worst = out
+            .iter()
+            .map(|p| (p[0].hypot(p[1]) - 10.0).abs())
+            .fold(0.0, f64::max);
         assert!(worst < 2e-4, "radial error {worst}");
         assert!(dist(out[0], out[100]) < 1e-12);
         // Equal arc length: chords all alike.
         let chords: Vec<f64> = out.windows(2).map(|w| dist(w[0], w[1])).collect();
-        let (lo, hi) = chords.iter().fold((f64::MAX, 0.0_f64), |(l, h), &c| (l.min(c), h.max(c)));
+        let (lo, hi) = chords
+            .iter()
+            .fold((f64::MAX, 0.0_f64), |(l, h), &c| (l.min(c), h.max(c)));
         assert!((hi - lo) / hi < 1e-4, "chords {lo}..{hi}");
     }
 

@@ -4,10 +4,16 @@
 mod common;
 use common::*;
 use proptest::prelude::*;
-use robodraw_pattern::{PatternError, PatternFormat, PatternOptions, Strokes, load, to_json, to_svg};
+use robodraw_pattern::{
+    PatternError, PatternFormat, PatternOptions, Strokes, load, to_json, to_svg,
+};
 
 fn json(text: &str) -> Result<Strokes, PatternError> {
-    load(text.as_bytes(), PatternFormat::Json, &PatternOptions::default())
+    load(
+        text.as_bytes(),
+        PatternFormat::Json,
+        &PatternOptions::default(),
+    )
 }
 
 /// Consecutive points within one run between corners are equal arcs apart,
@@ -21,17 +27,30 @@ fn assert_even_spacing(s: &robodraw_pattern::Stroke, spacing: f64, kappa: f64) {
     bounds.dedup();
     for w in bounds.windows(2) {
         let st = steps(&s.points[w[0]..=w[1]]);
-        let (lo, hi) = st.iter().fold((f64::MAX, 0.0_f64), |(l, h), &v| (l.min(v), h.max(v)));
-        assert!(hi <= spacing * (1.0 + 1e-6), "{}: step {hi} > spacing", s.source);
+        let (lo, hi) = st
+            .iter()
+            .fold((f64::MAX, 0.0_f64), |(l, h), &v| (l.min(v), h.max(v)));
+        assert!(
+            hi <= spacing * (1.0 + 1e-6),
+            "{}: step {hi} > spacing",
+            s.source
+        );
         let slack = (hi * kappa).powi(2) / 24.0 + 2e-3;
-        assert!(lo >= hi * (1.0 - slack), "{}: steps {lo}..{hi} in run {w:?}", s.source);
+        assert!(
+            lo >= hi * (1.0 - slack),
+            "{}: steps {lo}..{hi} in run {w:?}",
+            s.source
+        );
     }
 }
 
 #[test]
 fn resampling_spacing_is_even_and_bounded() {
     for spacing_mm in [0.5, 1.0, 2.5] {
-        let opts = PatternOptions { spacing: spacing_mm * MM, ..Default::default() };
+        let opts = PatternOptions {
+            spacing: spacing_mm * MM,
+            ..Default::default()
+        };
         // Largest curvature: the ellipse's ends, rx / ry^2 = 0.3 / mm.
         let text = page_mm(
             100.0,
@@ -46,18 +65,29 @@ fn resampling_spacing_is_even_and_bounded() {
             assert_even_spacing(stroke, opts.spacing, 0.3 / MM);
         }
         // The straight segments and the quadratic meet at sharp corners.
-        assert_eq!(s.strokes[3].corners.len(), 2, "spacing {spacing_mm}: {:?}", s.strokes[3].corners);
-        assert!(steps(&s.strokes[3].points).iter().all(|&d| d <= opts.spacing * (1.0 + 1e-6)));
+        assert_eq!(
+            s.strokes[3].corners.len(),
+            2,
+            "spacing {spacing_mm}: {:?}",
+            s.strokes[3].corners
+        );
+        assert!(
+            steps(&s.strokes[3].points)
+                .iter()
+                .all(|&d| d <= opts.spacing * (1.0 + 1e-6))
+        );
     }
 }
 
 #[test]
 fn json_strokes_load_in_metres_with_sources() {
-    let s = json(r#"{"units": "mm", "size": [50, 30], "strokes": [
+    let s = json(
+        r#"{"units": "mm", "size": [50, 30], "strokes": [
         {"points": [[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]], "closed": true},
         [[20, 20], [30, 25]],
         [[40, 5]]
-    ]}"#)
+    ]}"#,
+    )
     .unwrap();
     assert_eq!(s.info.size, [0.05, 0.03]);
     assert_eq!(s.strokes.len(), 3);
@@ -65,19 +95,31 @@ fn json_strokes_load_in_metres_with_sources() {
     assert!(sq.closed && sq.points.len() == 41 && sq.points[0] == sq.points[40]);
     assert_eq!(sq.corners, vec![0, 10, 20, 30, 40]);
     assert_eq!(s.strokes[1].source, "strokes[1]");
-    assert_eq!(s.strokes[2].points, vec![[0.04, 0.005]], "a single point is a dot");
+    assert_eq!(
+        s.strokes[2].points,
+        vec![[0.04, 0.005]],
+        "a single point is a dot"
+    );
     assert_eq!(s.info.bounds, [[0.0, 0.0], [0.04, 0.025]]);
 }
 
 #[test]
 fn json_errors_name_the_point_and_position() {
     let e = json("{\"strokes\": [\n  [[0, 0], [1, 1]],\n  [[0, 0], [NaN, 1]]\n]}").unwrap_err();
-    assert!(e.to_string().starts_with("3:13: JSON stroke list: strokes[1].points[1]: "), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("3:13: JSON stroke list: strokes[1].points[1]: "),
+        "{e}"
+    );
     let e = json(r#"{"strokes": []}"#).unwrap_err();
     assert!(matches!(e, PatternError::Empty(_)), "{e}");
     assert!(e.to_string().contains("no strokes"), "{e}");
     let e = json(r#"[[[0, 0], [1, "a"]]]"#).unwrap_err();
-    assert!(e.to_string().contains("strokes[0].points[1]: invalid type: string"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("strokes[0].points[1]: invalid type: string"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -85,10 +127,16 @@ fn min_stroke_length_drops_short_strokes_and_dots() {
     let text = r#"[[[0, 0], [10, 0]], [[5, 5]], [[0, 20], [0.5, 20]]]"#;
     let keep_all = json(text).unwrap();
     assert_eq!(keep_all.strokes.len(), 3);
-    let opts = PatternOptions { min_stroke_length: 1.0 * MM, ..Default::default() };
+    let opts = PatternOptions {
+        min_stroke_length: 1.0 * MM,
+        ..Default::default()
+    };
     let s = load(text.as_bytes(), PatternFormat::Json, &opts).unwrap();
     assert_eq!(s.strokes.len(), 1);
-    let opts = PatternOptions { min_stroke_length: 100.0 * MM, ..Default::default() };
+    let opts = PatternOptions {
+        min_stroke_length: 100.0 * MM,
+        ..Default::default()
+    };
     let e = load(text.as_bytes(), PatternFormat::Json, &opts).unwrap_err();
     assert!(matches!(e, PatternError::Empty(_)), "{e}");
 }
@@ -99,7 +147,12 @@ fn assert_same(a: &Strokes, b: &Strokes, tol: f64) {
         assert_eq!(x.closed, y.closed, "{}", x.source);
         assert_eq!(x.points.len(), y.points.len(), "{}", x.source);
         assert_eq!(x.corners, y.corners, "{}", x.source);
-        let worst = x.points.iter().zip(&y.points).map(|(p, q)| dist(*p, *q)).fold(0.0, f64::max);
+        let worst = x
+            .points
+            .iter()
+            .zip(&y.points)
+            .map(|(p, q)| dist(*p, *q))
+            .fold(0.0, f64::max);
         assert!(worst <= tol, "{}: moved by {} mm", x.source, worst / MM);
     }
 }
@@ -122,16 +175,27 @@ fn export_then_load_reproduces_the_strokes() {
     let from_json = json(&to_json(&original)).unwrap();
     assert_same(&original, &from_json, tol);
     assert_eq!(from_json.info.size, original.info.size);
-    let from_svg = load(to_svg(&original).as_bytes(), PatternFormat::Svg, &PatternOptions::default()).unwrap();
+    let from_svg = load(
+        to_svg(&original).as_bytes(),
+        PatternFormat::Svg,
+        &PatternOptions::default(),
+    )
+    .unwrap();
     assert_same(&original, &from_svg, tol);
-    assert!((from_svg.info.size[0] - 0.080).abs() < 1e-12 && (from_svg.info.size[1] - 0.060).abs() < 1e-12);
+    assert!(
+        (from_svg.info.size[0] - 0.080).abs() < 1e-12
+            && (from_svg.info.size[1] - 0.060).abs() < 1e-12
+    );
 }
 
 #[test]
 fn exported_svg_is_in_millimetres_with_y_down() {
     let s = json(r#"{"size": [20, 10], "strokes": [[[1, 1], [5, 1]]]}"#).unwrap();
     let text = to_svg(&s);
-    assert!(text.contains(r#"width="20mm" height="10mm" viewBox="0 0 20 10""#), "{text}");
+    assert!(
+        text.contains(r#"width="20mm" height="10mm" viewBox="0 0 20 10""#),
+        "{text}"
+    );
     assert!(text.contains(r#"d="M1 9 L2 9 L3 9 L4 9 L5 9""#), "{text}");
 }
 
@@ -145,7 +209,10 @@ fn loading_is_deterministic() {
 }
 
 fn polyline() -> impl Strategy<Value = (Vec<[f64; 2]>, bool)> {
-    (prop::collection::vec((0.0..50.0f64, 0.0..50.0f64), 1..40), any::<bool>())
+    (
+        prop::collection::vec((0.0..50.0f64, 0.0..50.0f64), 1..40),
+        any::<bool>(),
+    )
         .prop_map(|(pts, closed)| (pts.into_iter().map(|(x, y)| [x, y]).collect(), closed))
 }
 

@@ -10,7 +10,16 @@ const TOL: f64 = 0.05 * MM;
 const F32: f64 = 1e-8;
 
 fn only(strokes: &robodraw_pattern::Strokes) -> &robodraw_pattern::Stroke {
-    assert_eq!(strokes.strokes.len(), 1, "{:#?}", strokes.strokes.iter().map(|s| &s.source).collect::<Vec<_>>());
+    assert_eq!(
+        strokes.strokes.len(),
+        1,
+        "{:#?}",
+        strokes
+            .strokes
+            .iter()
+            .map(|s| &s.source)
+            .collect::<Vec<_>>()
+    );
     &strokes.strokes[0]
 }
 
@@ -28,7 +37,11 @@ fn circle_error(points: &[[f64; 2]], c: [f64; 2], r: f64) -> f64 {
 
 #[test]
 fn line_is_resampled_and_y_is_flipped() {
-    let s = svg(&page_mm(100.0, 100.0, r#"<line x1="10" y1="10" x2="50" y2="10" stroke="black"/>"#));
+    let s = svg(&page_mm(
+        100.0,
+        100.0,
+        r#"<line x1="10" y1="10" x2="50" y2="10" stroke="black"/>"#,
+    ));
     let line = only(&s);
     assert!(!line.closed);
     assert_eq!(line.points.len(), 41);
@@ -50,17 +63,31 @@ fn polyline_keeps_its_corner_and_polygon_closes() {
     assert!(dist(pl.points[pl.corners[0] as usize], [30.0 * MM, 80.0 * MM]) < F32);
     assert!(pg.closed);
     assert_eq!(pg.points.first(), pg.points.last());
-    assert_eq!(pg.corners.len(), 4, "three corners, the seam listed twice: {:?}", pg.corners);
+    assert_eq!(
+        pg.corners.len(),
+        4,
+        "three corners, the seam listed twice: {:?}",
+        pg.corners
+    );
     for c in &pg.corners {
         let p = pg.points[*c as usize];
         let vertices = [[50.0, 50.0], [70.0, 50.0], [60.0, 40.0]];
-        assert!(vertices.iter().any(|v| dist([v[0] * MM, v[1] * MM], p) < F32), "{p:?}");
+        assert!(
+            vertices
+                .iter()
+                .any(|v| dist([v[0] * MM, v[1] * MM], p) < F32),
+            "{p:?}"
+        );
     }
 }
 
 #[test]
 fn rect_has_four_exact_corners() {
-    let s = svg(&page_mm(100.0, 100.0, r#"<rect x="10" y="10" width="20" height="10" stroke="black" fill="none"/>"#));
+    let s = svg(&page_mm(
+        100.0,
+        100.0,
+        r#"<rect x="10" y="10" width="20" height="10" stroke="black" fill="none"/>"#,
+    ));
     let r = only(&s);
     assert!(r.closed);
     assert_eq!(r.points.len(), 61);
@@ -68,7 +95,10 @@ fn rect_has_four_exact_corners() {
     for p in &r.points {
         let (x, y) = (p[0] / MM, p[1] / MM);
         let e = F32 / MM;
-        let on_edge = (x - 10.0).abs() < e || (x - 30.0).abs() < e || (y - 80.0).abs() < e || (y - 90.0).abs() < e;
+        let on_edge = (x - 10.0).abs() < e
+            || (x - 30.0).abs() < e
+            || (y - 80.0).abs() < e
+            || (y - 90.0).abs() < e;
         assert!(on_edge, "({x}, {y}) is off the rectangle");
     }
 }
@@ -77,7 +107,12 @@ fn rect_has_four_exact_corners() {
 fn rounded_rect_outline(x: f64, y: f64, w: f64, h: f64, rx: f64, ry: f64) -> Vec<[f64; 2]> {
     use std::f64::consts::FRAC_PI_2;
     let mut pts = Vec::new();
-    let corners = [(x + w - rx, y + ry, -FRAC_PI_2), (x + w - rx, y + h - ry, 0.0), (x + rx, y + h - ry, FRAC_PI_2), (x + rx, y + ry, 2.0 * FRAC_PI_2)];
+    let corners = [
+        (x + w - rx, y + ry, -FRAC_PI_2),
+        (x + w - rx, y + h - ry, 0.0),
+        (x + rx, y + h - ry, FRAC_PI_2),
+        (x + rx, y + ry, 2.0 * FRAC_PI_2),
+    ];
     for (cx, cy, a0) in corners {
         for k in 0..=200 {
             let a = a0 + FRAC_PI_2 * k as f64 / 200.0;
@@ -88,12 +123,19 @@ fn rounded_rect_outline(x: f64, y: f64, w: f64, h: f64, rx: f64, ry: f64) -> Vec
 }
 
 fn to_svg_mm(points: &[[f64; 2]], page_h_mm: f64) -> Vec<[f64; 2]> {
-    points.iter().map(|p| [p[0] / MM, page_h_mm - p[1] / MM]).collect()
+    points
+        .iter()
+        .map(|p| [p[0] / MM, page_h_mm - p[1] / MM])
+        .collect()
 }
 
 #[test]
 fn rounded_rect_is_flattened_within_tolerance() {
-    let f = flat(&page_mm(300.0, 300.0, r#"<rect x="10" y="10" width="250" height="200" rx="80" ry="50" stroke="black"/>"#));
+    let f = flat(&page_mm(
+        300.0,
+        300.0,
+        r#"<rect x="10" y="10" width="250" height="200" rx="80" ry="50" stroke="black"/>"#,
+    ));
     let line = to_svg_mm(&f.polylines[0].points, 300.0);
     let exact = rounded_rect_outline(10.0, 10.0, 250.0, 200.0, 80.0, 50.0);
     let err = hausdorff(&exact, &line, true);
@@ -106,14 +148,26 @@ fn circles_and_ellipses_are_flattened_within_tolerance() {
     // by about 0.1 mm here; the exact rebuild keeps 0.05 mm.
     for (r, page) in [(20.0, 100.0), (2.0, 10.0), (400.0, 1000.0)] {
         let c = page / 2.0;
-        let f = flat(&page_mm(page, page, &format!(r#"<circle cx="{c}" cy="{c}" r="{r}" fill="red"/>"#)));
+        let f = flat(&page_mm(
+            page,
+            page,
+            &format!(r#"<circle cx="{c}" cy="{c}" r="{r}" fill="red"/>"#),
+        ));
         let line = &f.polylines[0];
         assert!(line.closed);
         let err = circle_error(&line.points, [c * MM, c * MM], r * MM);
         assert!(err <= TOL, "r = {r} mm: deviation {} mm", err / MM);
-        assert!(err > 0.2 * TOL, "r = {r} mm: suspiciously fine ({} mm), tolerance unused", err / MM);
+        assert!(
+            err > 0.2 * TOL,
+            "r = {r} mm: suspiciously fine ({} mm), tolerance unused",
+            err / MM
+        );
     }
-    let f = flat(&page_mm(100.0, 100.0, r#"<ellipse cx="50" cy="40" rx="40" ry="15" stroke="black"/>"#));
+    let f = flat(&page_mm(
+        100.0,
+        100.0,
+        r#"<ellipse cx="50" cy="40" rx="40" ry="15" stroke="black"/>"#,
+    ));
     let exact: Vec<[f64; 2]> = (0..2000)
         .map(|k| {
             let a = std::f64::consts::TAU * k as f64 / 2000.0;
@@ -128,11 +182,19 @@ fn circles_and_ellipses_are_flattened_within_tolerance() {
 fn path_arcs_are_exact_within_tolerance() {
     // Two half circles of r = 300 mm in a mm document, and a rotated
     // elliptical arc.
-    let f = flat(&page_mm(1000.0, 1000.0, r#"<path d="M 200 500 A 300 300 0 1 1 800 500 A 300 300 0 1 1 200 500 Z" stroke="black"/>"#));
+    let f = flat(&page_mm(
+        1000.0,
+        1000.0,
+        r#"<path d="M 200 500 A 300 300 0 1 1 800 500 A 300 300 0 1 1 200 500 Z" stroke="black"/>"#,
+    ));
     let err = circle_error(&f.polylines[0].points, [500.0 * MM, 500.0 * MM], 300.0 * MM);
     assert!(err <= TOL, "deviation {} mm", err / MM);
 
-    let f = flat(&page_mm(100.0, 100.0, r#"<path d="M 20 50 a 30 10 30 0 0 50 20" stroke="black" fill="none"/>"#));
+    let f = flat(&page_mm(
+        100.0,
+        100.0,
+        r#"<path d="M 20 50 a 30 10 30 0 0 50 20" stroke="black" fill="none"/>"#,
+    ));
     let arc = kurbo::Arc::from_svg_arc(&kurbo::SvgArc {
         from: kurbo::Point::new(20.0, 50.0),
         to: kurbo::Point::new(70.0, 70.0),
@@ -156,18 +218,34 @@ fn path_arcs_are_exact_within_tolerance() {
 
 #[test]
 fn beziers_are_flattened_within_tolerance() {
-    let f = flat(&page_mm(100.0, 100.0, r#"<path d="M10 80 C 40 -10, 65 110, 95 20 Q 50 50 10 80" stroke="black"/>"#));
+    let f = flat(&page_mm(
+        100.0,
+        100.0,
+        r#"<path d="M10 80 C 40 -10, 65 110, 95 20 Q 50 50 10 80" stroke="black"/>"#,
+    ));
     let cubic = kurbo::CubicBez::new((10.0, 80.0), (40.0, -10.0), (65.0, 110.0), (95.0, 20.0));
     let quad = kurbo::QuadBez::new((95.0, 20.0), (50.0, 50.0), (10.0, 80.0));
-    let mut exact: Vec<[f64; 2]> = (0..=4000).map(|k| cubic.eval(k as f64 / 4000.0)).map(|p| [p.x, p.y]).collect();
-    exact.extend((1..=4000).map(|k| quad.eval(k as f64 / 4000.0)).map(|p| [p.x, p.y]));
+    let mut exact: Vec<[f64; 2]> = (0..=4000)
+        .map(|k| cubic.eval(k as f64 / 4000.0))
+        .map(|p| [p.x, p.y])
+        .collect();
+    exact.extend(
+        (1..=4000)
+            .map(|k| quad.eval(k as f64 / 4000.0))
+            .map(|p| [p.x, p.y]),
+    );
     let line = to_svg_mm(&f.polylines[0].points, 100.0);
     let err = hausdorff(&exact, &line, false);
     assert!(err <= 0.05, "deviation {err} mm");
     // And with a coarser job tolerance the polyline gets coarser, not worse
     // than asked.
     let coarse = robodraw_pattern::svg::flatten(
-        page_mm(100.0, 100.0, r#"<path d="M10 80 C 40 -10, 65 110, 95 20" stroke="black"/>"#).as_bytes(),
+        page_mm(
+            100.0,
+            100.0,
+            r#"<path d="M10 80 C 40 -10, 65 110, 95 20" stroke="black"/>"#,
+        )
+        .as_bytes(),
         0.5 * MM,
         1.0,
         96.0,
@@ -182,9 +260,17 @@ fn beziers_are_flattened_within_tolerance() {
 fn smoothed_circle_stays_within_tolerance_of_the_exact_circle() {
     // After spline smoothing and resampling at 1 mm the points still lie on
     // the circle (interpolating spline through points within tolerance).
-    let s = svg(&page_mm(100.0, 100.0, r#"<circle cx="50" cy="50" r="20" stroke="black" fill="none"/>"#));
+    let s = svg(&page_mm(
+        100.0,
+        100.0,
+        r#"<circle cx="50" cy="50" r="20" stroke="black" fill="none"/>"#,
+    ));
     let c = only(&s);
-    let worst = c.points.iter().map(|p| (dist(*p, [50.0 * MM, 50.0 * MM]) - 20.0 * MM).abs()).fold(0.0, f64::max);
+    let worst = c
+        .points
+        .iter()
+        .map(|p| (dist(*p, [50.0 * MM, 50.0 * MM]) - 20.0 * MM).abs())
+        .fold(0.0, f64::max);
     assert!(worst <= TOL, "{} mm", worst / MM);
     assert!(c.corners.is_empty());
     let perimeter = std::f64::consts::TAU * 20.0;
@@ -209,10 +295,16 @@ fn nested_transforms_rotate_scale_translate_matrix() {
     let near = |a: [f64; 2], b: [f64; 2]| dist(a, b) < 1e-5;
     // (0,0)→(10,0) scaled, rotated +90° (clockwise on screen): down the page.
     let [a, b] = ends(0);
-    assert!(near(a, [50.0, 50.0]) && near(b, [50.0, 40.0]), "{a:?} {b:?}");
+    assert!(
+        near(a, [50.0, 50.0]) && near(b, [50.0, 40.0]),
+        "{a:?} {b:?}"
+    );
     // matrix(0 1 -1 0 20 10): x' = -y + 20, y' = x + 10.
     let [a, b] = ends(1);
-    assert!(near(a, [20.0, 90.0]) && near(b, [20.0, 80.0]), "{a:?} {b:?}");
+    assert!(
+        near(a, [20.0, 90.0]) && near(b, [20.0, 80.0]),
+        "{a:?} {b:?}"
+    );
     // rotate(-90): (10,0) → (0,-10); skewX(45): x += y → (-10,-10); translate.
     let [a, b] = ends(2);
     assert!(near(a, [10.0, 10.0]) && near(b, [0.0, 20.0]), "{a:?} {b:?}");
@@ -228,7 +320,11 @@ fn use_references_are_drawn_with_their_transform() {
     ));
     assert_eq!(s.strokes.len(), 2, "the path in <defs> itself is not drawn");
     assert!(dist(s.strokes[1].points[0], [30.0 * MM, 90.0 * MM]) < F32);
-    assert!(s.strokes[0].source.starts_with("use (2:12)"), "{}", s.strokes[0].source);
+    assert!(
+        s.strokes[0].source.starts_with("use (2:12)"),
+        "{}",
+        s.strokes[0].source
+    );
 }
 
 #[test]
@@ -244,10 +340,18 @@ fn what_is_drawn_and_what_is_not() {
            <g display="none"><rect id="gone-too" x="50" y="1" width="5" height="5"/></g>
            <image x="0" y="50" width="10" height="10" href="data:image/png;base64,AAAA"/>"#,
     ));
-    let ids: Vec<&str> = s.strokes.iter().map(|s| s.source.split(' ').next().unwrap()).collect();
+    let ids: Vec<&str> = s
+        .strokes
+        .iter()
+        .map(|s| s.source.split(' ').next().unwrap())
+        .collect();
     assert_eq!(ids, ["rect#filled", "rect#stroked"]);
     assert_eq!(s.info.warnings.len(), 1);
-    assert!(s.info.warnings[0].starts_with("<image> at 7:12: raster image not drawn"), "{:?}", s.info.warnings);
+    assert!(
+        s.info.warnings[0].starts_with("<image> at 7:12: raster image not drawn"),
+        "{:?}",
+        s.info.warnings
+    );
 }
 
 /// 1-based column of `needle` in a one-line text.
@@ -257,11 +361,22 @@ fn column(text: &str, needle: &str) -> usize {
 
 #[test]
 fn subpaths_are_strokes_in_document_order() {
-    let text = page_mm(100.0, 100.0, r#"<path id="two" d="M10 10 H 20 M 30 30 V 40" stroke="black"/><line x1="0" y1="0" x2="1" y2="1" stroke="black"/>"#);
+    let text = page_mm(
+        100.0,
+        100.0,
+        r#"<path id="two" d="M10 10 H 20 M 30 30 V 40" stroke="black"/><line x1="0" y1="0" x2="1" y2="1" stroke="black"/>"#,
+    );
     let s = svg(&text);
     let sources: Vec<&str> = s.strokes.iter().map(|s| s.source.as_str()).collect();
     let (p, l) = (column(&text, "<path"), column(&text, "<line"));
-    assert_eq!(sources, [format!("path#two (1:{p}) subpath 1"), format!("path#two (1:{p}) subpath 2"), format!("line (1:{l})")]);
+    assert_eq!(
+        sources,
+        [
+            format!("path#two (1:{p}) subpath 1"),
+            format!("path#two (1:{p}) subpath 2"),
+            format!("line (1:{l})")
+        ]
+    );
 }
 
 #[test]

@@ -10,13 +10,22 @@ fn load_svg(text: &str, opts: &PatternOptions) -> Result<robodraw_pattern::Strok
 
 /// A horizontal line across the user-unit range `0..len` at y = 0, in a root
 /// with the given attributes. Returns (line length m, page size m, rule, px/in).
-fn measure(root_attrs: &str, len: f64, opts: &PatternOptions) -> (f64, [f64; 2], String, Option<f64>) {
+fn measure(
+    root_attrs: &str,
+    len: f64,
+    opts: &PatternOptions,
+) -> (f64, [f64; 2], String, Option<f64>) {
     let text = format!(
         r#"<svg xmlns="http://www.w3.org/2000/svg" {root_attrs}><line x1="0" y1="0" x2="{len}" y2="0" stroke="black"/></svg>"#
     );
     let s = load_svg(&text, opts).unwrap();
     let p = &s.strokes[0].points;
-    (dist(p[0], p[p.len() - 1]), s.info.size, s.info.size_rule.clone(), s.info.px_per_inch)
+    (
+        dist(p[0], p[p.len() - 1]),
+        s.info.size,
+        s.info.size_rule.clone(),
+        s.info.px_per_inch,
+    )
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -25,27 +34,50 @@ fn close(a: f64, b: f64) -> bool {
 
 #[test]
 fn millimetre_page_with_view_box() {
-    let (len, size, rule, ppi) = measure(r#"width="60mm" height="40mm" viewBox="0 0 60 40""#, 60.0, &Default::default());
-    assert!(close(len, 0.060) && close(size[0], 0.060) && close(size[1], 0.040), "{len} {size:?}");
+    let (len, size, rule, ppi) = measure(
+        r#"width="60mm" height="40mm" viewBox="0 0 60 40""#,
+        60.0,
+        &Default::default(),
+    );
+    assert!(
+        close(len, 0.060) && close(size[0], 0.060) && close(size[1], 0.040),
+        "{len} {size:?}"
+    );
     assert_eq!(ppi, None, "px do not matter here");
-    assert!(rule.starts_with("width/height: 60 mm x 40 mm; viewBox 0 0 60 40"), "{rule}");
+    assert!(
+        rule.starts_with("width/height: 60 mm x 40 mm; viewBox 0 0 60 40"),
+        "{rule}"
+    );
 }
 
 #[test]
 fn inch_page_scales_the_view_box() {
-    let (len, size, ..) = measure(r#"width="2in" height="1in" viewBox="0 0 200 100""#, 100.0, &Default::default());
-    assert!(close(len, 0.0254) && close(size[0], 0.0508), "{len} {size:?}");
+    let (len, size, ..) = measure(
+        r#"width="2in" height="1in" viewBox="0 0 200 100""#,
+        100.0,
+        &Default::default(),
+    );
+    assert!(
+        close(len, 0.0254) && close(size[0], 0.0508),
+        "{len} {size:?}"
+    );
 }
 
 #[test]
 fn px_and_unitless_are_96_per_inch_unless_overridden() {
     for attrs in [r#"width="96px" height="48px""#, r#"width="96" height="48""#] {
         let (len, size, rule, ppi) = measure(attrs, 96.0, &Default::default());
-        assert!(close(len, 0.0254) && close(size[1], 0.0127), "{attrs}: {len}");
+        assert!(
+            close(len, 0.0254) && close(size[1], 0.0127),
+            "{attrs}: {len}"
+        );
         assert_eq!(ppi, Some(96.0));
         assert!(rule.contains("px or unitless at 96 px/in"), "{rule}");
     }
-    let opts = PatternOptions { px_per_inch: Some(72.0), ..Default::default() };
+    let opts = PatternOptions {
+        px_per_inch: Some(72.0),
+        ..Default::default()
+    };
     let (len, _, rule, ppi) = measure(r#"width="72" height="72""#, 72.0, &opts);
     assert!(close(len, 0.0254), "{len}");
     assert_eq!(ppi, Some(72.0));
@@ -59,9 +91,16 @@ fn px_and_unitless_are_96_per_inch_unless_overridden() {
 
 #[test]
 fn view_box_only_and_percent_use_the_view_box_at_96() {
-    for attrs in [r#"viewBox="0 0 96 48""#, r#"width="100%" height="100%" viewBox="0 0 96 48""#, r#"width="50%" height="50%" viewBox="0 0 96 48""#] {
+    for attrs in [
+        r#"viewBox="0 0 96 48""#,
+        r#"width="100%" height="100%" viewBox="0 0 96 48""#,
+        r#"width="50%" height="50%" viewBox="0 0 96 48""#,
+    ] {
         let (len, size, rule, ppi) = measure(attrs, 96.0, &Default::default());
-        assert!(close(len, 0.0254) && close(size[0], 0.0254) && close(size[1], 0.0127), "{attrs}: {len} {size:?}");
+        assert!(
+            close(len, 0.0254) && close(size[0], 0.0254) && close(size[1], 0.0127),
+            "{attrs}: {len} {size:?}"
+        );
         assert!(rule.contains("viewBox size at 96 px/in"), "{rule}");
         assert_eq!(ppi, Some(96.0));
     }
@@ -69,7 +108,11 @@ fn view_box_only_and_percent_use_the_view_box_at_96() {
 
 #[test]
 fn one_missing_dimension_follows_the_view_box_aspect() {
-    let (len, size, rule, _) = measure(r#"width="100mm" viewBox="0 0 200 100""#, 200.0, &Default::default());
+    let (len, size, rule, _) = measure(
+        r#"width="100mm" viewBox="0 0 200 100""#,
+        200.0,
+        &Default::default(),
+    );
     assert!(close(len, 0.1) && close(size[1], 0.05), "{len} {size:?}");
     assert!(rule.contains("height from the viewBox aspect"), "{rule}");
 }
@@ -77,8 +120,14 @@ fn one_missing_dimension_follows_the_view_box_aspect() {
 #[test]
 fn no_size_at_all_reads_user_units_as_px() {
     let (len, size, rule, ppi) = measure("", 96.0, &Default::default());
-    assert!(close(len, 0.0254) && close(size[0], 0.0254), "{len} {size:?}");
-    assert!(rule.contains("no viewBox") && rule.contains("drawing extent"), "{rule}");
+    assert!(
+        close(len, 0.0254) && close(size[0], 0.0254),
+        "{len} {size:?}"
+    );
+    assert!(
+        rule.contains("no viewBox") && rule.contains("drawing extent"),
+        "{rule}"
+    );
     assert_eq!(ppi, Some(96.0));
 }
 
@@ -89,13 +138,19 @@ fn mismatched_aspect_is_letterboxed_like_a_viewer() {
     let text = r#"<svg xmlns="http://www.w3.org/2000/svg" width="200mm" height="100mm" viewBox="0 0 100 100"><line x1="0" y1="50" x2="100" y2="50" stroke="black"/></svg>"#;
     let s = load_svg(text, &Default::default()).unwrap();
     let p = &s.strokes[0].points;
-    assert!(dist(p[0], [0.050, 0.050]) < 1e-8 && dist(p[p.len() - 1], [0.150, 0.050]) < 1e-8, "{:?}", [p[0], p[p.len() - 1]]);
+    assert!(
+        dist(p[0], [0.050, 0.050]) < 1e-8 && dist(p[p.len() - 1], [0.150, 0.050]) < 1e-8,
+        "{:?}",
+        [p[0], p[p.len() - 1]]
+    );
 }
 
 fn element_error(text: &str) -> (String, String) {
     match load_svg(text, &Default::default()).unwrap_err() {
         e @ PatternError::Element { .. } => {
-            let PatternError::Element { ref element, .. } = e else { unreachable!() };
+            let PatternError::Element { ref element, .. } = e else {
+                unreachable!()
+            };
             (element.to_string(), e.to_string())
         }
         other => panic!("expected an element error, got {other:?}"),
@@ -105,17 +160,35 @@ fn element_error(text: &str) -> (String, String) {
 #[test]
 fn no_drawable_element_says_what_was_found() {
     let cases = [
-        (r#"<svg xmlns="http://www.w3.org/2000/svg" width="10mm" height="10mm"/>"#, "the document has no shapes"),
-        (r#"<svg xmlns="http://www.w3.org/2000/svg"><text x="1" y="1">hi</text><text>there</text></svg>"#, "found only 2 <text> elements (convert text to paths"),
-        (r#"<svg xmlns="http://www.w3.org/2000/svg"><image width="1" height="1" href="a.png"/></svg>"#, "1 <image> element (raster images cannot be plotted)"),
-        (r#"<svg xmlns="http://www.w3.org/2000/svg"><rect width="5" height="5" fill="none"/></svg>"#, "1 shape hidden or with neither fill nor stroke"),
-        (r#"<svg xmlns="http://www.w3.org/2000/svg"><defs><circle id="c" r="4"/></defs></svg>"#, "1 shape only inside <defs>"),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="10mm" height="10mm"/>"#,
+            "the document has no shapes",
+        ),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg"><text x="1" y="1">hi</text><text>there</text></svg>"#,
+            "found only 2 <text> elements (convert text to paths",
+        ),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg"><image width="1" height="1" href="a.png"/></svg>"#,
+            "1 <image> element (raster images cannot be plotted)",
+        ),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg"><rect width="5" height="5" fill="none"/></svg>"#,
+            "1 shape hidden or with neither fill nor stroke",
+        ),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg"><defs><circle id="c" r="4"/></defs></svg>"#,
+            "1 shape only inside <defs>",
+        ),
     ];
     for (text, expected) in cases {
         match load_svg(text, &Default::default()) {
             Err(e @ PatternError::NoDrawable { .. }) => {
                 let msg = e.to_string();
-                assert!(msg.starts_with("the SVG has no drawable element: "), "{msg}");
+                assert!(
+                    msg.starts_with("the SVG has no drawable element: "),
+                    "{msg}"
+                );
                 assert!(msg.contains(expected), "{msg}\n  expected: {expected}");
             }
             other => panic!("{text}: expected NoDrawable, got {other:?}"),
@@ -125,9 +198,14 @@ fn no_drawable_element_says_what_was_found() {
 
 #[test]
 fn malformed_xml_gives_line_and_column() {
-    let text = "<svg xmlns=\"http://www.w3.org/2000/svg\">\n  <path d=\"M0 0 L1 1\"\n  <line/>\n</svg>";
+    let text =
+        "<svg xmlns=\"http://www.w3.org/2000/svg\">\n  <path d=\"M0 0 L1 1\"\n  <line/>\n</svg>";
     match load_svg(text, &Default::default()).unwrap_err() {
-        PatternError::Xml { line, column, message } => {
+        PatternError::Xml {
+            line,
+            column,
+            message,
+        } => {
             assert_eq!((line, column), (3, 3), "{message}");
         }
         other => panic!("{other:?}"),
@@ -141,7 +219,10 @@ fn text_next_to_drawable_shapes_is_an_error_naming_it() {
     let text = "<svg xmlns=\"http://www.w3.org/2000/svg\">\n  <line x2=\"5\" stroke=\"black\"/>\n  <text id=\"title\" x=\"1\">robodraw</text>\n</svg>";
     let (element, msg) = element_error(text);
     assert_eq!(element, "<text id=\"title\"> at 3:3");
-    assert!(msg.contains("is not supported") && msg.contains("Object to Path"), "{msg}");
+    assert!(
+        msg.contains("is not supported") && msg.contains("Object to Path"),
+        "{msg}"
+    );
     // Hidden text is fine.
     let hidden = text.replace("<text id", "<text display=\"none\" id");
     assert!(load_svg(&hidden, &Default::default()).is_ok());
@@ -152,15 +233,25 @@ fn bad_path_data_points_into_the_attribute() {
     let text = "<svg xmlns=\"http://www.w3.org/2000/svg\">\n  <path id=\"p\" stroke=\"black\"\n        d=\"M 0 0 L 10 x\"/>\n</svg>";
     let (element, msg) = element_error(text);
     assert_eq!(element, "<path id=\"p\"> at 2:3");
-    assert!(msg.contains("bad path data at 3:23: expected a number"), "{msg}");
+    assert!(
+        msg.contains("bad path data at 3:23: expected a number"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn bad_root_size_and_root_element() {
-    let (element, msg) = element_error(r#"<svg xmlns="http://www.w3.org/2000/svg" width="5em"><line x2="1" stroke="black"/></svg>"#);
+    let (element, msg) = element_error(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="5em"><line x2="1" stroke="black"/></svg>"#,
+    );
     assert_eq!(element, "<svg> at 1:1");
-    assert!(msg.contains("cannot read width=\"5em\"") && msg.contains("mm, cm, in"), "{msg}");
-    let (_, msg) = element_error(r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10"><line x2="1" stroke="black"/></svg>"#);
+    assert!(
+        msg.contains("cannot read width=\"5em\"") && msg.contains("mm, cm, in"),
+        "{msg}"
+    );
+    let (_, msg) = element_error(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10"><line x2="1" stroke="black"/></svg>"#,
+    );
     assert!(msg.contains("viewBox"), "{msg}");
     let (element, _) = element_error("<html/>");
     assert_eq!(element, "<html> at 1:1");
@@ -168,7 +259,9 @@ fn bad_root_size_and_root_element() {
 
 #[test]
 fn missing_namespace_is_tolerated() {
-    let s = svg(r#"<svg width="10mm" height="10mm" viewBox="0 0 10 10"><line x1="1" y1="1" x2="9" y2="1" stroke="black"/></svg>"#);
+    let s = svg(
+        r#"<svg width="10mm" height="10mm" viewBox="0 0 10 10"><line x1="1" y1="1" x2="9" y2="1" stroke="black"/></svg>"#,
+    );
     assert_eq!(s.strokes.len(), 1);
 }
 
@@ -176,20 +269,55 @@ fn missing_namespace_is_tolerated() {
 fn options_are_validated() {
     let text = page_mm(10.0, 10.0, r#"<line x2="5" stroke="black"/>"#);
     for (opts, key) in [
-        (PatternOptions { spacing: 0.0, ..Default::default() }, "pattern.spacing_mm"),
-        (PatternOptions { tolerance: f64::NAN, ..Default::default() }, "pattern.tolerance_mm"),
-        (PatternOptions { px_per_inch: Some(-1.0), ..Default::default() }, "pattern.px_per_inch"),
-        (PatternOptions { spacing: 1e-10, ..Default::default() }, "use a larger spacing"),
+        (
+            PatternOptions {
+                spacing: 0.0,
+                ..Default::default()
+            },
+            "pattern.spacing_mm",
+        ),
+        (
+            PatternOptions {
+                tolerance: f64::NAN,
+                ..Default::default()
+            },
+            "pattern.tolerance_mm",
+        ),
+        (
+            PatternOptions {
+                px_per_inch: Some(-1.0),
+                ..Default::default()
+            },
+            "pattern.px_per_inch",
+        ),
+        (
+            PatternOptions {
+                spacing: 1e-10,
+                ..Default::default()
+            },
+            "use a larger spacing",
+        ),
     ] {
-        let Err(e) = load_svg(&text, &opts) else { panic!("{key}: accepted") };
-        assert!(matches!(e, PatternError::Options(_)) && e.to_string().contains(key), "{e}");
+        let Err(e) = load_svg(&text, &opts) else {
+            panic!("{key}: accepted")
+        };
+        assert!(
+            matches!(e, PatternError::Options(_)) && e.to_string().contains(key),
+            "{e}"
+        );
     }
 }
 
 #[test]
 fn not_utf8_is_reported() {
     let e = load(b"<svg>\xff</svg>", PatternFormat::Svg, &Default::default()).unwrap_err();
-    assert_eq!(e, PatternError::NotText { what: "SVG", offset: 5 });
+    assert_eq!(
+        e,
+        PatternError::NotText {
+            what: "SVG",
+            offset: 5
+        }
+    );
 }
 
 /// CRC-32 (IEEE) for the hand-made gzip below.
@@ -198,7 +326,11 @@ fn crc32(data: &[u8]) -> u32 {
     for &b in data {
         crc ^= u32::from(b);
         for _ in 0..8 {
-            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
         }
     }
     !crc
@@ -206,7 +338,11 @@ fn crc32(data: &[u8]) -> u32 {
 
 #[test]
 fn svgz_is_read() {
-    let text = page_mm(10.0, 10.0, r#"<line x1="1" y1="1" x2="9" y2="1" stroke="black"/>"#);
+    let text = page_mm(
+        10.0,
+        10.0,
+        r#"<line x1="1" y1="1" x2="9" y2="1" stroke="black"/>"#,
+    );
     let data = text.as_bytes();
     // gzip with one stored (uncompressed) deflate block.
     let mut gz = vec![0x1f, 0x8b, 8, 0, 0, 0, 0, 0, 0, 255, 1];

@@ -28,12 +28,13 @@ pub fn flatten(path: &BezPath, tol: f64, max_step: f64) -> Vec<Subpath> {
     let mut current: Vec<[f64; 2]> = Vec::new();
     let mut last = Point::ZERO;
     let mut segments = 0usize;
-    let finish = |pts: &mut Vec<[f64; 2]>, segments: usize, closed: bool, out: &mut Vec<Subpath>| {
-        if !pts.is_empty() && (segments > 0 || closed) {
-            out.push((std::mem::take(pts), closed));
-        }
-        pts.clear();
-    };
+    let finish =
+        |pts: &mut Vec<[f64; 2]>, segments: usize, closed: bool, out: &mut Vec<Subpath>| {
+            if !pts.is_empty() && (segments > 0 || closed) {
+                out.push((std::mem::take(pts), closed));
+            }
+            pts.clear();
+        };
     for el in path.elements() {
         match *el {
             PathEl::MoveTo(p) => {
@@ -51,7 +52,11 @@ pub fn flatten(path: &BezPath, tol: f64, max_step: f64) -> Vec<Subpath> {
                 let curve = kurbo::QuadBez::new(last, c, p);
                 let d2 = 2.0 * (last.to_vec2() - 2.0 * c.to_vec2() + p.to_vec2()).hypot();
                 let polygon = (c - last).hypot() + (p - c).hypot();
-                push_samples(&mut current, |t| kurbo::ParamCurve::eval(&curve, t), steps(d2, polygon, tol, max_step));
+                push_samples(
+                    &mut current,
+                    |t| kurbo::ParamCurve::eval(&curve, t),
+                    steps(d2, polygon, tol, max_step),
+                );
                 segments += 1;
                 last = p;
             }
@@ -61,7 +66,11 @@ pub fn flatten(path: &BezPath, tol: f64, max_step: f64) -> Vec<Subpath> {
                 let b = c1.to_vec2() - 2.0 * c2.to_vec2() + p.to_vec2();
                 let d2 = 6.0 * a.hypot().max(b.hypot());
                 let polygon = (c1 - last).hypot() + (c2 - c1).hypot() + (p - c2).hypot();
-                push_samples(&mut current, |t| kurbo::ParamCurve::eval(&curve, t), steps(d2, polygon, tol, max_step));
+                push_samples(
+                    &mut current,
+                    |t| kurbo::ParamCurve::eval(&curve, t),
+                    steps(d2, polygon, tol, max_step),
+                );
                 segments += 1;
                 last = p;
             }
@@ -104,13 +113,18 @@ mod tests {
         let (pts, closed) = &flatten(&path, 0.01, 2.0)[0];
         assert!(!closed);
         // Every vertex is on the curve: check against dense samples.
-        let dense: Vec<Point> = (0..=20000).map(|k| curve.eval(k as f64 / 20000.0)).collect();
+        let dense: Vec<Point> = (0..=20000)
+            .map(|k| curve.eval(k as f64 / 20000.0))
+            .collect();
         for w in pts.windows(2) {
             let (a, b) = (Point::new(w[0][0], w[0][1]), Point::new(w[1][0], w[1][1]));
             assert!((b - a).hypot() <= 2.0 + 1e-12);
             let seg = kurbo::Line::new(a, b);
             // Curve points between the two vertices stay within tol of the chord.
-            let near: Vec<&Point> = dense.iter().filter(|q| (**q - a).hypot() + (**q - b).hypot() <= (b - a).hypot() + 1e-3).collect();
+            let near: Vec<&Point> = dense
+                .iter()
+                .filter(|q| (**q - a).hypot() + (**q - b).hypot() <= (b - a).hypot() + 1e-3)
+                .collect();
             for q in near {
                 let t = ((*q - a).dot(b - a) / (b - a).hypot2()).clamp(0.0, 1.0);
                 assert!((*q - seg.eval(t)).hypot() <= 0.01 + 1e-9);

@@ -6,7 +6,7 @@
 //! every usvg path is traced back to its source element by id, its geometry
 //! taken exactly (own path-data parser for `<path>`, exact ellipses for
 //! `<circle>`/`<ellipse>`/rounded `<rect>`), mapped through its absolute
-//! transform and flattened ([`flatten`]).
+//! transform and flattened (module [`mod@flatten`]).
 //!
 //! What is drawn (a plotter draws outlines):
 //! - every rendered shape's outline, filled or stroked alike (as vpype
@@ -56,10 +56,16 @@ pub struct Flattened {
 /// Reads an SVG (plain or gzip-compressed) and flattens it: within
 /// `tolerance` metres of every curve, vertices on the curves at most
 /// `max_step` metres apart (straight segments stay whole).
-pub fn flatten(bytes: &[u8], tolerance: f64, max_step: f64, px_per_inch: f64) -> Result<Flattened, PatternError> {
+pub fn flatten(
+    bytes: &[u8],
+    tolerance: f64,
+    max_step: f64,
+    px_per_inch: f64,
+) -> Result<Flattened, PatternError> {
     let unzipped;
     let bytes = if bytes.starts_with(&[0x1f, 0x8b]) {
-        unzipped = usvg::decompress_svgz(bytes).map_err(|e| PatternError::Svg(format!("cannot decompress .svgz: {e}")))?;
+        unzipped = usvg::decompress_svgz(bytes)
+            .map_err(|e| PatternError::Svg(format!("cannot decompress .svgz: {e}")))?;
         &unzipped[..]
     } else {
         bytes
@@ -89,7 +95,8 @@ pub fn flatten(bytes: &[u8], tolerance: f64, max_step: f64, px_per_inch: f64) ->
     src.edits.extend(size_edits);
     let m_per_unit = page.metres_per_px() * px_per_unit;
     let edited = source::apply_edits(text, &mut src.edits);
-    let tree = usvg::Tree::from_str(&edited, &usvg_options(px_per_inch)).map_err(|e| PatternError::Svg(e.to_string()))?;
+    let tree = usvg::Tree::from_str(&edited, &usvg_options(px_per_inch))
+        .map_err(|e| PatternError::Svg(e.to_string()))?;
 
     let mut walk = Walk {
         src: &src,
@@ -105,7 +112,9 @@ pub fn flatten(bytes: &[u8], tolerance: f64, max_step: f64, px_per_inch: f64) ->
     walk.group(tree.root(), None)?;
     let Walk { out, invisible, .. } = walk;
     if out.is_empty() {
-        return Err(PatternError::NoDrawable { found: nothing_found(&src, invisible) });
+        return Err(PatternError::NoDrawable {
+            found: nothing_found(&src, invisible),
+        });
     }
     if let Some(text) = src.texts.first() {
         return Err(PatternError::Element {
@@ -121,11 +130,15 @@ pub fn flatten(bytes: &[u8], tolerance: f64, max_step: f64, px_per_inch: f64) ->
 /// that breaks before its first segment and cuts others short. Paths without
 /// arcs are kept by id (their geometry does not depend on the arc tolerance,
 /// which is known only with the transform).
-fn check_path_data(src: &Source, doc: &roxmltree::Document) -> Result<BTreeMap<String, BezPath>, PatternError> {
+fn check_path_data(
+    src: &Source,
+    doc: &roxmltree::Document,
+) -> Result<BTreeMap<String, BezPath>, PatternError> {
     let mut parsed = BTreeMap::new();
     for (id, shape) in &src.shapes {
         if let Some((d, offset)) = &shape.d {
-            let path = pathdata::parse(d, f64::INFINITY).map_err(|e| path_data_error(shape, doc, *offset, e))?;
+            let path = pathdata::parse(d, f64::INFINITY)
+                .map_err(|e| path_data_error(shape, doc, *offset, e))?;
             if !d.bytes().any(|b| b == b'A' || b == b'a') {
                 parsed.insert(id.clone(), path);
             }
@@ -134,7 +147,12 @@ fn check_path_data(src: &Source, doc: &roxmltree::Document) -> Result<BTreeMap<S
     Ok(parsed)
 }
 
-fn path_data_error(shape: &Shape, doc: &roxmltree::Document, offset: usize, e: pathdata::PathDataError) -> PatternError {
+fn path_data_error(
+    shape: &Shape,
+    doc: &roxmltree::Document,
+    offset: usize,
+    e: pathdata::PathDataError,
+) -> PatternError {
     let pos = doc.text_pos_at(offset + e.offset);
     PatternError::Element {
         element: shape.element.clone(),
@@ -143,8 +161,7 @@ fn path_data_error(shape: &Shape, doc: &roxmltree::Document, offset: usize, e: p
     }
 }
 
-const CONVERT_TEXT: &str =
-    "convert text to paths (Inkscape: Path > Object to Path; Illustrator: Type > Create Outlines), \
+const CONVERT_TEXT: &str = "convert text to paths (Inkscape: Path > Object to Path; Illustrator: Type > Create Outlines), \
      or draw the letters as single-stroke paths";
 
 fn xml_error(e: roxmltree::Error) -> PatternError {
@@ -188,7 +205,11 @@ fn size_edits(doc: &roxmltree::Document, page: &size::Page) -> (Vec<(usize, usiz
         .into_iter()
         .map(|(name, v)| match root.attribute_node(name) {
             Some(a) => (a.range_value().start, a.range_value().len(), format!("{v}")),
-            None => (source::tag_name_end(doc, root), 0, format!(" {name}=\"{v}\"")),
+            None => (
+                source::tag_name_end(doc, root),
+                0,
+                format!(" {name}=\"{v}\""),
+            ),
         })
         .collect();
     (edits, px_per_unit)
@@ -199,10 +220,16 @@ fn nothing_found(src: &Source, invisible: usize) -> String {
     let mut parts = Vec::new();
     let count = |n: usize, what: &str| format!("{n} {what}{}", if n == 1 { "" } else { "s" });
     if !src.texts.is_empty() {
-        parts.push(format!("{} ({CONVERT_TEXT})", count(src.texts.len(), "<text> element")));
+        parts.push(format!(
+            "{} ({CONVERT_TEXT})",
+            count(src.texts.len(), "<text> element")
+        ));
     }
     if !src.images.is_empty() {
-        parts.push(format!("{} (raster images cannot be plotted)", count(src.images.len(), "<image> element")));
+        parts.push(format!(
+            "{} (raster images cannot be plotted)",
+            count(src.images.len(), "<image> element")
+        ));
     }
     if invisible > 0 {
         parts.push(format!(
@@ -211,7 +238,10 @@ fn nothing_found(src: &Source, invisible: usize) -> String {
         ));
     }
     if src.shapes_in_defs > 0 {
-        parts.push(format!("{} only inside <defs>/<symbol>/<clipPath>/<mask>", count(src.shapes_in_defs, "shape")));
+        parts.push(format!(
+            "{} only inside <defs>/<symbol>/<clipPath>/<mask>",
+            count(src.shapes_in_defs, "shape")
+        ));
     }
     if parts.is_empty() {
         "the document has no shapes; draw paths, lines, polylines, polygons, rects, circles or ellipses".into()
@@ -240,7 +270,11 @@ struct Walk<'a, 'input> {
 
 impl Walk<'_, '_> {
     /// `instance` is the innermost `<use>` the group belongs to.
-    fn group(&mut self, g: &usvg::Group, instance: Option<&ElementRef>) -> Result<(), PatternError> {
+    fn group(
+        &mut self,
+        g: &usvg::Group,
+        instance: Option<&ElementRef>,
+    ) -> Result<(), PatternError> {
         let src = self.src;
         let instance = src.uses.get(g.id()).or(instance);
         for node in g.children() {
@@ -276,7 +310,12 @@ impl Walk<'_, '_> {
         };
         let first = self.out.len();
         let subpaths = flatten::flatten(&(transform * local), self.tol_units, self.max_step_units);
-        self.out.extend(subpaths.into_iter().map(|(points, closed)| Polyline { points, closed, source: label.clone() }));
+        self.out
+            .extend(subpaths.into_iter().map(|(points, closed)| Polyline {
+                points,
+                closed,
+                source: label.clone(),
+            }));
         let parts = self.out.len() - first;
         if parts > 1 {
             for (k, line) in self.out[first..].iter_mut().enumerate() {
@@ -299,14 +338,15 @@ impl Walk<'_, '_> {
         Ok(match shape.kind {
             ShapeKind::Path => match &shape.d {
                 Some(_) if self.parsed.contains_key(id) => self.parsed[id].clone(),
-                Some((d, offset)) => {
-                    pathdata::parse(d, arc_tol).map_err(|e| path_data_error(shape, self.doc, *offset, e))?
-                }
+                Some((d, offset)) => pathdata::parse(d, arc_tol)
+                    .map_err(|e| path_data_error(shape, self.doc, *offset, e))?,
                 None => usvg_path,
             },
             ShapeKind::Circle | ShapeKind::Ellipse => {
                 let r = on_curve_bounds(&usvg_path);
-                let mut e: BezPath = kurbo::Ellipse::from_rect(r).path_elements(arc_tol).collect();
+                let mut e: BezPath = kurbo::Ellipse::from_rect(r)
+                    .path_elements(arc_tol)
+                    .collect();
                 e.close_path();
                 e
             }
@@ -346,7 +386,9 @@ fn from_skia(data: &usvg::tiny_skia_path::Path) -> BezPath {
 }
 
 fn has_curves(path: &BezPath) -> bool {
-    path.elements().iter().any(|e| matches!(e, PathEl::CurveTo(..) | PathEl::QuadTo(..)))
+    path.elements()
+        .iter()
+        .any(|e| matches!(e, PathEl::CurveTo(..) | PathEl::QuadTo(..)))
 }
 
 /// Bounds of the points a path passes through (not its control points).
@@ -365,7 +407,11 @@ fn on_curve_bounds(path: &BezPath) -> Rect {
 fn rounded_rect(path: &BezPath, arc_tol: f64) -> BezPath {
     use std::f64::consts::{FRAC_PI_2, PI};
     let r = on_curve_bounds(path);
-    let start = path.elements().first().and_then(|e| e.end_point()).unwrap_or(r.origin());
+    let start = path
+        .elements()
+        .first()
+        .and_then(|e| e.end_point())
+        .unwrap_or(r.origin());
     let rx = start.x - r.x0;
     let eps = 1e-5 * r.width().max(r.height());
     let ry = path
@@ -375,10 +421,26 @@ fn rounded_rect(path: &BezPath, arc_tol: f64) -> BezPath {
         .find(|p| (p.x - r.x1).abs() <= eps)
         .map_or(rx, |p| p.y - r.y0);
     let corners = [
-        (Point::new(r.x1 - rx, r.y0 + ry), -FRAC_PI_2, Point::new(r.x1, r.y1 - ry)),
-        (Point::new(r.x1 - rx, r.y1 - ry), 0.0, Point::new(r.x0 + rx, r.y1)),
-        (Point::new(r.x0 + rx, r.y1 - ry), FRAC_PI_2, Point::new(r.x0, r.y0 + ry)),
-        (Point::new(r.x0 + rx, r.y0 + ry), PI, Point::new(r.x0 + rx, r.y0)),
+        (
+            Point::new(r.x1 - rx, r.y0 + ry),
+            -FRAC_PI_2,
+            Point::new(r.x1, r.y1 - ry),
+        ),
+        (
+            Point::new(r.x1 - rx, r.y1 - ry),
+            0.0,
+            Point::new(r.x0 + rx, r.y1),
+        ),
+        (
+            Point::new(r.x0 + rx, r.y1 - ry),
+            FRAC_PI_2,
+            Point::new(r.x0, r.y0 + ry),
+        ),
+        (
+            Point::new(r.x0 + rx, r.y0 + ry),
+            PI,
+            Point::new(r.x0 + rx, r.y0),
+        ),
     ];
     let mut out = BezPath::new();
     out.move_to(Point::new(r.x0 + rx, r.y0));
@@ -393,9 +455,17 @@ fn rounded_rect(path: &BezPath, arc_tol: f64) -> BezPath {
 }
 
 /// Root units (y down) → pattern plane metres (y up, origin bottom-left).
-fn to_pattern_plane(mut lines: Vec<Polyline>, page: &size::Page, px_per_unit: f64, src: &Source) -> Flattened {
+fn to_pattern_plane(
+    mut lines: Vec<Polyline>,
+    page: &size::Page,
+    px_per_unit: f64,
+    src: &Source,
+) -> Flattened {
     let extent = |axis: usize| {
-        lines.iter().flat_map(|l| l.points.iter().map(move |p| p[axis])).fold(0.0_f64, f64::max)
+        lines
+            .iter()
+            .flat_map(|l| l.points.iter().map(move |p| p[axis]))
+            .fold(0.0_f64, f64::max)
     };
     let mut rule = page.rule.clone();
     let w = page.size_px[0].map_or_else(|| extent(0), |px| px / px_per_unit);

@@ -218,7 +218,12 @@ impl<'a> Parser<'a> {
 
     /// Skips whitespace and commas; false at the end of the data.
     fn skip_ws(&mut self) -> bool {
-        while self.pos < self.s.len() && matches!(self.s[self.pos], b' ' | b'\t' | b'\n' | b'\r' | b'\x0c' | b',') {
+        while self.pos < self.s.len()
+            && matches!(
+                self.s[self.pos],
+                b' ' | b'\t' | b'\n' | b'\r' | b'\x0c' | b','
+            )
+        {
             self.pos += 1;
         }
         self.pos < self.s.len()
@@ -340,8 +345,18 @@ mod tests {
     #[test]
     fn smooth_commands_reflect_controls() {
         let e = els("M0 0 C 0 1 1 1 1 0 S 2 -1 2 0 Q 3 1 4 0 T 6 0");
-        assert_eq!(e[2], PathEl::CurveTo(Point::new(1.0, -1.0), Point::new(2.0, -1.0), Point::new(2.0, 0.0)));
-        assert_eq!(e[4], PathEl::QuadTo(Point::new(5.0, -1.0), Point::new(6.0, 0.0)));
+        assert_eq!(
+            e[2],
+            PathEl::CurveTo(
+                Point::new(1.0, -1.0),
+                Point::new(2.0, -1.0),
+                Point::new(2.0, 0.0)
+            )
+        );
+        assert_eq!(
+            e[4],
+            PathEl::QuadTo(Point::new(5.0, -1.0), Point::new(6.0, 0.0))
+        );
     }
 
     #[test]
@@ -379,6 +394,12 @@ mod tests {
     fn degenerate_arcs() {
         // Zero radius: a line. Same end points: omitted.
         let e = els("M0 0 A 0 5 0 0 1 3 4 A 1 1 0 0 1 3 4");
-        assert_eq!(e, vec![PathEl::MoveTo(Point::ZERO), PathEl::LineTo(Point::new(3.0, 4.0))]);
+        assert_eq!(
+            e,
+            vec![
+                PathEl::MoveTo(Point::ZERO),
+                PathEl::LineTo(Point::new(3.0, 4.0))
+            ]
+        );
     }
 }

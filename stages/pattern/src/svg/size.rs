@@ -72,7 +72,11 @@ pub fn resolve(
     }
     let view_box = match root.attribute("viewBox") {
         Some(v) => Some(parse_view_box(v).ok_or_else(|| {
-            bad("viewBox", v, "give four numbers `min-x min-y width height` with width and height > 0")
+            bad(
+                "viewBox",
+                v,
+                "give four numbers `min-x min-y width height` with width and height > 0",
+            )
         })?),
         None => None,
     };
@@ -88,34 +92,59 @@ fn decide(lengths: [Length; 2], view_box: Option<[f64; 4]>, ppi: f64) -> Page {
     };
     let mut size_px = [px(lengths[0]), px(lengths[1])];
     let uses_px = lengths.iter().any(|l| matches!(l, Length::Px(_)));
-    let vb_text = view_box.map(|[x, y, w, h]| format!("; viewBox {x} {y} {w} {h}")).unwrap_or_default();
+    let vb_text = view_box
+        .map(|[x, y, w, h]| format!("; viewBox {x} {y} {w} {h}"))
+        .unwrap_or_default();
     let rate = format!("{ppi} px/in");
     let rule = match (size_px, view_box) {
         ([Some(_), Some(_)], _) => {
-            let how = if uses_px { format!("width/height in px or unitless at {rate}") } else { "width/height".to_string() };
+            let how = if uses_px {
+                format!("width/height in px or unitless at {rate}")
+            } else {
+                "width/height".to_string()
+            };
             format!("{how}{}{vb_text}", mm_size(size_px, m_per_px))
         }
         ([Some(w), None], Some(vb)) => {
             size_px[1] = Some(w * vb[3] / vb[2]);
-            format!("width given, height from the viewBox aspect{}{vb_text}", mm_size(size_px, m_per_px))
+            format!(
+                "width given, height from the viewBox aspect{}{vb_text}",
+                mm_size(size_px, m_per_px)
+            )
         }
         ([None, Some(h)], Some(vb)) => {
             size_px[0] = Some(h * vb[2] / vb[3]);
-            format!("height given, width from the viewBox aspect{}{vb_text}", mm_size(size_px, m_per_px))
+            format!(
+                "height given, width from the viewBox aspect{}{vb_text}",
+                mm_size(size_px, m_per_px)
+            )
         }
         ([None, None], Some(vb)) => {
             size_px = [Some(vb[2]), Some(vb[3])];
-            format!("no absolute width/height: viewBox size at {rate}{}{vb_text}", mm_size(size_px, m_per_px))
+            format!(
+                "no absolute width/height: viewBox size at {rate}{}{vb_text}",
+                mm_size(size_px, m_per_px)
+            )
         }
         _ => format!("no viewBox: user units are px at {rate}"),
     };
     let uses_px = uses_px || view_box.is_none() || lengths.iter().all(|l| *l == Length::Relative);
-    Page { size_px, px_per_inch: ppi, uses_px, rule, view_box }
+    Page {
+        size_px,
+        px_per_inch: ppi,
+        uses_px,
+        rule,
+        view_box,
+    }
 }
 
 fn mm_size(size_px: [Option<f64>; 2], m_per_px: f64) -> String {
     match size_px {
-        [Some(w), Some(h)] => format!(": {} mm x {} mm", round3(w * m_per_px * 1e3), round3(h * m_per_px * 1e3)),
+        [Some(w), Some(h)] => format!(
+            ": {} mm x {} mm",
+            round3(w * m_per_px * 1e3),
+            round3(h * m_per_px * 1e3)
+        ),
         _ => String::new(),
     }
 }
@@ -168,8 +197,15 @@ mod tests {
     use super::*;
 
     fn page(width: Option<&str>, height: Option<&str>, vb: Option<&str>) -> Page {
-        let l = |v: Option<&str>| v.map(|s| parse_length(s).unwrap()).unwrap_or(Length::Relative);
-        decide([l(width), l(height)], vb.map(|v| parse_view_box(v).unwrap()), 96.0)
+        let l = |v: Option<&str>| {
+            v.map(|s| parse_length(s).unwrap())
+                .unwrap_or(Length::Relative)
+        };
+        decide(
+            [l(width), l(height)],
+            vb.map(|v| parse_view_box(v).unwrap()),
+            96.0,
+        )
     }
 
     fn near(a: [f64; 2], b: [f64; 2]) -> bool {
@@ -187,7 +223,11 @@ mod tests {
         let [w, h] = mm(&p);
         assert!((w - 60.0).abs() < 1e-9 && (h - 50.8).abs() < 1e-9);
         assert!(!p.uses_px);
-        assert!(p.rule.starts_with("width/height: 60 mm x 50.8 mm"), "{}", p.rule);
+        assert!(
+            p.rule.starts_with("width/height: 60 mm x 50.8 mm"),
+            "{}",
+            p.rule
+        );
         assert!((mm(&page(Some("72pt"), Some("6pc"), Some("0 0 1 1")))[0] - 25.4).abs() < 1e-9);
         assert!((mm(&page(Some("4Q"), Some("1cm"), Some("0 0 1 1")))[1] - 10.0).abs() < 1e-9);
     }

@@ -59,7 +59,9 @@ pub struct Source {
 }
 
 /// Elements whose content is never rendered in place.
-const NON_RENDERED: [&str; 7] = ["defs", "symbol", "clipPath", "mask", "marker", "pattern", "metadata"];
+const NON_RENDERED: [&str; 7] = [
+    "defs", "symbol", "clipPath", "mask", "marker", "pattern", "metadata",
+];
 
 /// Scans the document; `synthetic_prefix` must not start any id in it.
 pub fn scan(doc: &roxmltree::Document) -> Source {
@@ -74,9 +76,15 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
     };
     let root = doc.root_element();
     if root.tag_name().namespace().is_none() {
-        source.edits.push((tag_name_end(doc, root), 0, format!(" xmlns=\"{SVG_NS}\"")));
+        source
+            .edits
+            .push((tag_name_end(doc, root), 0, format!(" xmlns=\"{SVG_NS}\"")));
     }
-    for (n, node) in doc.descendants().filter(|n| n.is_element() && in_svg_ns(*n)).enumerate() {
+    for (n, node) in doc
+        .descendants()
+        .filter(|n| n.is_element() && in_svg_ns(*n))
+        .enumerate()
+    {
         let tag = node.tag_name().name();
         let kind = match tag {
             "path" => ShapeKind::Path,
@@ -86,20 +94,30 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
             "line" | "polyline" | "polygon" => ShapeKind::Straight,
             "use" => {
                 if let Some(id) = traced_id(doc, node, &prefix, n, &mut source.edits) {
-                    source.uses.entry(id).or_insert_with(|| element_ref(doc, node));
+                    source
+                        .uses
+                        .entry(id)
+                        .or_insert_with(|| element_ref(doc, node));
                 }
                 continue;
             }
             "text" | "image" => {
                 if is_rendered(node) {
-                    let list = if tag == "text" { &mut source.texts } else { &mut source.images };
+                    let list = if tag == "text" {
+                        &mut source.texts
+                    } else {
+                        &mut source.images
+                    };
                     list.push(element_ref(doc, node));
                 }
                 continue;
             }
             _ => continue,
         };
-        if node.ancestors().any(|a| NON_RENDERED.contains(&a.tag_name().name())) {
+        if node
+            .ancestors()
+            .any(|a| NON_RENDERED.contains(&a.tag_name().name()))
+        {
             source.shapes_in_defs += 1;
         }
         let element = element_ref(doc, node);
@@ -111,7 +129,10 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
             .filter(|_| kind == ShapeKind::Path)
             .map(|a| (a.value().to_string(), a.range_value().start));
         // Duplicate ids: the first one wins, as in usvg.
-        source.shapes.entry(key).or_insert(Shape { element, kind, d });
+        source
+            .shapes
+            .entry(key)
+            .or_insert(Shape { element, kind, d });
     }
     source
 }
@@ -145,12 +166,17 @@ fn in_svg_ns(node: roxmltree::Node) -> bool {
 fn is_rendered(node: roxmltree::Node) -> bool {
     let hidden = |n: &roxmltree::Node| {
         n.attribute("display") == Some("none")
-            || n.attribute("style").is_some_and(|s| style_has(s, "display", "none"))
+            || n.attribute("style")
+                .is_some_and(|s| style_has(s, "display", "none"))
     };
     let invisible = node.attribute("visibility") == Some("hidden")
-        || node.attribute("style").is_some_and(|s| style_has(s, "visibility", "hidden"));
+        || node
+            .attribute("style")
+            .is_some_and(|s| style_has(s, "visibility", "hidden"));
     !invisible
-        && !node.ancestors().any(|a| hidden(&a) || NON_RENDERED.contains(&a.tag_name().name()))
+        && !node
+            .ancestors()
+            .any(|a| hidden(&a) || NON_RENDERED.contains(&a.tag_name().name()))
 }
 
 fn style_has(style: &str, property: &str, value: &str) -> bool {
@@ -165,7 +191,10 @@ pub fn element_ref(doc: &roxmltree::Document, node: roxmltree::Node) -> ElementR
     let pos = doc.text_pos_at(node.range().start);
     ElementRef {
         tag: node.tag_name().name().to_string(),
-        id: node.attribute("id").filter(|s| !s.is_empty()).map(str::to_string),
+        id: node
+            .attribute("id")
+            .filter(|s| !s.is_empty())
+            .map(str::to_string),
         line: pos.row,
         column: pos.col,
     }
@@ -223,12 +252,25 @@ mod tests {
         let doc = parse(text);
         let mut src = scan(&doc);
         assert_eq!(src.shapes["a"].d.as_ref().unwrap().0, "M0 0L1 1");
-        let circle = src.shapes.values().find(|s| s.kind == ShapeKind::Circle).unwrap();
+        let circle = src
+            .shapes
+            .values()
+            .find(|s| s.kind == ShapeKind::Circle)
+            .unwrap();
         assert_eq!((circle.element.line, circle.element.column), (2, 3));
         let edited = apply_edits(text, &mut src.edits);
-        assert!(edited.starts_with(r#"<svg xmlns="http://www.w3.org/2000/svg"><path id="a""#), "{edited}");
-        assert!(edited.contains(r#"<circle id="robodraw-src-2" r="1"/>"#), "{edited}");
-        assert!(edited.contains(r#"<svg:rect id="robodraw-src-3" xmlns:svg"#), "{edited}");
+        assert!(
+            edited.starts_with(r#"<svg xmlns="http://www.w3.org/2000/svg"><path id="a""#),
+            "{edited}"
+        );
+        assert!(
+            edited.contains(r#"<circle id="robodraw-src-2" r="1"/>"#),
+            "{edited}"
+        );
+        assert!(
+            edited.contains(r#"<svg:rect id="robodraw-src-3" xmlns:svg"#),
+            "{edited}"
+        );
         parse(&edited);
     }
 

@@ -7,13 +7,24 @@ pub const MM: f64 = 1e-3;
 
 /// Loads an SVG string with default options.
 pub fn svg(text: &str) -> Strokes {
-    load(text.as_bytes(), PatternFormat::Svg, &PatternOptions::default()).unwrap()
+    load(
+        text.as_bytes(),
+        PatternFormat::Svg,
+        &PatternOptions::default(),
+    )
+    .unwrap()
 }
 
 /// Flattens an SVG string without smoothing (default tolerance, 96 px/in),
 /// chords limited only by the tolerance (a 1 m step limit never binds).
 pub fn flat(text: &str) -> robodraw_pattern::svg::Flattened {
-    robodraw_pattern::svg::flatten(text.as_bytes(), PatternOptions::default().tolerance, 1.0, 96.0).unwrap()
+    robodraw_pattern::svg::flatten(
+        text.as_bytes(),
+        PatternOptions::default().tolerance,
+        1.0,
+        96.0,
+    )
+    .unwrap()
 }
 
 /// A page of `w` x `h` mm with viewBox in mm around `body`.
@@ -31,7 +42,11 @@ pub fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 pub fn seg_dist(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l2 = dx * dx + dy * dy;
-    let t = if l2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     dist(p, [a[0] + t * dx, a[1] + t * dy])
 }
 
@@ -42,12 +57,21 @@ pub fn hausdorff(curve: &[[f64; 2]], line: &[[f64; 2]], closed: bool) -> f64 {
     if closed {
         segs.push((line[line.len() - 1], line[0]));
     }
-    let to_line = |p: [f64; 2]| segs.iter().map(|(a, b)| seg_dist(p, *a, *b)).fold(f64::MAX, f64::min);
+    let to_line = |p: [f64; 2]| {
+        segs.iter()
+            .map(|(a, b)| seg_dist(p, *a, *b))
+            .fold(f64::MAX, f64::min)
+    };
     let mut csegs: Vec<([f64; 2], [f64; 2])> = curve.windows(2).map(|w| (w[0], w[1])).collect();
     if closed {
         csegs.push((curve[curve.len() - 1], curve[0]));
     }
-    let to_curve = |p: [f64; 2]| csegs.iter().map(|(a, b)| seg_dist(p, *a, *b)).fold(f64::MAX, f64::min);
+    let to_curve = |p: [f64; 2]| {
+        csegs
+            .iter()
+            .map(|(a, b)| seg_dist(p, *a, *b))
+            .fold(f64::MAX, f64::min)
+    };
     let a = curve.iter().map(|&p| to_line(p)).fold(0.0, f64::max);
     let b = line.iter().map(|&p| to_curve(p)).fold(0.0, f64::max);
     a.max(b)
