@@ -23,7 +23,9 @@
 //!    points are at most `spacing` apart, corners and stroke ends are kept
 //!    exactly, and no short step is left at a run's end.
 //!
-//! A stroke that thins to one point is a dot and stays a single point.
+//! A stroke that thins to one point is a dot and stays a single point. A
+//! closed stroke with corners starts at its first corner (a seam hides best
+//! there); without corners it starts where the file starts it.
 
 use crate::spline::Spline;
 use crate::strokes::Stroke;
