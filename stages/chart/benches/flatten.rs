@@ -87,7 +87,7 @@ fn bench_bunny(c: &mut Criterion) {
     let chart = ChartMesh::new(&mesh, &faces);
     let boundary = chart.boundary_vertices();
     let pin = pins::farthest_pair(&chart.positions, &boundary).unwrap();
-    let symbolic = LscmSymbolic::analyse(&chart, cfg.ordering).unwrap();
+    let symbolic = LscmSymbolic::analyse(&chart).unwrap();
     let target = {
         let [p, q] = pin.map(|v| chart.positions[v as usize]);
         let d = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
@@ -120,7 +120,7 @@ fn bench_bunny(c: &mut Criterion) {
         b.iter(|| pins::farthest_pair(&chart.positions, &chart.boundary_vertices()))
     });
     g.bench_function("phase_3_ordering_symbolic", |b| {
-        b.iter(|| LscmSymbolic::analyse(&chart, cfg.ordering))
+        b.iter(|| LscmSymbolic::analyse(&chart))
     });
     g.bench_function("phase_4_assemble_pin", |b| {
         b.iter(|| {

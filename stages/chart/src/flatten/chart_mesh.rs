@@ -126,15 +126,16 @@ impl ChartMesh {
         }
         let mut label = vec![u32::MAX; nt];
         let mut count = 0;
-        let mut out = vec![0; nt];
-        for t in 0..nt {
-            let r = find(&mut parent, t as u32) as usize;
-            if label[r] == u32::MAX {
-                label[r] = count;
-                count += 1;
-            }
-            out[t] = label[r];
-        }
+        let out = (0..nt as u32)
+            .map(|t| {
+                let r = find(&mut parent, t) as usize;
+                if label[r] == u32::MAX {
+                    label[r] = count;
+                    count += 1;
+                }
+                label[r]
+            })
+            .collect();
         (out, count)
     }
 

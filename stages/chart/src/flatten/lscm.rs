@@ -21,7 +21,10 @@
 //!   — and hence the symbolic analysis — depends only on the chart's
 //!   connectivity and is reused for any choice of pins.
 //! * **Solve.** Supernodal (or, for small charts, simplicial) LLᴴ in c64 with
-//!   faer's low-level API, fill-reducing ordering from [`super::ordering`].
+//!   faer's low-level API and its AMD ordering. A geometric nested
+//!   dissection (median plane cuts along the principal axis, one-sided
+//!   vertex separators, AMD on the leaves) was measured on the bunny and
+//!   lost: nnz(L) 2.24–2.37 M against AMD's 1.79 M, so it was dropped.
 //!   The complex form has 3.5× less fill than the real 2n×2n form (3.19)
 //!   (notes/mesh.md §1.9) and gives the same minimiser.
 
@@ -31,7 +34,7 @@ use faer::linalg::cholesky::llt::factor::LltParams;
 use faer::sparse::SparseColMatRef;
 use faer::sparse::SymbolicSparseColMatRef;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
     factorize_symbolic_cholesky,
 };
 use faer::{Conj, MatMut, Par, Side, Spec};
@@ -39,7 +42,6 @@ use robodraw_mesh::mesh::{cross, dot, norm, sub};
 
 use super::FlattenError;
 use super::chart_mesh::ChartMesh;
-use super::ordering::{FillOrdering, fill_reducing_order};
 
 /// Default relative clamp of d_T (twice the triangle area) against the sum
 /// of squared edge lengths. An equilateral triangle has d_T/Σ|W|² ≈ 0.29;
@@ -97,13 +99,13 @@ pub fn pin(chart: &ChartMesh, val: &mut [c64], pins: [u32; 2], target: [c64; 2])
     }
     // Row p (columns < p): entries C_{p,col}; the equation of `col` sees
     // C_{col,p} = conj(C_{p,col}).
-    for col in 0..n {
+    for (col, r) in rhs.iter_mut().enumerate() {
         if is_pinned(col as u32) {
             continue;
         }
         for s in chart.col_range(col).skip(1) {
             if let Some(k) = which(chart.row_idx[s]) {
-                rhs[col] -= val[s].conj() * target[k];
+                *r -= val[s].conj() * target[k];
                 val[s] = c64::new(0.0, 0.0);
             }
         }
@@ -123,20 +125,11 @@ pub struct LscmSymbolic {
 
 impl LscmSymbolic {
     /// Orders and analyses the pattern of `chart`.
-    pub fn analyse(
-        chart: &ChartMesh,
-        ordering: FillOrdering,
-    ) -> Result<LscmSymbolic, FlattenError> {
+    pub fn analyse(chart: &ChartMesh) -> Result<LscmSymbolic, FlattenError> {
         let n = chart.vertex_count();
         let pattern =
             SymbolicSparseColMatRef::new_checked(n, n, &chart.col_ptr, None, &chart.row_idx);
-        let perm = fill_reducing_order(chart, ordering);
-        let ord = match &perm {
-            Some((fwd, inv)) => faer::sparse::linalg::cholesky::SymmetricOrdering::Custom(
-                faer::perm::PermRef::new_checked(fwd, inv, n),
-            ),
-            None => faer::sparse::linalg::cholesky::SymmetricOrdering::Amd,
-        };
+        let ord = SymmetricOrdering::Amd;
         let inner = factorize_symbolic_cholesky(
             pattern,
             Side::Lower,
@@ -275,17 +268,17 @@ mod tests {
                 }
             }
         }
-        for col in 0..n {
-            for s in chart.col_range(col) {
-                let row = chart.row_idx[s] as usize;
-                let diff = (val[s] - dense[row][col]).norm();
-                assert!(
-                    diff < 1e-12,
-                    "C[{row},{col}] = {} vs {}",
-                    val[s],
-                    dense[row][col]
-                );
-            }
+        let slots =
+            (0..chart.vertex_count()).flat_map(|col| chart.col_range(col).map(move |s| (col, s)));
+        for (col, s) in slots {
+            let row = chart.row_idx[s] as usize;
+            let diff = (val[s] - dense[row][col]).norm();
+            assert!(
+                diff < 1e-12,
+                "C[{row},{col}] = {} vs {}",
+                val[s],
+                dense[row][col]
+            );
         }
     }
 }

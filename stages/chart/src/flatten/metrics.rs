@@ -36,8 +36,8 @@ pub fn singular_values(p: [[f64; 3]; 3], uv: [[f64; 2]; 3]) -> Option<(f64, f64,
     let j11 = (a * q2[1] - c * q1[1]) / (a * d);
     let (e, f) = (0.5 * (j00 + j11), 0.5 * (j00 - j11));
     let (g, h) = (0.5 * (j10 + j01), 0.5 * (j10 - j01));
-    let q = e.hypot(h);
-    let r = f.hypot(g);
+    let q = (e * e + h * h).sqrt();
+    let r = (f * f + g * g).sqrt();
     Some((q + r, (q - r).abs(), j00 * j11 - j01 * j10))
 }
 
@@ -65,8 +65,8 @@ pub enum Orientation {
 /// ~ε·radius·(|q1| + |q2|); we use 8× that.
 pub fn orientation(uv: &[[f64; 2]], t: [u32; 3], radius: f64) -> Orientation {
     let [a, b, c] = t.map(|v| uv[v as usize]);
-    let q1 = (b[0] - a[0]).hypot(b[1] - a[1]);
-    let q2 = (c[0] - a[0]).hypot(c[1] - a[1]);
+    let q1 = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+    let q2 = ((c[0] - a[0]).powi(2) + (c[1] - a[1]).powi(2)).sqrt();
     let area = uv_area(uv, t);
     let tol = 8.0 * f64::EPSILON * radius.max(q1.max(q2)) * (q1 + q2);
     if area.abs() <= tol {
@@ -147,21 +147,41 @@ pub fn chart_metrics(chart: &ChartMesh, uv: &[[f64; 2]]) -> ChartMetrics {
 }
 
 /// Smallest value v such that the weight of values ≤ v is at least `q` of
-/// the total (NaN for no weight).
+/// the total (NaN for no weight). Weighted quickselect: expected O(n), so
+/// the metrics of a 70k-triangle chart cost no sort.
 pub fn weighted_percentile(values: &mut [(f64, f64)], q: f64) -> f64 {
-    values.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
     let total: f64 = values.iter().map(|v| v.1).sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return f64::NAN;
     }
-    let mut acc = 0.0;
-    for &(v, w) in values.iter() {
-        acc += w;
-        if acc >= q * total {
+    let target = q * total;
+    let by_value = |a: &(f64, f64), b: &(f64, f64)| a.0.total_cmp(&b.0);
+    // Invariant: the answer is in values[lo..hi]; `below` weighs values[..lo].
+    let (mut lo, mut hi, mut below) = (0, values.len(), 0.0);
+    while hi - lo > 32 {
+        let mid = lo + (hi - lo) / 2;
+        values[lo..hi].select_nth_unstable_by(mid - lo, by_value);
+        let left: f64 = values[lo..mid].iter().map(|v| v.1).sum();
+        if below + left >= target {
+            hi = mid;
+        } else if below + left + values[mid].1 >= target {
+            return values[mid].0;
+        } else {
+            below += left + values[mid].1;
+            lo = mid + 1;
+        }
+    }
+    values[lo..hi].sort_unstable_by(by_value);
+    for &(v, w) in &values[lo..hi] {
+        below += w;
+        if below >= target {
             return v;
         }
     }
-    values.last().map_or(f64::NAN, |v| v.0)
+    // Rounding left the target just above the running sum: the largest value.
+    values[lo..hi]
+        .last()
+        .map_or(values[lo.saturating_sub(1)].0, |v| v.0)
 }
 
 #[cfg(test)]
@@ -203,6 +223,28 @@ mod tests {
         assert_eq!(orientation(&uv, [0, 1, 2], 2.0), Orientation::Positive);
         assert_eq!(orientation(&uv, [0, 2, 1], 2.0), Orientation::Flipped);
         assert_eq!(orientation(&uv, [0, 1, 3], 2.0), Orientation::Collapsed);
+    }
+
+    #[test]
+    fn quickselect_percentile_equals_the_sorted_walk() {
+        let mut s = 12345u64;
+        let mut v: Vec<(f64, f64)> = (0..5000)
+            .map(|_| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
+                ((s >> 40) as f64, ((s >> 20) & 0xff) as f64 + 1.0)
+            })
+            .collect();
+        let mut sorted = v.clone();
+        sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let total: f64 = sorted.iter().map(|x| x.1).sum();
+        for q in [0.0, 0.1, 0.5, 0.9, 0.99, 1.0] {
+            let mut acc = 0.0;
+            let want = sorted.iter().find(|x| {
+                acc += x.1;
+                acc >= q * total
+            });
+            assert_eq!(weighted_percentile(&mut v, q), want.unwrap().0, "q = {q}");
+        }
     }
 
     #[test]

@@ -27,7 +27,6 @@
 pub mod chart_mesh;
 pub mod lscm;
 pub mod metrics;
-pub mod ordering;
 pub mod overlap;
 pub mod pins;
 pub mod split;
@@ -46,7 +45,6 @@ use serde::{Deserialize, Serialize};
 use crate::atlas::{Atlas, ChartMetrics, ChartUv};
 use crate::charts::Charts;
 use chart_mesh::ChartMesh;
-pub use ordering::FillOrdering;
 
 /// Settings of the `flatten` stage.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -68,8 +66,6 @@ pub struct FlattenConfig {
     /// d_T clamp for near-degenerate triangles, relative to Σ|W|²
     /// (see [`lscm::DEGENERATE_CLAMP`]). Default 1e-10.
     pub degenerate_clamp: f64,
-    /// Fill-reducing ordering of the sparse factorisation. Default AMD.
-    pub ordering: FillOrdering,
 }
 
 impl Default for FlattenConfig {
@@ -79,7 +75,6 @@ impl Default for FlattenConfig {
             max_area_p99: None,
             max_split_depth: 32,
             degenerate_clamp: lscm::DEGENERATE_CLAMP,
-            ordering: FillOrdering::default(),
         }
     }
 }
@@ -384,7 +379,7 @@ pub fn solve_chart(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<ChartUv, Fl
     }
     let pins = pins::farthest_pair(&chart.positions, &boundary)
         .ok_or(FlattenError::DegeneratePins { faces, first_face })?;
-    let symbolic = lscm::LscmSymbolic::analyse(chart, cfg.ordering)?;
+    let symbolic = lscm::LscmSymbolic::analyse(chart)?;
     let uv = solve_pinned(chart, &symbolic, pins, cfg.degenerate_clamp)?;
     let metrics = metrics::chart_metrics(chart, &uv);
     Ok(ChartUv {

@@ -82,7 +82,7 @@ fn tilted_plane(jitter: f64, seed: u64) -> Mesh {
         .map(|_| [rnd() * jitter, rnd() * jitter])
         .collect();
     let (nx, ny) = (12u32, 8u32);
-    let m = grid(nx, ny, |x, y| {
+    grid(nx, ny, |x, y| {
         let i =
             (x * nx as f64).round() as usize + (y * ny as f64).round() as usize * (nx as usize + 1);
         let on_edge = x == 0.0 || y == 0.0 || x == 1.0 || y == 1.0;
@@ -100,8 +100,7 @@ fn tilted_plane(jitter: f64, seed: u64) -> Mesh {
             2.0 + u * e1[1] + v * e2[1],
             3.0 + u * e1[2] + v * e2[2],
         ]
-    });
-    m
+    })
 }
 
 #[test]
