@@ -4,9 +4,10 @@
 //! Design: a fixed set of [`Workload`]s, each one call of one algorithm, run
 //! on deterministic pseudo-random states (an LCG, so the library needs no
 //! random-number crate and every run measures the same inputs). [`measure`]
-//! reports the best of several timed rounds in ns per call, the way the
-//! Pinocchio reference numbers of notes/robot.md §3 were taken (best of 5,
-//! 1000 random states).
+//! reports the best of many short timed rounds in ns per call (the
+//! Pinocchio reference numbers of notes/robot.md §3 are best-of-5 over 1000
+//! random states; many short rounds make the minimum robust on a shared
+//! 2-core machine, where a long round is almost always preempted).
 
 use crate::ik::{ArmPose, GlobalConfig, IkConfig, arm_angle};
 use crate::model::{Joints, RobotModel};
@@ -141,8 +142,8 @@ pub struct BenchConfig {
 impl Default for BenchConfig {
     fn default() -> Self {
         Self {
-            calls_per_round: 200_000,
-            rounds: 5,
+            calls_per_round: 4_000,
+            rounds: 200,
             states: 1000,
         }
     }

@@ -12,7 +12,7 @@
 //!   gravity enters as a base acceleration `−g`.
 //! - **g(q)** (2.35): only composite masses and first moments are needed:
 //!   `g_i = e_z · (h_i^c × (−g_i))`, `h_i^c` the first moment of the subtree.
-//! - **CRBA** `M(q)` (2.32): composite inertias, `M_ij = S_iᵀ X* I_j^c S_j`.
+//! - **CRBA** `M(q)` (2.32): composite inertias, `M_ij = S_jᵀ X* I_i^c S_i`.
 //! - **Coriolis matrix** (2.37): the Christoffel-consistent factorisation of
 //!   Echeandia & Wensing (2021) in base-frame spatial coordinates,
 //!   `C = Σ_k J_kᵀ (I_k J̇_k + B_k J_k)` with
@@ -26,7 +26,7 @@
 //!   `M + (I + K_τ)⁻¹ B` (2.42) for diagonal B.
 
 use crate::model::{JointMatrix, Joints, RobotModel};
-use crate::spatial::{SpatialInertia, Transform, force_to_parent, motion_to_child, skew};
+use crate::spatial::{JointFrame, SpatialInertia, Transform, skew};
 use crate::urdf::N_JOINTS;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -67,15 +67,17 @@ impl RobotModel {
     /// Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (2.36) by the recursive
     /// Newton–Euler algorithm.
     pub fn rnea(&self, q: &Joints, qd: &Joints, qdd: &Joints) -> Joints {
-        let mut x = [Transform::IDENTITY; N_JOINTS];
+        let mut cs = [(1.0, 0.0); N_JOINTS];
         let mut fn_ = [Vector3::zeros(); N_JOINTS];
         let mut ff = [Vector3::zeros(); N_JOINTS];
         let (mut w, mut v) = (Vector3::zeros(), Vector3::zeros());
         let (mut wd, mut a) = (Vector3::zeros(), -self.gravity);
         for i in 0..N_JOINTS {
-            x[i] = self.joint_transform(i, q[i]);
-            let (wp, vp) = motion_to_child(&x[i], &w, &v);
-            let (wdp, ap) = motion_to_child(&x[i], &wd, &a);
+            let (s, c) = q[i].sin_cos();
+            cs[i] = (c, s);
+            let jf = &self.fast[i];
+            let (wp, vp) = jf.motion_to_child(c, s, &w, &v);
+            let (wdp, ap) = jf.motion_to_child(c, s, &wd, &a);
             let qdi = qd[i];
             let wz = Vector3::new(0.0, 0.0, qdi);
             w = wp + wz;
@@ -94,7 +96,8 @@ impl RobotModel {
         for i in (0..N_JOINTS).rev() {
             tau[i] = fn_[i].z;
             if i > 0 {
-                let (n, f) = force_to_parent(&x[i], &fn_[i], &ff[i]);
+                let (c, s) = cs[i];
+                let (n, f) = self.fast[i].force_to_parent(c, s, &fn_[i], &ff[i]);
                 fn_[i - 1] += n;
                 ff[i - 1] += f;
             }
@@ -104,12 +107,13 @@ impl RobotModel {
 
     /// Gravity torques g(q) = ∂V/∂q (2.34), (2.35).
     pub fn gravity_torques(&self, q: &Joints) -> Joints {
-        let mut x = [Transform::IDENTITY; N_JOINTS];
+        let mut cs = [(1.0, 0.0); N_JOINTS];
         let mut acc = [Vector3::zeros(); N_JOINTS];
         let mut a = -self.gravity;
         for i in 0..N_JOINTS {
-            x[i] = self.joint_transform(i, q[i]);
-            a = x[i].rotation.tr_mul(&a);
+            let (s, c) = q[i].sin_cos();
+            cs[i] = (c, s);
+            a = self.fast[i].rotate_back(c, s, &a);
             acc[i] = a;
         }
         let mut tau = Joints::zeros();
@@ -120,17 +124,20 @@ impl RobotModel {
             h += self.links[i].h;
             tau[i] = h.x * acc[i].y - h.y * acc[i].x;
             // subtree first moment about the parent origin, parent axes
-            h = x[i].rotation * h + x[i].translation * m;
+            let (c, s) = cs[i];
+            h = self.fast[i].rotate(c, s, &h) + self.fast[i].translation * m;
         }
         tau
     }
 
-    /// Joint-space mass matrix M(q) (2.32) by the composite-rigid-body algorithm.
+    /// Joint-space mass matrix M(q) (2.32) by the composite-rigid-body
+    /// algorithm in link frames: `I_i^c` summed tip to base, `F = I_i^c S_i`
+    /// carried down the chain, `M_ij = S_jᵀ F` = the z moment in frame j.
     pub fn mass_matrix(&self, q: &Joints) -> JointMatrix {
-        let mut x = [Transform::IDENTITY; N_JOINTS];
-        for (i, xi) in x.iter_mut().enumerate() {
-            *xi = self.joint_transform(i, q[i]);
-        }
+        let cs: [(f64, f64); N_JOINTS] = std::array::from_fn(|i| {
+            let (s, c) = q[i].sin_cos();
+            (c, s)
+        });
         let mut m = JointMatrix::zeros();
         let mut ic = self.links[N_JOINTS - 1];
         for i in (0..N_JOINTS).rev() {
@@ -142,12 +149,14 @@ impl RobotModel {
             let mut f = Vector3::new(-ic.h.y, ic.h.x, 0.0);
             m[(i, i)] = n.z;
             for j in (0..i).rev() {
-                (n, f) = force_to_parent(&x[j + 1], &n, &f);
+                let (c, s) = cs[j + 1];
+                (n, f) = self.fast[j + 1].force_to_parent(c, s, &n, &f);
                 m[(i, j)] = n.z;
                 m[(j, i)] = n.z;
             }
             if i > 0 {
-                ic = ic.transformed(&x[i]);
+                let (c, s) = cs[i];
+                ic = self.fast[i].inertia_to_parent(c, s, &ic);
             }
         }
         m
@@ -183,7 +192,7 @@ impl RobotModel {
         let mut t = Transform::IDENTITY;
         let (mut w, mut u) = (Vector3::zeros(), Vector3::zeros());
         for k in 0..N_JOINTS {
-            t = t.compose(&self.joint_transform(k, q[k]));
+            t = self.child_frame(&t, k, q[k]);
             let z = t.rotation.column(2).into_owned();
             let s = t.translation.cross(&z);
             w += z * qd[k];
@@ -245,7 +254,7 @@ impl RobotModel {
     /// `(M + diag(armature)) q̈ + C q̇ + g = τ`; `armature` is
     /// [`FlexibleJoints::armature`] (zeros for the rigid model).
     pub fn aba(&self, q: &Joints, qd: &Joints, tau: &Joints, armature: &Joints) -> Joints {
-        let mut x = [Transform::IDENTITY; N_JOINTS];
+        let mut cs = [(1.0, 0.0); N_JOINTS];
         let mut ia = [ArticulatedInertia::default(); N_JOINTS];
         let mut pa_a = [Vector3::zeros(); N_JOINTS];
         let mut pa_l = [Vector3::zeros(); N_JOINTS];
@@ -253,8 +262,9 @@ impl RobotModel {
         let mut c_l = [Vector3::zeros(); N_JOINTS];
         let (mut w, mut v) = (Vector3::zeros(), Vector3::zeros());
         for i in 0..N_JOINTS {
-            x[i] = self.joint_transform(i, q[i]);
-            let (wp, vp) = motion_to_child(&x[i], &w, &v);
+            let (s, c) = q[i].sin_cos();
+            cs[i] = (c, s);
+            let (wp, vp) = self.fast[i].motion_to_child(c, s, &w, &v);
             let wz = Vector3::new(0.0, 0.0, qd[i]);
             w = wp + wz;
             v = vp;
@@ -284,17 +294,19 @@ impl RobotModel {
                 let k = uu[i] * dinv[i];
                 let pa = pa_a[i] + ica + ua[i] * k;
                 let pl = pa_l[i] + icl + ul[i] * k;
-                let (n, f) = force_to_parent(&x[i], &pa, &pl);
+                let (c, s) = cs[i];
+                let (n, f) = self.fast[i].force_to_parent(c, s, &pa, &pl);
                 pa_a[i - 1] += n;
                 pa_l[i - 1] += f;
-                let moved = art.transformed(&x[i]);
+                let moved = art.transformed(&self.fast[i], c, s);
                 ia[i - 1].add(&moved);
             }
         }
         let mut qdd = Joints::zeros();
         let (mut aa, mut al) = (Vector3::zeros(), -self.gravity);
         for i in 0..N_JOINTS {
-            let (a0, l0) = motion_to_child(&x[i], &aa, &al);
+            let (c, s) = cs[i];
+            let (a0, l0) = self.fast[i].motion_to_child(c, s, &aa, &al);
             aa = a0 + c_a[i];
             al = l0 + c_l[i];
             let qddi = (uu[i] - ua[i].dot(&aa) - ul[i].dot(&al)) * dinv[i];
@@ -388,15 +400,14 @@ impl ArticulatedInertia {
         (self.a * w + self.b * v, self.b.tr_mul(w) + self.c * v)
     }
 
-    /// Expressed in the parent frame, for `x = T_parent_child`:
-    /// `X* I X⁻¹` with the rotation first, then the shift `P = S(p)`:
-    /// `A' − P B'ᵀ ... ` (see the module doc of `spatial` for the blocks).
+    /// Expressed in the parent frame across joint `x` at angle (cos, sin):
+    /// `X* I X⁻¹`, the rotation `R` first (`A' = R A Rᵀ`, …), then the shift
+    /// by `P = S(p)`: `[[A' + P B'ᵀ − (B' + P C') P, B' + P C'], [·, C']]`.
     #[inline(always)]
-    fn transformed(&self, x: &Transform) -> ArticulatedInertia {
-        let r = &x.rotation;
-        let a = r * self.a * r.transpose();
-        let b = r * self.b * r.transpose();
-        let c = r * self.c * r.transpose();
+    fn transformed(&self, x: &JointFrame, cq: f64, sq: f64) -> ArticulatedInertia {
+        let a = x.conjugate(cq, sq, &self.a);
+        let b = x.conjugate(cq, sq, &self.b);
+        let c = x.conjugate(cq, sq, &self.c);
         let p = skew(&x.translation);
         let bp = b + p * c;
         // top-left: A + P Bᵀ − (B + P C) P

@@ -25,7 +25,7 @@
 //!   j ≤ k (linear part first, as in eq. 2.25). `J̇q̇` comes from a forward
 //!   acceleration pass with q̈ = 0. Fixed-size nalgebra types, no allocation.
 
-use crate::spatial::{SpatialInertia, Transform, rot_x, rot_z};
+use crate::spatial::{JointFrame, SpatialInertia, Transform, rot_x, rot_z};
 use crate::urdf::{Chain, JointLimits, N_JOINTS, NamedFrame, UrdfError, load_chain};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
@@ -157,8 +157,9 @@ pub enum ModelError {
 pub struct RobotModel {
     pub(crate) name: String,
     pub(crate) joint_names: [String; N_JOINTS],
-    /// `X_i`: canonical frame i at q_i = 0 in canonical frame i−1 (frame 0 = DH base).
-    pub(crate) joints: [Transform; N_JOINTS],
+    /// `X_i`: canonical frame i at q_i = 0 in canonical frame i−1 (frame 0 =
+    /// DH base), in the form the recursions use.
+    pub(crate) fast: [JointFrame; N_JOINTS],
     /// Link inertias in canonical frames, tool mass included in link 7.
     pub(crate) links: [SpatialInertia; N_JOINTS],
     bare_link7: SpatialInertia,
@@ -204,7 +205,7 @@ impl RobotModel {
         let mut model = RobotModel {
             name: chain.name,
             joint_names: chain.joint_names,
-            joints,
+            fast: joints.map(|x| JointFrame::new(&x)),
             links: chain.links,
             bare_link7: chain.links[6],
             limits: chain.limits,
@@ -353,21 +354,20 @@ impl RobotModel {
         (0..N_JOINTS).all(|i| q[i] >= self.limits.lower[i] && q[i] <= self.limits.upper[i])
     }
 
-    /// `T_{i−1,i}(q_i) = X_i Rz(q_i)` for joint index `i` (0-based).
+    /// `T_0_i` after `T_0_{i−1}` = `parent` (one step of eq. 2.3).
     #[inline(always)]
-    pub(crate) fn joint_transform(&self, i: usize, q: f64) -> Transform {
+    pub(crate) fn child_frame(&self, parent: &Transform, i: usize, q: f64) -> Transform {
         let (s, c) = q.sin_cos();
-        self.joints[i].mul_rot_z(c, s)
+        self.fast[i].compose_after(parent, c, s)
     }
 
     /// `T_0_i` of every canonical link frame (the URDF chain), eq. (2.3).
     pub fn link_frames(&self, q: &Joints) -> [Transform; N_JOINTS] {
         let mut out = [Transform::IDENTITY; N_JOINTS];
-        let mut t = self.joint_transform(0, q[0]);
-        out[0] = t;
-        for i in 1..N_JOINTS {
-            t = t.compose(&self.joint_transform(i, q[i]));
-            out[i] = t;
+        let mut t = Transform::IDENTITY;
+        for (i, o) in out.iter_mut().enumerate() {
+            t = self.child_frame(&t, i, q[i]);
+            *o = t;
         }
         out
     }
@@ -390,9 +390,9 @@ impl RobotModel {
 
     /// Pen-tip pose `T_0_e` by the URDF chain.
     pub fn tool_pose(&self, q: &Joints) -> Transform {
-        let mut t = self.joint_transform(0, q[0]);
-        for i in 1..N_JOINTS {
-            t = t.compose(&self.joint_transform(i, q[i]));
+        let mut t = Transform::IDENTITY;
+        for i in 0..N_JOINTS {
+            t = self.child_frame(&t, i, q[i]);
         }
         t.compose(&self.tool_in_link7)
     }
@@ -447,7 +447,7 @@ impl RobotModel {
         let mut j = Jacobian::zeros();
         let mut t = Transform::IDENTITY;
         for i in 0..N_JOINTS {
-            t = t.compose(&self.joint_transform(i, q[i]));
+            t = self.child_frame(&t, i, q[i]);
             let z = t.rotation.column(2).into_owned();
             let v = t.translation.cross(&z);
             j.fixed_view_mut::<3, 1>(0, i).copy_from(&v);
@@ -464,7 +464,7 @@ impl RobotModel {
         let mut a = Vector3::zeros(); // acceleration of the current frame origin
         let mut t = Transform::IDENTITY;
         for i in 0..N_JOINTS {
-            let next = t.compose(&self.joint_transform(i, q[i]));
+            let next = self.child_frame(&t, i, q[i]);
             // the origin of frame i is fixed on body i−1
             let r = next.translation - t.translation;
             a += wd.cross(&r) + w.cross(&w.cross(&r));

@@ -252,22 +252,9 @@ impl SpatialInertia {
     /// `I_a = R I Rᵀ − (p h'ᵀ + h' pᵀ) + 2 (h'·p) 1 + m (|p|² 1 − p pᵀ)` with `h' = R h`.
     #[inline(always)]
     pub fn transformed(&self, x: &Transform) -> SpatialInertia {
-        let r = &x.rotation;
-        let p = &x.translation;
-        let hr = r * self.h;
-        let rir = r * self.inertia * r.transpose();
-        let php = p * hr.transpose();
-        let ppt = p * p.transpose();
-        let diag = 2.0 * hr.dot(p) + self.mass * p.norm_squared();
-        let mut i = rir - php - php.transpose() - ppt * self.mass;
-        i[(0, 0)] += diag;
-        i[(1, 1)] += diag;
-        i[(2, 2)] += diag;
-        SpatialInertia {
-            mass: self.mass,
-            h: hr + p * self.mass,
-            inertia: i,
-        }
+        let hr = x.rotation * self.h;
+        let rir = x.rotation * self.inertia * x.rotation.transpose();
+        shift_inertia(self.mass, &hr, &rir, &x.translation)
     }
 
     /// Momentum `I v` of the spatial velocity `(ω, v)`:
@@ -303,6 +290,269 @@ pub fn motion_to_child(
 ) -> (Vector3<f64>, Vector3<f64>) {
     let rt = x.rotation.transpose();
     (rt * w, rt * (v + w.cross(&x.translation)))
+}
+
+/// The fixed rotation `R_f` of a joint placement, stored as a signed
+/// permutation when it is one (every iiwa joint: URDF rpy in multiples of
+/// π/2), so that applying it costs no multiplications.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FixedRotation {
+    /// `R[r][index[r]] = sign[r]`, all other entries 0.
+    Permutation {
+        /// Column of the non-zero entry of each row.
+        index: [usize; 3],
+        /// Row of the non-zero entry of each column (the inverse permutation).
+        inverse: [usize; 3],
+        /// The non-zero entry of each row (±1).
+        sign: [f64; 3],
+    },
+    /// Any other rotation.
+    General(Matrix3<f64>),
+}
+
+impl FixedRotation {
+    /// Classifies a rotation matrix.
+    pub fn new(r: &Matrix3<f64>) -> Self {
+        let mut index = [0usize; 3];
+        let mut inverse = [0usize; 3];
+        let mut sign = [0.0; 3];
+        for row in 0..3 {
+            let mut found = None;
+            for col in 0..3 {
+                let v = r[(row, col)];
+                if (v.abs() - 1.0).abs() < 1e-12 {
+                    found = Some((col, v.signum()));
+                } else if v.abs() > 1e-12 {
+                    return FixedRotation::General(*r);
+                }
+            }
+            match found {
+                Some((col, s)) => {
+                    index[row] = col;
+                    inverse[col] = row;
+                    sign[row] = s;
+                }
+                None => return FixedRotation::General(*r),
+            }
+        }
+        FixedRotation::Permutation {
+            index,
+            inverse,
+            sign,
+        }
+    }
+
+    /// `R v`.
+    #[inline(always)]
+    pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            FixedRotation::Permutation { index, sign, .. } => Vector3::new(
+                sign[0] * v[index[0]],
+                sign[1] * v[index[1]],
+                sign[2] * v[index[2]],
+            ),
+            FixedRotation::General(r) => r * v,
+        }
+    }
+
+    /// `Rᵀ v`.
+    #[inline(always)]
+    pub fn apply_transpose(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            FixedRotation::Permutation { inverse, sign, .. } => Vector3::new(
+                sign[inverse[0]] * v[inverse[0]],
+                sign[inverse[1]] * v[inverse[1]],
+                sign[inverse[2]] * v[inverse[2]],
+            ),
+            FixedRotation::General(r) => r.tr_mul(v),
+        }
+    }
+
+    /// `R A Rᵀ` for any 3×3 `A`.
+    #[inline(always)]
+    pub fn conjugate(&self, a: &Matrix3<f64>) -> Matrix3<f64> {
+        match self {
+            FixedRotation::Permutation { index, sign, .. } => {
+                let e = |r: usize, c: usize| {
+                    let v = a[(index[r], index[c])];
+                    if sign[r] == sign[c] { v } else { -v }
+                };
+                Matrix3::new(
+                    e(0, 0),
+                    e(0, 1),
+                    e(0, 2),
+                    e(1, 0),
+                    e(1, 1),
+                    e(1, 2),
+                    e(2, 0),
+                    e(2, 1),
+                    e(2, 2),
+                )
+            }
+            FixedRotation::General(r) => r * a * r.transpose(),
+        }
+    }
+
+    /// `W R` for a rotation `W`.
+    #[inline(always)]
+    pub fn right_mul(&self, w: &Matrix3<f64>) -> Matrix3<f64> {
+        match self {
+            FixedRotation::Permutation { inverse, sign, .. } => {
+                let col = |c: usize| w.column(inverse[c]) * sign[inverse[c]];
+                Matrix3::from_columns(&[col(0), col(1), col(2)])
+            }
+            FixedRotation::General(r) => w * r,
+        }
+    }
+}
+
+/// A joint of the canonical chain: `X_i Rz(q_i)` with `X_i = (R_f, p_f)`.
+/// Every operation applies `Rz(q)` (four multiplications per vector) and
+/// `R_f` separately, which is what makes the recursions cheap.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointFrame {
+    /// `R_f`.
+    pub rotation: FixedRotation,
+    /// `p_f`: the joint origin in the parent frame.
+    pub translation: Vector3<f64>,
+}
+
+/// `Rz(q) v` from `(c, s)`.
+#[inline(always)]
+fn rz(c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
+}
+
+/// `Rz(q)ᵀ v` from `(c, s)`.
+#[inline(always)]
+fn rzt(c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(c * v.x + s * v.y, -s * v.x + c * v.y, v.z)
+}
+
+/// `Rz(q) A Rz(q)ᵀ` for any 3×3 `A`.
+#[inline(always)]
+fn rz_conjugate(c: f64, s: f64, a: &Matrix3<f64>) -> Matrix3<f64> {
+    // rows 0, 1 mix, then columns 0, 1 mix
+    let mut b = *a;
+    for col in 0..3 {
+        let (x, y) = (a[(0, col)], a[(1, col)]);
+        b[(0, col)] = c * x - s * y;
+        b[(1, col)] = s * x + c * y;
+    }
+    let mut out = b;
+    for row in 0..3 {
+        let (x, y) = (b[(row, 0)], b[(row, 1)]);
+        out[(row, 0)] = c * x - s * y;
+        out[(row, 1)] = s * x + c * y;
+    }
+    out
+}
+
+impl JointFrame {
+    /// From the fixed placement `X_i`.
+    pub fn new(x: &Transform) -> Self {
+        Self {
+            rotation: FixedRotation::new(&x.rotation),
+            translation: x.translation,
+        }
+    }
+
+    /// Rotation part of `X_i Rz(q)` applied to `v`: `R_f Rz v`.
+    #[inline(always)]
+    pub fn rotate(&self, c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
+        self.rotation.apply(&rz(c, s, v))
+    }
+
+    /// Its transpose applied to `v`: `Rzᵀ R_fᵀ v`.
+    #[inline(always)]
+    pub fn rotate_back(&self, c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
+        rzt(c, s, &self.rotation.apply_transpose(v))
+    }
+
+    /// Spatial motion of the parent expressed in the child frame.
+    #[inline(always)]
+    pub fn motion_to_child(
+        &self,
+        c: f64,
+        s: f64,
+        w: &Vector3<f64>,
+        v: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            self.rotate_back(c, s, w),
+            self.rotate_back(c, s, &(v + w.cross(&self.translation))),
+        )
+    }
+
+    /// Spatial force of the child expressed in the parent frame.
+    #[inline(always)]
+    pub fn force_to_parent(
+        &self,
+        c: f64,
+        s: f64,
+        n: &Vector3<f64>,
+        f: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let rf = self.rotate(c, s, f);
+        (self.rotate(c, s, n) + self.translation.cross(&rf), rf)
+    }
+
+    /// `R A Rᵀ` with `R = R_f Rz(q)`.
+    #[inline(always)]
+    pub fn conjugate(&self, c: f64, s: f64, a: &Matrix3<f64>) -> Matrix3<f64> {
+        self.rotation.conjugate(&rz_conjugate(c, s, a))
+    }
+
+    /// A child-frame inertia expressed in the parent frame (see
+    /// [`SpatialInertia::transformed`] for the formula); the rotation by
+    /// `Rz(q)` and the shift use the symmetry of `I` (6 entries, not 9).
+    #[inline(always)]
+    pub fn inertia_to_parent(&self, c: f64, s: f64, i: &SpatialInertia) -> SpatialInertia {
+        let a = &i.inertia;
+        let (a00, a01, a02, a11, a12) = (a[(0, 0)], a[(0, 1)], a[(0, 2)], a[(1, 1)], a[(1, 2)]);
+        let (cc, ss, cs) = (c * c, s * s, c * s);
+        let cs2 = 2.0 * cs * a01;
+        let b00 = cc * a00 - cs2 + ss * a11;
+        let b11 = ss * a00 + cs2 + cc * a11;
+        let b01 = cs * (a00 - a11) + (cc - ss) * a01;
+        let b02 = c * a02 - s * a12;
+        let b12 = s * a02 + c * a12;
+        let rz_i = Matrix3::new(b00, b01, b02, b01, b11, b12, b02, b12, a[(2, 2)]);
+        let rir = self.rotation.conjugate(&rz_i);
+        let hr = self.rotate(c, s, &i.h);
+        shift_inertia(i.mass, &hr, &rir, &self.translation)
+    }
+
+    /// `W · X_i Rz(q)` for a base-frame pose `W` of the parent.
+    #[inline(always)]
+    pub fn compose_after(&self, w: &Transform, c: f64, s: f64) -> Transform {
+        Transform {
+            rotation: self.rotation.right_mul(&w.rotation),
+            translation: w.transform_point(&self.translation),
+        }
+        .mul_rot_z(c, s)
+    }
+}
+
+/// The inertia `(m, h', I')` (already rotated into the parent axes, about the
+/// child origin) shifted to the parent origin, child origin at `p`.
+#[inline(always)]
+fn shift_inertia(
+    mass: f64,
+    hr: &Vector3<f64>,
+    rir: &Matrix3<f64>,
+    p: &Vector3<f64>,
+) -> SpatialInertia {
+    // I = R I Rᵀ − (p h'ᵀ + h' pᵀ) − m p pᵀ + (2 h'·p + m |p|²) 1, symmetric
+    let diag = 2.0 * hr.dot(p) + mass * p.norm_squared();
+    let e = |r: usize, c: usize| rir[(r, c)] - p[r] * hr[c] - hr[r] * p[c] - mass * p[r] * p[c];
+    let (i00, i11, i22) = (e(0, 0) + diag, e(1, 1) + diag, e(2, 2) + diag);
+    let (i01, i02, i12) = (e(0, 1), e(0, 2), e(1, 2));
+    SpatialInertia {
+        mass,
+        h: hr + p * mass,
+        inertia: Matrix3::new(i00, i01, i02, i01, i11, i12, i02, i12, i22),
+    }
 }
 
 #[cfg(test)]
@@ -369,5 +619,52 @@ mod tests {
         let back = Transform::from_translation_quaternion(Vector3::zeros(), q);
         assert!((back.rotation - t.rotation).norm() < 1e-14);
         assert!(q[0] >= 0.0);
+    }
+
+    #[test]
+    fn joint_frame_matches_full_transform() {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        for rpy in [
+            [FRAC_PI_2, 0.0, PI],
+            [-FRAC_PI_2, PI, 0.0],
+            [0.3, -0.2, 0.9],
+        ] {
+            let x = Transform::from_xyz_rpy([0.1, -0.2, 0.3], rpy);
+            let jf = JointFrame::new(&x);
+            let q: f64 = 0.7;
+            let (s, c) = q.sin_cos();
+            let full = x.mul_rot_z(c, s);
+            let v = Vector3::new(0.3, -1.2, 0.5);
+            let w = Vector3::new(-0.4, 0.2, 0.9);
+            assert!((jf.rotate(c, s, &v) - full.rotation * v).norm() < 1e-14);
+            assert!((jf.rotate_back(c, s, &v) - full.rotation.transpose() * v).norm() < 1e-14);
+            let (a, b) = jf.motion_to_child(c, s, &w, &v);
+            let (a2, b2) = motion_to_child(&full, &w, &v);
+            assert!((a - a2).norm() < 1e-14 && (b - b2).norm() < 1e-14);
+            let (a, b) = jf.force_to_parent(c, s, &w, &v);
+            let (a2, b2) = force_to_parent(&full, &w, &v);
+            assert!((a - a2).norm() < 1e-14 && (b - b2).norm() < 1e-14);
+            let body = SpatialInertia::from_com(
+                2.0,
+                Vector3::new(0.1, 0.0, 0.2),
+                Matrix3::new(0.03, 0.001, 0.0, 0.001, 0.02, 0.002, 0.0, 0.002, 0.01),
+            );
+            let i1 = jf.inertia_to_parent(c, s, &body);
+            let i2 = body.transformed(&full);
+            assert!((i1.inertia - i2.inertia).norm() < 1e-14 && (i1.h - i2.h).norm() < 1e-14);
+            let world = Transform::from_xyz_rpy([0.5, 0.1, -0.3], [0.2, 0.4, -0.6]);
+            let t1 = jf.compose_after(&world, c, s);
+            let t2 = world.compose(&full);
+            assert!((t1.rotation - t2.rotation).norm() < 1e-14);
+            assert!((t1.translation - t2.translation).norm() < 1e-14);
+        }
+        assert!(matches!(
+            FixedRotation::new(&rot_x(std::f64::consts::FRAC_PI_2)),
+            FixedRotation::Permutation { .. }
+        ));
+        assert!(matches!(
+            FixedRotation::new(&rot_x(0.3)),
+            FixedRotation::General(_)
+        ));
     }
 }
