@@ -5,6 +5,7 @@
 //! terminal); `--json` writes JSON lines to stdout.
 
 mod cli;
+mod robot_cmd;
 
 use std::process::ExitCode;
 

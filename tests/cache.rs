@@ -31,6 +31,38 @@ fn a_second_run_is_all_cached() {
 }
 
 #[test]
+fn a_changed_rotation_reruns_only_map_and_what_follows() {
+    let sb = Sandbox::new();
+    let placement = "[placement]\nanchor = { point_mm = [-5, 38, 40] }\nsize_mm = 40\n";
+    let job = sb.rabbit_job(placement);
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let job = sb.rabbit_job(&format!("{placement}rotation_deg = 30\n"));
+    let plan = sb.robodraw(&["plan", job.to_str().unwrap(), "--json"]);
+    let map = json_lines(&plan)
+        .into_iter()
+        .find(|l| l["stage"] == "map")
+        .unwrap();
+    assert_eq!(
+        map["reason"],
+        "job key `placement.rotation_deg` changed from 0.0 to 30.0"
+    );
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert_code(&out, 0);
+    let statuses = stage_statuses(&out);
+    let expect = |stage: &str| {
+        if ["mesh", "pattern", "segment", "flatten"].contains(&stage) {
+            "cached"
+        } else {
+            "ran"
+        }
+    };
+    assert!(statuses.len() >= 8, "{statuses:?}");
+    for (stage, status) in &statuses {
+        assert_eq!(status, expect(stage), "{stage}: {statuses:?}");
+    }
+}
+
+#[test]
 fn a_changed_pattern_spacing_reruns_the_pattern_stage_and_what_reads_it() {
     let sb = Sandbox::new();
     let job = sb.rabbit_job("");

@@ -9,13 +9,18 @@ use common::*;
 fn a_typo_in_the_job_is_exit_2_with_line_column_and_nearest_key() {
     let sb = Sandbox::new();
     let job = sb.rabbit_job("[path]\nlift = 5\n");
+    let line = 1 + std::fs::read_to_string(&job)
+        .unwrap()
+        .lines()
+        .position(|l| l == "lift = 5")
+        .unwrap();
     let out = sb.robodraw(&["run", job.to_str().unwrap()]);
     assert_code(&out, 2);
     let err = stderr(&out);
-    assert!(err.contains("job.toml:8:1"), "{err}");
+    assert!(err.contains(&format!("job.toml:{line}:1")), "{err}");
     assert!(err.contains("unknown field `lift`"), "{err}");
     assert!(err.contains("did you mean `lift_mm`?"), "{err}");
-    assert!(err.contains("8 | lift = 5"), "{err}");
+    assert!(err.contains(&format!("{line} | lift = 5")), "{err}");
 }
 
 #[test]

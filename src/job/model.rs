@@ -134,45 +134,61 @@ fn default_corner_angle_deg() -> f64 {
 
 /// `[segment]`: chart construction (thesis 3.2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Segment {
-    /// Edges whose dihedral angle (3.21) exceeds this are feature edges, degrees.
-    #[serde(default = "default_feature_angle_deg")]
+    /// Edges whose dihedral angle (3.21) exceeds this start a feature curve, degrees.
     pub feature_angle_deg: f64,
-}
-
-fn default_feature_angle_deg() -> f64 {
-    40.0
+    /// Longest string of edges a feature curve looks ahead when choosing its
+    /// continuation (Lévy 2002).
+    pub search_depth: u32,
+    /// A feature curve continues while its best string's mean sharpness is at
+    /// least this fraction of `feature_angle_deg`.
+    pub continuation_ratio: f64,
+    /// Feature curves shorter than this fraction of the bounding-box diagonal
+    /// are dropped as noise.
+    pub min_feature_length_ratio: f64,
+    /// Charts that meet within this fraction of their seeds' distance to
+    /// features are merged (3.2.2).
+    pub merge_distance_ratio: f64,
+    /// Largest deviation of a face normal from its chart's mean normal,
+    /// degrees; keeps the LSCM distortion low.
+    pub max_normal_deviation_deg: f64,
+    /// Most faces in one chart.
+    pub max_chart_faces: u32,
+    /// Charts with fewer faces join a neighbour.
+    pub min_chart_faces: u32,
 }
 
 impl Default for Segment {
     fn default() -> Self {
+        let d = robodraw_chart::SegmentConfig::default();
         Segment {
-            feature_angle_deg: default_feature_angle_deg(),
+            feature_angle_deg: d.feature_angle_deg,
+            search_depth: d.search_depth,
+            continuation_ratio: d.continuation_ratio,
+            min_feature_length_ratio: d.min_feature_length_ratio,
+            merge_distance_ratio: d.merge_distance_ratio,
+            max_normal_deviation_deg: d.max_normal_deviation_deg,
+            max_chart_faces: d.max_chart_faces,
+            min_chart_faces: d.min_chart_faces,
         }
     }
 }
 
-/// `[flatten]`: LSCM parameterisation (thesis 3.1).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+/// `[flatten]`: LSCM parameterisation (thesis 3.1). Charts that fold
+/// (flipped or overlapping triangles) are always split and flattened again;
+/// these keys add optional quality limits that split too.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Flatten {
-    /// A chart whose area-weighted mean quasi-conformal error σ1/σ2 exceeds
-    /// this is split and flattened again.
-    #[serde(default = "default_max_qc_mean")]
-    pub max_qc_mean: f64,
-}
-
-fn default_max_qc_mean() -> f64 {
-    1.05
-}
-
-impl Default for Flatten {
-    fn default() -> Self {
-        Flatten {
-            max_qc_mean: default_max_qc_mean(),
-        }
-    }
+    /// Split a chart whose area-weighted mean quasi-conformal error σ1/σ2
+    /// exceeds this (off by default: splitting shrinks the chart the
+    /// pattern lands on; segmentation keeps charts flat enough).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_qc_mean: Option<f64>,
+    /// Split a chart whose 99th-percentile area distortion exceeds this (off by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_area_p99: Option<f64>,
 }
 
 /// `[placement]`: where the pattern goes (thesis 3.3).
@@ -271,6 +287,29 @@ pub struct PathSettings {
     /// Angular speed limit of the pen, degrees/s.
     #[serde(default = "default_angular_speed")]
     pub angular_speed_deg_s: f64,
+    /// Distance between the knots of a transition, mm: the number of
+    /// transition points is proportional to the distance (5.2.1).
+    #[serde(default = "default_transition_spacing")]
+    pub transition_spacing_mm: f64,
+    /// Spline parameter of the strokes.
+    #[serde(default)]
+    pub parameterization: Parameterization,
+}
+
+fn default_transition_spacing() -> f64 {
+    5.0
+}
+
+/// Knot spacing of the stroke splines.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Parameterization {
+    /// Chord length: the parameter is close to arc length.
+    #[default]
+    Chord,
+    /// Centripetal (square root of the chord): less overshoot where point
+    /// spacing changes abruptly.
+    Centripetal,
 }
 
 fn default_lift_mm() -> f64 {
@@ -298,6 +337,8 @@ impl Default for PathSettings {
             travel_speed_mm_s: default_travel_speed(),
             accel_mm_s2: default_accel(),
             angular_speed_deg_s: default_angular_speed(),
+            transition_spacing_mm: default_transition_spacing(),
+            parameterization: Parameterization::default(),
         }
     }
 }
@@ -317,7 +358,8 @@ pub enum StrokeOrder {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Force {
-    /// Contact force while drawing, N.
+    /// Force the pen presses with while drawing, N (positive). The trajectory
+    /// carries it signed as in the thesis: f_d = −target_n along the pen axis.
     #[serde(default = "default_target_n")]
     pub target_n: f64,
     /// Duration of the force ramp at each contact switch, s.

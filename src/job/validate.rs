@@ -40,23 +40,21 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
         j.pattern.min_stroke_length_mm,
     )?;
 
-    in_range(
-        file,
-        &["segment", "feature_angle_deg"],
-        j.segment.feature_angle_deg,
-        0.0,
-        180.0,
-    )?;
-    if j.flatten.max_qc_mean < 1.0 || !j.flatten.max_qc_mean.is_finite() {
-        return Err(file
-            .error_at(
-                &["flatten", "max_qc_mean"],
-                format!(
-                    "max_qc_mean must be at least 1, got {}",
-                    j.flatten.max_qc_mean
-                ),
-            )
-            .with_hint("σ1/σ2 is 1 for a conformal map; 1.05 is a good limit"));
+    validate_segment(file)?;
+    for (key, limit) in [
+        ("max_qc_mean", j.flatten.max_qc_mean),
+        ("max_area_p99", j.flatten.max_area_p99),
+    ] {
+        if let Some(v) = limit
+            && !(v >= 1.0 && v.is_finite())
+        {
+            return Err(file
+                .error_at(
+                    &["flatten", key],
+                    format!("`flatten.{key}` must be at least 1, got {v}"),
+                )
+                .with_hint("1 is distortion-free; e.g. 1.05 for σ1/σ2, 4 for the area ratio"));
+        }
     }
 
     validate_placement(file)?;
@@ -70,6 +68,11 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
         file,
         &["path", "angular_speed_deg_s"],
         p.angular_speed_deg_s,
+    )?;
+    positive(
+        file,
+        &["path", "transition_spacing_mm"],
+        p.transition_spacing_mm,
     )?;
 
     let f = &j.force;
@@ -92,6 +95,63 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
     positive(file, &["robot", "tool_length_mm"], j.robot.tool_length_mm)
 }
 
+fn validate_segment(file: &JobFile) -> Result<(), Diagnostic> {
+    let s = &file.job.segment;
+    in_range(
+        file,
+        &["segment", "feature_angle_deg"],
+        s.feature_angle_deg,
+        0.0,
+        180.0,
+    )?;
+    in_range(
+        file,
+        &["segment", "max_normal_deviation_deg"],
+        s.max_normal_deviation_deg,
+        0.0,
+        180.0,
+    )?;
+    in_range(
+        file,
+        &["segment", "continuation_ratio"],
+        s.continuation_ratio,
+        0.0,
+        1.0 + 1e-12,
+    )?;
+    in_range(
+        file,
+        &["segment", "min_feature_length_ratio"],
+        s.min_feature_length_ratio,
+        -1e-12,
+        1.0,
+    )?;
+    in_range(
+        file,
+        &["segment", "merge_distance_ratio"],
+        s.merge_distance_ratio,
+        -1e-12,
+        1.0 + 1e-12,
+    )?;
+    if s.search_depth == 0 {
+        return Err(file.error_at(
+            &["segment", "search_depth"],
+            "`segment.search_depth` must be at least 1",
+        ));
+    }
+    if s.max_chart_faces < s.min_chart_faces.max(1) {
+        return Err(file
+            .error_at(
+                &["segment", "max_chart_faces"],
+                format!(
+                    "`segment.max_chart_faces` ({}) is below `min_chart_faces` ({})",
+                    s.max_chart_faces, s.min_chart_faces
+                ),
+            )
+            .with_hint("raise max_chart_faces (default 30000)"));
+    }
+    Ok(())
+}
+
 fn validate_placement(file: &JobFile) -> Result<(), Diagnostic> {
     let pl = &file.job.placement;
     if let Some(size) = pl.size_mm {
@@ -106,15 +166,15 @@ fn validate_placement(file: &JobFile) -> Result<(), Diagnostic> {
             .with_hint("γ scales the fitted pattern (3.25); 0.8 leaves a margin"));
     }
     finite(file, &["placement", "rotation_deg"], pl.rotation_deg)?;
-    if let Some(up) = pl.up {
-        if !up.iter().all(|c| c.is_finite()) || up.iter().all(|&c| c == 0.0) {
-            return Err(file
-                .error_at(
-                    &["placement", "up"],
-                    "`up` must be a finite, non-zero direction",
-                )
-                .with_hint("e.g. up = [0, 0, 1] for the object's +z"));
-        }
+    if let Some(up) = pl.up
+        && (!up.iter().all(|c| c.is_finite()) || up.iter().all(|&c| c == 0.0))
+    {
+        return Err(file
+            .error_at(
+                &["placement", "up"],
+                "`up` must be a finite, non-zero direction",
+            )
+            .with_hint("e.g. up = [0, 0, 1] for the object's +z"));
     }
     match &pl.anchor {
         Some(Anchor::PointMm(p)) if !p.iter().all(|c| c.is_finite()) => Err(file.error_at(
@@ -194,15 +254,15 @@ fn validate_pose(file: &JobFile) -> Result<(), Diagnostic> {
             &["pose", "motive", "max_marker_error_mm"],
             m.max_marker_error_mm,
         )?;
-        if let Some([a, b]) = m.window_s {
-            if !(a.is_finite() && b.is_finite() && a < b) {
-                return Err(file
-                    .error_at(
-                        &["pose", "motive", "window_s"],
-                        format!("the window [{a}, {b}] s is empty"),
-                    )
-                    .with_hint("give [from, to] with from < to, in seconds of the take"));
-            }
+        if let Some([a, b]) = m.window_s
+            && !(a.is_finite() && b.is_finite() && a < b)
+        {
+            return Err(file
+                .error_at(
+                    &["pose", "motive", "window_s"],
+                    format!("the window [{a}, {b}] s is empty"),
+                )
+                .with_hint("give [from, to] with from < to, in seconds of the take"));
         }
     }
     Ok(())

@@ -37,11 +37,13 @@ pub fn job_id(job: &JobFile) -> Digest {
     Digest::of(abs.to_string_lossy().as_bytes())
 }
 
-/// `v` with object keys sorted and `-0.0` made `0.0`, recursively.
+/// `v` with object keys sorted, `null` members dropped (an unset key and a
+/// key set to nothing are the same job) and `-0.0` made `0.0`, recursively.
 pub fn canonical(v: Value) -> Value {
     match v {
         Value::Object(map) => {
-            let mut entries: Vec<(String, Value)> = map.into_iter().collect();
+            let mut entries: Vec<(String, Value)> =
+                map.into_iter().filter(|(_, v)| !v.is_null()).collect();
             entries.sort_by(|a, b| a.0.cmp(&b.0));
             Value::Object(
                 entries
@@ -102,9 +104,9 @@ mod tests {
     use serde_json::json;
 
     #[test]
-    fn canonical_bytes_ignore_key_order_and_negative_zero() {
-        let a = json!({"b": 1, "a": {"y": -0.0, "x": [1.5, 2]}});
-        let b = json!({"a": {"x": [1.5, 2], "y": 0.0}, "b": 1});
+    fn canonical_bytes_ignore_key_order_nulls_and_negative_zero() {
+        let a = canonical(json!({"b": 1, "a": {"y": -0.0, "x": [1.5, 2]}, "c": null}));
+        let b = canonical(json!({"a": {"x": [1.5, 2], "y": 0.0}, "b": 1}));
         assert_eq!(canonical_json(&a), canonical_json(&b));
         assert_eq!(
             String::from_utf8(canonical_json(&a)).unwrap(),

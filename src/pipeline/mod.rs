@@ -204,10 +204,8 @@ impl Artifacts {
                 "internal: the artifact of stage `{stage}` is not available"
             ))
         })?;
-        if let Some(v) = &slot.value {
-            if let Ok(t) = v.clone().downcast::<T>() {
-                return Ok(t);
-            }
+        if let Some(t) = slot.value.clone().and_then(|v| v.downcast::<T>().ok()) {
+            return Ok(t);
         }
         let t: Arc<T> = Arc::new(postcard::from_bytes(&slot.bytes).map_err(|e| {
             StageError::new(format!(
@@ -220,11 +218,14 @@ impl Artifacts {
     }
 }
 
+/// Source files read for a stage: job key → (path as written, bytes).
+type Sources = BTreeMap<&'static str, (String, Arc<Vec<u8>>)>;
+
 /// What a running stage sees.
 pub struct StageCtx<'a> {
     /// The job.
     pub job: &'a JobFile,
-    sources: &'a BTreeMap<&'static str, (String, Arc<Vec<u8>>)>,
+    sources: &'a Sources,
     artifacts: &'a Artifacts,
     notes: Vec<String>,
 }
@@ -246,9 +247,17 @@ impl StageCtx<'_> {
         self.artifacts.get(stage)
     }
 
-    /// A message for the user (printed now, and again when served from cache).
+    /// A message for the user (printed when the stage runs, kept in the
+    /// manifest).
     pub fn note(&mut self, line: impl Into<String>) {
         self.notes.push(line.into());
+    }
+
+    /// [`StageCtx::note`] when there is something to say.
+    pub fn note_opt(&mut self, line: Option<String>) {
+        if let Some(l) = line {
+            self.notes.push(l);
+        }
     }
 }
 
@@ -603,10 +612,7 @@ pub struct PlanEntry {
     pub reason: Option<Reason>,
 }
 
-fn read_sources(
-    stage: &StageDef,
-    job: &JobFile,
-) -> Result<BTreeMap<&'static str, (String, Arc<Vec<u8>>)>, EngineError> {
+fn read_sources(stage: &StageDef, job: &JobFile) -> Result<Sources, EngineError> {
     let mut out = BTreeMap::new();
     for spec in (stage.sources)(job) {
         let bytes =
@@ -624,7 +630,7 @@ fn read_sources(
 fn components(
     stage: &StageDef,
     job: &JobFile,
-    sources: &BTreeMap<&'static str, (String, Arc<Vec<u8>>)>,
+    sources: &Sources,
     artifacts: &Artifacts,
 ) -> KeyComponents {
     KeyComponents {

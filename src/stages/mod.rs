@@ -9,7 +9,9 @@
 //!   library, wrap errors with the file name;
 //! - `export(artifacts, job)`: files other tools open.
 
+mod chart;
 mod mesh;
+mod path;
 mod pattern;
 
 use serde::Serialize;
@@ -21,10 +23,10 @@ use crate::pipeline::{Artifacts, CachePolicy, ExportFile, Pipeline, StageDef, St
 /// Every stage, in topological order.
 pub static PIPELINE: Pipeline = Pipeline { stages: &STAGES };
 
-static STAGES: [StageDef; 2] = [
+static STAGES: [StageDef; 8] = [
     StageDef {
         name: "mesh",
-        version: 1,
+        version: robodraw_mesh::VERSION,
         inputs: &[],
         summary: "load and clean the object's mesh",
         artifact: "MeshArtifact",
@@ -36,15 +38,87 @@ static STAGES: [StageDef; 2] = [
     },
     StageDef {
         name: "pattern",
-        version: 1,
+        version: robodraw_pattern::VERSION,
         inputs: &[],
-        summary: "load the pattern, resample and smooth its strokes",
+        summary: "load the pattern, resample and smooth its strokes (5.2.1)",
         artifact: "Strokes",
         params: pattern::params,
         sources: pattern::sources,
         run: pattern::run,
         cache: CachePolicy::Cached,
         export: pattern::export,
+    },
+    StageDef {
+        name: "segment",
+        version: 1,
+        inputs: &["mesh", "pattern"],
+        summary: "cut the surface into charts along features (3.2)",
+        artifact: "Charts",
+        params: chart::segment_params,
+        sources: no_sources,
+        run: chart::segment_run,
+        cache: CachePolicy::Cached,
+        export: chart::segment_export,
+    },
+    StageDef {
+        name: "flatten",
+        version: 1,
+        inputs: &["mesh", "segment"],
+        summary: "flatten every chart by least-squares conformal maps (3.1)",
+        artifact: "Atlas",
+        params: chart::flatten_params,
+        sources: no_sources,
+        run: chart::flatten_run,
+        cache: CachePolicy::Cached,
+        export: chart::flatten_export,
+    },
+    StageDef {
+        name: "map",
+        version: 1,
+        inputs: &["mesh", "flatten", "pattern"],
+        summary: "place the pattern on a chart and lift it onto the surface (3.3)",
+        artifact: "SurfaceStrokes",
+        params: chart::map_params,
+        sources: no_sources,
+        run: chart::map_run,
+        cache: CachePolicy::Cached,
+        export: chart::map_export,
+    },
+    StageDef {
+        name: "spline",
+        version: 1,
+        inputs: &["mesh", "map"],
+        summary: "C2 splines of position and orientation with pen lifts (3.4, 5.2.1)",
+        artifact: "Curves",
+        params: path::spline_params,
+        sources: no_sources,
+        run: path::spline_run,
+        cache: CachePolicy::Cached,
+        export: path::spline_export,
+    },
+    StageDef {
+        name: "timing",
+        version: 1,
+        inputs: &["spline"],
+        summary: "C2 time law within the limits, contact mode and force (Fig 3.4, 5.2.3)",
+        artifact: "TimedPath",
+        params: path::timing_params,
+        sources: no_sources,
+        run: path::timing_run,
+        cache: CachePolicy::Cached,
+        export: path::timing_export,
+    },
+    StageDef {
+        name: "transform",
+        version: 1,
+        inputs: &["timing"],
+        summary: "the trajectory in the robot base frame by the object's pose (3.38)",
+        artifact: "Trajectory",
+        params: path::transform_params,
+        sources: path::transform_sources,
+        run: path::transform_run,
+        cache: CachePolicy::Cached,
+        export: path::transform_export,
     },
 ];
 
@@ -54,8 +128,19 @@ pub fn artifact_schema(stage: &str) -> Option<Value> {
     Some(match stage {
         "mesh" => schema_for::<robodraw_mesh::MeshArtifact>(),
         "pattern" => schema_for::<robodraw_pattern::Strokes>(),
+        "segment" => schema_for::<robodraw_chart::Charts>(),
+        "flatten" => schema_for::<robodraw_chart::Atlas>(),
+        "map" => schema_for::<robodraw_chart::SurfaceStrokes>(),
+        "spline" => schema_for::<robodraw_path::Curves>(),
+        "timing" => schema_for::<robodraw_path::TimedPath>(),
+        "transform" => schema_for::<robodraw_path::Trajectory>(),
         _ => return None,
     })
+}
+
+/// For stages that read no files.
+fn no_sources(_: &crate::job::JobFile) -> Vec<crate::pipeline::SourceSpec> {
+    Vec::new()
 }
 
 /// `stage`'s artifact as pretty JSON, the export every stage has.

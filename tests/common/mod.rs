@@ -29,10 +29,18 @@ impl Sandbox {
         self.dir.path().join("cache")
     }
 
-    /// Writes `job.toml`: the rabbit example with `extra` TOML appended.
-    /// Paths point into the repository's examples/.
+    /// Writes `job.toml`: the rabbit example (smiley on the flank, as
+    /// `jobs/rabbit.toml`) with `extra` TOML appended; an `extra` with its
+    /// own `[placement]` replaces the default one. Paths point into the
+    /// repository's examples/.
     pub fn rabbit_job(&self, extra: &str) -> PathBuf {
         let ex = repo().join("examples");
+        let placement = if extra.contains("[placement]") {
+            ""
+        } else {
+            "[placement]\nanchor = { point_mm = [-5, 38, 40] }\nsize_mm = 40\nup = [0, 0, 1]\n"
+        };
+        let extra = format!("{placement}{extra}");
         let text = format!(
             "[object]\nmesh = \"{}\"\n\n[pattern]\nfile = \"{}\"\n\n{extra}\n",
             ex.join("rabbit.obj").display(),

@@ -1,0 +1,256 @@
+//! Stages `segment`, `flatten` and `map` (thesis 3.1–3.3).
+
+use serde_json::{Value, json};
+
+use robodraw_chart::{Anchor, Atlas, Charts, Footprint, NormalMode, Placement, SurfaceStrokes};
+use robodraw_mesh::MeshArtifact;
+use robodraw_pattern::Strokes;
+
+use super::artifact_json;
+use crate::job::{self, JobFile};
+use crate::pipeline::{Artifacts, ExportFile, StageCtx, StageError, StageOutput};
+
+// ---- segment ---------------------------------------------------------------
+
+/// `segment` reads `segment.*` and, for the footprint merge (3.2.2), the
+/// anchor and size — not the rotation: the footprint is a disc, so a
+/// rotation changes nothing here.
+pub fn segment_params(job: &JobFile) -> Value {
+    let p = &job.job.placement;
+    json!({
+        "segment": job.job.segment,
+        "placement": { "anchor": p.anchor, "size_mm": p.size_mm },
+    })
+}
+
+fn anchor(a: &job::Anchor) -> Anchor {
+    match a {
+        job::Anchor::PointMm(p) => Anchor::Point(p.map(|c| c * 1e-3)),
+        job::Anchor::Face { index, bary } => Anchor::Face {
+            face: *index,
+            bary: *bary,
+        },
+    }
+}
+
+/// The disc the placed pattern covers: the anchor and half the diagonal of
+/// the pattern's bounding box at `size_mm` width. Without an anchor or a
+/// size the pattern is fitted into one chart (3.25) and nothing is merged.
+fn footprint(job: &JobFile, strokes: &Strokes) -> Option<Footprint> {
+    let p = &job.job.placement;
+    let (a, size) = (p.anchor.as_ref()?, p.size_mm? * 1e-3);
+    let [w, h] = strokes.info.size;
+    let [[x0, y0], [x1, y1]] = strokes.info.bounds;
+    let (bw, bh) = if x1 > x0 { (x1 - x0, y1 - y0) } else { (w, h) };
+    let height = if bw > 0.0 { size * bh / bw } else { size };
+    Some(Footprint {
+        anchor: anchor(a),
+        radius: 0.5 * size.hypot(height),
+    })
+}
+
+pub fn segment_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let mesh = ctx.input::<MeshArtifact>("mesh")?;
+    let strokes = ctx.input::<Strokes>("pattern")?;
+    let s = &ctx.job.job.segment;
+    let cfg = robodraw_chart::SegmentConfig {
+        feature_angle_deg: s.feature_angle_deg,
+        search_depth: s.search_depth,
+        continuation_ratio: s.continuation_ratio,
+        min_feature_length_ratio: s.min_feature_length_ratio,
+        merge_distance_ratio: s.merge_distance_ratio,
+        max_normal_deviation_deg: s.max_normal_deviation_deg,
+        max_chart_faces: s.max_chart_faces,
+        min_chart_faces: s.min_chart_faces,
+        footprint: footprint(ctx.job, &strokes),
+    };
+    let charts = robodraw_chart::segment(&mesh.mesh, &cfg)
+        .map_err(|e| StageError::new(format!("segment: {e}")))?;
+    ctx.note(format!(
+        "{} charts, {} feature edges",
+        charts.chart_count,
+        charts.feature_edges.len()
+    ));
+    Ok(StageOutput::new(charts))
+}
+
+pub fn segment_export(
+    artifacts: &Artifacts,
+    _job: &JobFile,
+) -> Result<Vec<ExportFile>, StageError> {
+    let mesh = artifacts.get::<MeshArtifact>("mesh")?;
+    let charts = artifacts.get::<Charts>("segment")?;
+    Ok(vec![
+        ExportFile::text(
+            "charts.obj",
+            charts_obj(&mesh.mesh, &charts, _job.job.object.units.metres()),
+        ),
+        artifact_json::<Charts>(artifacts, "segment")?,
+    ])
+}
+
+/// The mesh as OBJ with one group per chart (`g chart_<id>`), in the mesh
+/// file's units, so MeshLab or Blender show the segmentation.
+fn charts_obj(mesh: &robodraw_mesh::Mesh, charts: &Charts, metres_per_unit: f64) -> String {
+    use std::fmt::Write;
+    let mut out = format!("# robodraw segment: {} charts\n", charts.chart_count);
+    for p in &mesh.positions {
+        let _ = writeln!(
+            out,
+            "v {} {} {}",
+            p[0] / metres_per_unit,
+            p[1] / metres_per_unit,
+            p[2] / metres_per_unit
+        );
+    }
+    let mut order: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+    order.sort_by_key(|&f| (charts.face_chart[f as usize], f));
+    let mut current = u32::MAX;
+    for f in order {
+        let c = charts.face_chart[f as usize];
+        if c != current {
+            let _ = writeln!(out, "g chart_{c}");
+            current = c;
+        }
+        let [a, b, d] = mesh.faces[f as usize];
+        let _ = writeln!(out, "f {} {} {}", a + 1, b + 1, d + 1);
+    }
+    out
+}
+
+// ---- flatten ---------------------------------------------------------------
+
+pub fn flatten_params(job: &JobFile) -> Value {
+    json!({ "flatten": job.job.flatten })
+}
+
+pub fn flatten_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let mesh = ctx.input::<MeshArtifact>("mesh")?;
+    let charts = ctx.input::<Charts>("segment")?;
+    let f = &ctx.job.job.flatten;
+    let cfg = robodraw_chart::FlattenConfig {
+        max_qc_mean: f.max_qc_mean,
+        max_area_p99: f.max_area_p99,
+        ..Default::default()
+    };
+    let atlas = robodraw_chart::flatten(&mesh.mesh, &charts, &cfg)
+        .map_err(|e| StageError::new(format!("flatten: {e}")))?;
+    let flipped: u32 = atlas.charts.iter().map(|c| c.metrics.flipped).sum();
+    let worst = atlas
+        .charts
+        .iter()
+        .map(|c| c.metrics.qc_mean)
+        .fold(1.0, f64::max);
+    ctx.note(format!(
+        "{} charts from {} segment charts, {flipped} flipped triangles, worst area-weighted σ1/σ2 {worst:.4}",
+        atlas.charts.len(),
+        charts.chart_count
+    ));
+    if let Some(a) = charts.anchor_chart
+        && let Some(c) = atlas.charts.iter().find(|c| c.source_chart == a)
+    {
+        let parts = atlas.charts.iter().filter(|c| c.source_chart == a).count();
+        ctx.note(format!(
+            "anchor chart: {} faces, σ1/σ2 mean {:.4} (p99 {:.4}), area distortion p99 {:.3}{}",
+            c.faces.len(),
+            c.metrics.qc_mean,
+            c.metrics.qc_p99,
+            c.metrics.area_p99,
+            if parts > 1 {
+                format!(" — split into {parts} parts to flatten without folds")
+            } else {
+                String::new()
+            }
+        ));
+    }
+    Ok(StageOutput::new(atlas))
+}
+
+pub fn flatten_export(
+    artifacts: &Artifacts,
+    _job: &JobFile,
+) -> Result<Vec<ExportFile>, StageError> {
+    let mesh = artifacts.get::<MeshArtifact>("mesh")?;
+    let atlas = artifacts.get::<Atlas>("flatten")?;
+    let mut files: Vec<ExportFile> = atlas
+        .charts
+        .iter()
+        .map(|c| {
+            ExportFile::text(
+                format!("chart-{:03}.obj", c.id),
+                robodraw_chart::export::chart_obj(&mesh.mesh, c),
+            )
+        })
+        .collect();
+    files.push(artifact_json::<Atlas>(artifacts, "flatten")?);
+    Ok(files)
+}
+
+// ---- map -------------------------------------------------------------------
+
+pub fn map_params(job: &JobFile) -> Value {
+    json!({ "placement": job.job.placement })
+}
+
+pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let mesh = ctx.input::<MeshArtifact>("mesh")?;
+    let atlas = ctx.input::<Atlas>("flatten")?;
+    let strokes = ctx.input::<Strokes>("pattern")?;
+    let p = &ctx.job.job.placement;
+    let placement = Placement {
+        anchor: p.anchor.as_ref().map(anchor),
+        size: p.size_mm.map(|s| s * 1e-3),
+        gamma: p.gamma,
+        rotation: p.rotation_deg.to_radians(),
+        up: p.up,
+        clip: p.clip,
+        normals: match p.normals {
+            job::Normals::Interpolated => NormalMode::Interpolated,
+            job::Normals::Face => NormalMode::Face,
+        },
+    };
+    let surface = robodraw_chart::map(&mesh.mesh, &atlas, &strokes, &placement)
+        .map_err(|e| StageError::new(format!("map: {e}")))?;
+    let points: usize = surface.strokes.iter().map(|s| s.points.len()).sum();
+    let worst_len = surface
+        .strokes
+        .iter()
+        .map(|s| (s.length_ratio - 1.0).abs())
+        .fold(0.0, f64::max);
+    let worst_angle = surface
+        .strokes
+        .iter()
+        .map(|s| s.max_corner_angle_error_deg)
+        .fold(0.0, f64::max);
+    ctx.note(format!(
+        "{} strokes, {points} points on chart {}; length off by at most {:.2} %, corner angles by at most {worst_angle:.2}°",
+        surface.strokes.len(),
+        surface.chart,
+        100.0 * worst_len
+    ));
+    Ok(StageOutput::new(surface))
+}
+
+pub fn map_export(artifacts: &Artifacts, _job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+    let atlas = artifacts.get::<Atlas>("flatten")?;
+    let surface = artifacts.get::<SurfaceStrokes>("map")?;
+    let chart = atlas.charts.get(surface.chart as usize).ok_or_else(|| {
+        StageError::new(format!(
+            "map names chart {} but the atlas has {}",
+            surface.chart,
+            atlas.charts.len()
+        ))
+    })?;
+    Ok(vec![
+        ExportFile::text("strokes.obj", robodraw_chart::export::strokes_obj(&surface)),
+        ExportFile::text(
+            "placed.svg",
+            robodraw_chart::export::chart_svg(chart, Some(&surface)),
+        ),
+        ExportFile {
+            name: "placed.png".into(),
+            bytes: robodraw_chart::export::chart_png(chart, Some(&surface), 1024),
+        },
+        artifact_json::<SurfaceStrokes>(artifacts, "map")?,
+    ])
+}
