@@ -376,3 +376,71 @@ fn slow_angular_limit_dominates_on_a_tight_sphere() {
     );
     assert!(cap < cfg.speed);
 }
+
+#[test]
+fn same_inputs_give_the_same_bytes() {
+    let body = Body::Sphere(0.05);
+    let strokes = body.wrap(&fixtures::pattern(7, 30));
+    let mesh = body.mesh(0.0, 24);
+    let scfg = SplineConfig {
+        order: StrokeOrder::Shortest,
+        ..SplineConfig::default()
+    };
+    let bytes = || {
+        let (c, p) = run(&strokes, &mesh, &scfg, &config());
+        (
+            serde_json::to_vec(&c).unwrap(),
+            serde_json::to_vec(&p).unwrap(),
+        )
+    };
+    assert_eq!(bytes(), bytes());
+}
+
+mod random {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn strokes() -> impl Strategy<Value = Vec<Vec<[f64; 2]>>> {
+        prop::collection::vec(
+            prop::collection::vec(
+                (-0.03f64..0.03, -0.03f64..0.03).prop_map(|(u, v)| [u, v]),
+                1..15,
+            ),
+            1..5,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        /// Random polylines (sharp corners, uneven spacing, repeated and
+        /// single points) on a cylinder keep continuity, rest and limits.
+        #[test]
+        fn random_strokes_keep_every_limit(
+            pattern in strokes(),
+            lift in 0.002f64..0.02,
+            speed in 0.005f64..0.05,
+            accel in 0.05f64..2.0,
+            angular_deg in 10.0f64..120.0,
+            ramp in 0.0f64..0.5,
+        ) {
+            let body = Body::Cylinder(0.04);
+            let mesh = body.mesh(0.2, 16);
+            let scfg = SplineConfig { lift, ..SplineConfig::default() };
+            let cfg = TimingConfig {
+                speed,
+                travel_speed: 2.0 * speed,
+                accel,
+                angular_speed: angular_deg.to_radians(),
+                force_target: -2.0,
+                force_ramp: ramp,
+            };
+            let (_, path) = run(&body.wrap(&pattern), &mesh, &scfg, &cfg);
+            check_continuity(&path.timeline);
+            check_dense(&path, &cfg, (path.duration() / 3000.0).max(1e-4));
+            for seg in &path.segments {
+                let s = path.sample(seg.t_end);
+                prop_assert!(norm(s.velocity) < REST);
+            }
+        }
+    }
+}
