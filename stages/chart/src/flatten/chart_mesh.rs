@@ -3,7 +3,7 @@
 //!
 //! Design: the pattern of the Hermitian matrix C (3.14) is the vertex graph
 //! of the chart plus the diagonal. It is built as a lower-triangular CSC
-//! directly from the vertex–face incidence (no triplet list, no global sort):
+//! directly from the triangles' edges (no triplet list, no global sort):
 //! column `v` holds `v` itself and every neighbour `w > v`, ascending. Each
 //! triangle remembers the storage slot of its three edges, so assembling the
 //! values is one pass over the triangles, and the slot counters double as
@@ -51,8 +51,12 @@ impl ChartMesh {
             .iter()
             .map(|&v| mesh.positions[v as usize])
             .collect();
-        let (col_ptr, row_idx) = lower_pattern(vertices.len(), &triangles);
-        let (edge_slot, slot_faces) = edge_slots(&col_ptr, &row_idx, &triangles);
+        let Pattern {
+            col_ptr,
+            row_idx,
+            edge_slot,
+            slot_faces,
+        } = pattern(vertices.len(), &triangles);
         ChartMesh {
             faces: faces.to_vec(),
             vertices,
@@ -192,75 +196,66 @@ fn localise(mesh: &Mesh, faces: &[u32]) -> (Vec<u32>, Vec<[u32; 3]>) {
     })
 }
 
-/// Lower-triangular pattern (diagonal first, then neighbours above `v`).
-fn lower_pattern(n: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
-    // Vertex → triangle incidence, CSR by counting.
-    let mut start = vec![0u32; n + 1];
+/// Lower-triangular pattern (diagonal first, then neighbours above `v`),
+/// the slot of every triangle edge and how many triangles use each slot.
+///
+/// Every triangle edge is bucketed under its smaller vertex (counting
+/// sort), each bucket is sorted by the larger vertex, and runs of equal
+/// entries become one slot: no search, no global sort.
+fn pattern(n: usize, triangles: &[[u32; 3]]) -> Pattern {
+    let mut start = vec![0u32; n + 2];
     for t in triangles {
-        for &v in t {
-            start[v as usize + 1] += 1;
+        for k in 0..3 {
+            start[t[k].min(t[(k + 1) % 3]) as usize + 2] += 1;
         }
     }
     for i in 0..n {
-        start[i + 1] += start[i];
+        start[i + 2] += start[i + 1];
     }
-    let mut fill = start.clone();
-    let mut inc = vec![0u32; start[n] as usize];
+    // bucket[start[v + 1]..] holds (larger vertex, 3·triangle + k) of v's edges.
+    let mut bucket = vec![(0u32, 0u32); 3 * triangles.len()];
     for (ti, t) in triangles.iter().enumerate() {
-        for &v in t {
-            inc[fill[v as usize] as usize] = ti as u32;
-            fill[v as usize] += 1;
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            let slot = &mut start[a.min(b) as usize + 1];
+            bucket[*slot as usize] = (a.max(b), 3 * ti as u32 + k as u32);
+            *slot += 1;
         }
     }
-
     let mut col_ptr = Vec::with_capacity(n + 1);
     let mut row_idx = Vec::with_capacity(n + 3 * triangles.len() / 2 + 8);
-    let mut buf: Vec<u32> = Vec::with_capacity(32);
+    let mut slot_faces = Vec::with_capacity(row_idx.capacity());
+    let mut edge_slot = vec![[0u32; 3]; triangles.len()];
     col_ptr.push(0);
     for v in 0..n {
-        buf.clear();
-        for &ti in &inc[start[v] as usize..start[v + 1] as usize] {
-            buf.extend(
-                triangles[ti as usize]
-                    .iter()
-                    .copied()
-                    .filter(|&w| w as usize > v),
-            );
-        }
-        buf.sort_unstable();
-        buf.dedup();
         row_idx.push(v as u32);
-        row_idx.extend_from_slice(&buf);
+        slot_faces.push(0u8);
+        let edges = &mut bucket[start[v] as usize..start[v + 1] as usize];
+        edges.sort_unstable();
+        for (i, &(w, code)) in edges.iter().enumerate() {
+            if i == 0 || edges[i - 1].0 != w {
+                row_idx.push(w);
+                slot_faces.push(0);
+            }
+            let last = slot_faces.len() - 1;
+            slot_faces[last] = slot_faces[last].saturating_add(1);
+            edge_slot[(code / 3) as usize][(code % 3) as usize] = last as u32;
+        }
         col_ptr.push(row_idx.len() as u32);
     }
-    (col_ptr, row_idx)
+    Pattern {
+        col_ptr,
+        row_idx,
+        edge_slot,
+        slot_faces,
+    }
 }
 
-/// Slot of every triangle edge, and how many triangles use each slot.
-fn edge_slots(
-    col_ptr: &[u32],
-    row_idx: &[u32],
-    triangles: &[[u32; 3]],
-) -> (Vec<[u32; 3]>, Vec<u8>) {
-    let mut count = vec![0u8; row_idx.len()];
-    let slots = triangles
-        .iter()
-        .map(|t| {
-            let mut s = [0u32; 3];
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                let (lo, hi) = (a.min(b) as usize, a.max(b));
-                let col = &row_idx[col_ptr[lo] as usize..col_ptr[lo + 1] as usize];
-                // The pattern was built from these very triangles.
-                let at = col.iter().position(|&r| r == hi).expect("edge in pattern");
-                let slot = col_ptr[lo] as usize + at;
-                count[slot] = count[slot].saturating_add(1);
-                s[k] = slot as u32;
-            }
-            s
-        })
-        .collect();
-    (slots, count)
+struct Pattern {
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
+    edge_slot: Vec<[u32; 3]>,
+    slot_faces: Vec<u8>,
 }
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {

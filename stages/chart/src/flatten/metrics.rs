@@ -89,44 +89,25 @@ pub fn chart_metrics(chart: &ChartMesh, uv: &[[f64; 2]]) -> ChartMetrics {
     let nt = chart.triangles.len();
     let radius = uv_radius(uv);
     let mut m = ChartMetrics::default();
-    let mut area3 = Vec::with_capacity(nt);
-    let mut area_uv_total = 0.0;
+    let (mut area3_total, mut area_uv_total, mut qc_sum, mut l2_sum) = (0.0, 0.0, 0.0, 0.0);
+    let mut qc = Vec::with_capacity(nt);
+    // (det J, 3D area); det J becomes r_T once ΣA_uv is known.
+    let mut ad = Vec::with_capacity(nt);
     for &t in &chart.triangles {
-        let p = t.map(|v| chart.positions[v as usize]);
-        area3.push(0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0]))));
-        area_uv_total += uv_area(uv, t);
         match orientation(uv, t, radius) {
             Orientation::Positive => {}
             Orientation::Flipped => m.flipped += 1,
             Orientation::Collapsed => m.collapsed += 1,
         }
-    }
-    let area3_total: f64 = area3.iter().sum();
-    m.area = area3_total;
-    // r_T = (A_uv/ΣA_uv)/(A_3d/ΣA_3d) = det J · ΣA_3d/ΣA_uv.
-    let norm_area = if area_uv_total > 0.0 {
-        area3_total / area_uv_total
-    } else {
-        f64::NAN
-    };
-    let mut qc = Vec::with_capacity(nt);
-    let mut ad = Vec::with_capacity(nt);
-    let (mut qc_sum, mut l2_sum) = (0.0, 0.0);
-    for (ti, &t) in chart.triangles.iter().enumerate() {
         let p = t.map(|v| chart.positions[v as usize]);
-        let w = area3[ti];
+        let w = 0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+        area3_total += w;
+        area_uv_total += uv_area(uv, t);
         let Some((s1, s2, det)) = singular_values(p, t.map(|v| uv[v as usize])) else {
             continue;
         };
         let k = if s2 > 0.0 { s1 / s2 } else { f64::INFINITY };
-        let r = det * norm_area;
-        let rr = if r > 0.0 {
-            r.max(1.0 / r)
-        } else {
-            f64::INFINITY
-        };
-        // Sander's stretch is of the inverse map: singular values 1/σ2, 1/σ1,
-        // normalised by sqrt(ΣA_uv/ΣA_3d).
+        // Sander's stretch is of the inverse map: singular values 1/σ2, 1/σ1.
         let l2 = if s2 > 0.0 {
             0.5 * (1.0 / (s1 * s1) + 1.0 / (s2 * s2))
         } else {
@@ -136,9 +117,25 @@ pub fn chart_metrics(chart: &ChartMesh, uv: &[[f64; 2]]) -> ChartMetrics {
         l2_sum += w * l2;
         m.qc_max = m.qc_max.max(k);
         qc.push((k, w));
-        ad.push((rr, w));
+        ad.push((det, w));
+    }
+    m.area = area3_total;
+    // r_T = (A_uv/ΣA_uv)/(A_3d/ΣA_3d) = det J · ΣA_3d/ΣA_uv.
+    let norm_area = if area_uv_total > 0.0 {
+        area3_total / area_uv_total
+    } else {
+        f64::NAN
+    };
+    for e in &mut ad {
+        let r = e.0 * norm_area;
+        e.0 = if r > 0.0 {
+            r.max(1.0 / r)
+        } else {
+            f64::INFINITY
+        };
     }
     m.qc_mean = qc_sum / area3_total;
+    // Normalised by sqrt(ΣA_uv/ΣA_3d), so a uniform scale does not count.
     m.l2_stretch = (l2_sum / area3_total / norm_area).sqrt();
     m.qc_p99 = weighted_percentile(&mut qc, 0.99);
     m.area_p99 = weighted_percentile(&mut ad, 0.99);
