@@ -199,7 +199,10 @@ fn print_json(v: &Value) -> Result<()> {
 fn parse_numbers(text: &str, what: &str, n: usize) -> Result<Vec<f64>> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != n {
-        bail!("{what}: expected {n} comma-separated numbers, got {} in {text:?}", parts.len());
+        bail!(
+            "{what}: expected {n} comma-separated numbers, got {} in {text:?}",
+            parts.len()
+        );
     }
     parts
         .iter()
@@ -218,7 +221,9 @@ fn parse_numbers(text: &str, what: &str, n: usize) -> Result<Vec<f64>> {
 
 fn parse_joints(text: &str, deg: bool, what: &str) -> Result<Joints> {
     let v = parse_numbers(text, what, 7)?;
-    Ok(Joints::from_fn(|i, _| if deg { v[i].to_radians() } else { v[i] }))
+    Ok(Joints::from_fn(
+        |i, _| if deg { v[i].to_radians() } else { v[i] },
+    ))
 }
 
 fn parse_pose(text: &str) -> Result<Transform> {
@@ -254,7 +259,9 @@ fn vec_json(v: &Joints) -> Vec<f64> {
 }
 
 fn matrix_json<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
-    (0..R).map(|i| (0..C).map(|j| m[(i, j)]).collect()).collect()
+    (0..R)
+        .map(|i| (0..C).map(|j| m[(i, j)]).collect())
+        .collect()
 }
 
 fn fk_json(m: &RobotModel, q: &Joints) -> Value {
@@ -328,4 +335,84 @@ fn dynamics_json(m: &RobotModel, q: &Joints, qd: &Joints, qdd: &Joints) -> Value
         "kinetic_energy": m.kinetic_energy(q, qd, &Joints::zeros()),
         "potential_energy": m.potential_energy(q),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> RobotModel {
+        ModelArgs {
+            tool_length_mm: 276.0,
+            mount: MountArg::Floor,
+        }
+        .build()
+        .unwrap()
+    }
+
+    #[test]
+    fn joints_parse_in_radians_and_degrees_and_name_bad_values() {
+        let q = parse_joints("0, 90, 0, -90, 0, 0, 0", true, "--q").unwrap();
+        assert!((q[1] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        let e = parse_joints("0,1,2", false, "--q").unwrap_err().to_string();
+        assert!(e.contains("expected 7") && e.contains("got 3"), "{e}");
+        let e = parse_joints("0,1,x,3,4,5,6", false, "--qd")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--qd: value 3"), "{e}");
+        let e = parse_pose("0,0,1,1,1,0,0").unwrap_err().to_string();
+        assert!(e.contains("unit quaternion"), "{e}");
+    }
+
+    #[test]
+    fn fk_of_the_straight_arm_puts_the_pen_at_1456_mm() {
+        let v = fk_json(&model(), &Joints::zeros());
+        let z = v["tool"]["position"][2].as_f64().unwrap();
+        // 0.36 + 0.42 + 0.40 + 0.276 m
+        assert!((z - 1.456).abs() < 1e-12);
+        assert_eq!(v["dh_frames"].as_array().unwrap().len(), 7);
+    }
+
+    #[test]
+    fn ik_json_round_trips_fk_and_reports_unreachable_poses() {
+        let m = model();
+        let q = Joints::from([0.3, 0.7, -0.2, -1.3, 0.4, 1.0, 0.1]);
+        let t = m.tool_pose(&q);
+        let psi = arm_angle(&m, &q);
+        let v = ik_json(&m, &t, Some(psi), false);
+        assert_eq!(v["reachable"], true);
+        let own = GlobalConfig::of(&q).unwrap().to_string();
+        let entry = v["configurations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["config"] == own.as_str())
+            .unwrap();
+        let back: Vec<f64> = entry["q"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        for i in 0..7 {
+            assert!((back[i] - q[i]).abs() < 1e-10);
+        }
+        let far = Transform::from_translation(Vector3::new(2.0, 0.0, 0.0));
+        let v = ik_json(&m, &far, None, false);
+        assert_eq!(v["reachable"], false);
+        assert!(v["reason"].as_str().unwrap().contains("too far"));
+    }
+
+    #[test]
+    fn dynamics_json_has_7x7_matrices_and_6x7_jacobian() {
+        let z = Joints::zeros();
+        let v = dynamics_json(&model(), &Joints::from_element(0.3), &z, &z);
+        assert_eq!(v["mass_matrix"].as_array().unwrap().len(), 7);
+        assert_eq!(v["tool_jacobian"].as_array().unwrap().len(), 6);
+        for i in 0..7 {
+            let tau = v["tau"][i].as_f64().unwrap();
+            let g = v["gravity_torques"][i].as_f64().unwrap();
+            assert!((tau - g).abs() < 1e-12, "at rest τ = g(q)");
+        }
+    }
 }

@@ -19,6 +19,9 @@
 //! Units are SI throughout; `T_a_b` maps frame-b coordinates to frame a;
 //! quaternions are (w, x, y, z). The runtime knows nothing of jobs or files.
 
+/// The linear-algebra crate of the public API (`Joints`, `Jacobian`, …).
+pub use nalgebra;
+
 pub mod bench;
 pub mod dynamics;
 pub mod ik;

@@ -576,7 +576,7 @@ mod tests {
     }
 
     #[test]
-    fn flange_is_0126_m_past_frame_7_and_tip_at_1636_m_when_straight() {
+    fn flange_is_0126_m_past_frame_7_and_tip_at_1456_m_when_straight() {
         let m = RobotModel::iiwa14();
         let q = Joints::zeros();
         let flange = m.frame_pose("iiwa_link_ee_kuka", &q).unwrap();
