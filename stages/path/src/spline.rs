@@ -92,6 +92,14 @@ pub struct SplineConfig {
     /// Largest turn of the pen axis between two transition keys, rad. Keeps
     /// the quaternion spline close to the great-circle interpolation.
     pub max_key_turn: f64,
+    /// Arc-length window over which the surface normals are averaged along
+    /// each stroke before they set the pen axis, m
+    /// (`path.pen_axis_smoothing_mm`). 0 keeps the pen exactly along `-n`
+    /// at every point, as in the thesis. On scanned meshes with face
+    /// normals, a window of a few millimetres removes the facet-to-facet
+    /// jitter of the pen axis, which otherwise forces the angular-speed
+    /// limit to slow the drawing down.
+    pub pen_axis_smoothing: f64,
 }
 
 impl Default for SplineConfig {
@@ -102,6 +110,7 @@ impl Default for SplineConfig {
             transition_spacing: 0.005,
             parameterization: Parameterization::ChordLength,
             max_key_turn: 10f64.to_radians(),
+            pen_axis_smoothing: 0.0,
         }
     }
 }
@@ -110,7 +119,15 @@ impl SplineConfig {
     fn validate(&self) -> Result<(), PathError> {
         positive("path.lift_mm", self.lift * 1e3)?;
         positive("path.transition_spacing_mm", self.transition_spacing * 1e3)?;
-        positive("path.max_key_turn_deg", self.max_key_turn.to_degrees())
+        positive("path.max_key_turn_deg", self.max_key_turn.to_degrees())?;
+        if !(self.pen_axis_smoothing.is_finite() && self.pen_axis_smoothing >= 0.0) {
+            return Err(PathError::BadConfig {
+                key: "path.pen_axis_smoothing_mm",
+                value: self.pen_axis_smoothing * 1e3,
+                requirement: "a finite number ≥ 0",
+            });
+        }
+        Ok(())
     }
 }
 
@@ -245,7 +262,12 @@ pub fn spline(
     cfg: &SplineConfig,
 ) -> Result<Curves, PathError> {
     cfg.validate()?;
-    let (clean, dropped) = clean_strokes(strokes)?;
+    let (mut clean, dropped) = clean_strokes(strokes)?;
+    if cfg.pen_axis_smoothing > 0.0 {
+        for c in &mut clean {
+            c.normals = smooth_normals(&c.points, &c.normals, cfg.pen_axis_smoothing);
+        }
+    }
     let endpoints: Vec<_> = clean
         .iter()
         .map(|c| (c.points[0], *c.points.last().expect("non-empty")))
@@ -359,6 +381,37 @@ fn clean_strokes(strokes: &SurfaceStrokes) -> Result<(Vec<Clean>, u32), PathErro
         out.push(c);
     }
     Ok((out, dropped))
+}
+
+/// Averages each normal with those within `window / 2` of arc length on
+/// either side (a box filter, two pointers, O(n)) and renormalises. A
+/// normal sum that cancels (a fold) keeps the point's own normal.
+fn smooth_normals(points: &[[f64; 3]], normals: &[[f64; 3]], window: f64) -> Vec<[f64; 3]> {
+    let mut s = vec![0.0; points.len()];
+    for i in 1..points.len() {
+        s[i] = s[i - 1] + dist(points[i - 1], points[i]);
+    }
+    let (mut lo, mut hi) = (0, 0);
+    let mut sum = [0.0; 3];
+    let half = 0.5 * window;
+    (0..points.len())
+        .map(|i| {
+            while hi < points.len() && s[hi] <= s[i] + half {
+                sum = add_scaled(sum, normals[hi], 1.0);
+                hi += 1;
+            }
+            while s[lo] < s[i] - half {
+                sum = add_scaled(sum, normals[lo], -1.0);
+                lo += 1;
+            }
+            let n = norm(sum);
+            if n > 1e-6 * (hi - lo) as f64 {
+                scale(sum, 1.0 / n)
+            } else {
+                normals[i]
+            }
+        })
+        .collect()
 }
 
 /// A key of a segment: position, pen axis, and whether it belongs to the
@@ -837,6 +890,37 @@ mod tests {
                 std::array::from_fn(|k| cubic::eval(&last.orientation[k], last.length).0);
             let q1: [f64; 4] = std::array::from_fn(|k| first.orientation[k][0]);
             assert!(dot4(q0, q1) > 1.0 - 1e-12);
+        }
+    }
+
+    #[test]
+    fn smoothing_averages_normals_within_the_window() {
+        // A zigzag of normals ±10° about +z, points 1 mm apart.
+        let points: Vec<[f64; 3]> = (0..40).map(|i| [i as f64 * 0.001, 0.0, 0.0]).collect();
+        let t = 10f64.to_radians();
+        let normals: Vec<[f64; 3]> = (0..40)
+            .map(|i| {
+                if i % 2 == 0 {
+                    [t.sin(), 0.0, t.cos()]
+                } else {
+                    [-t.sin(), 0.0, t.cos()]
+                }
+            })
+            .collect();
+        let smooth = smooth_normals(&points, &normals, 0.004);
+        for n in &smooth[5..35] {
+            // Five or so normals in each window: the tilt drops to a fifth.
+            assert!(
+                n[0].abs() < t.sin() / 4.0 && (norm(*n) - 1.0).abs() < 1e-12,
+                "{n:?}"
+            );
+        }
+        // A window narrower than the spacing keeps each normal.
+        for (a, b) in smooth_normals(&points, &normals, 0.0001)
+            .iter()
+            .zip(&normals)
+        {
+            assert!(dist(*a, *b) < 1e-12);
         }
     }
 

@@ -72,10 +72,12 @@ fn project(mesh: &Mesh, centre: [f64; 3], axis: usize, size: f64) -> SurfaceStro
 
 /// Runs the chain and checks continuity, limits, rest and clearance by
 /// dense sampling.
-fn check(mesh: &Mesh, strokes: &SurfaceStrokes, lift: f64) {
+/// Returns the drawing time.
+fn check(mesh: &Mesh, strokes: &SurfaceStrokes, lift: f64, smoothing: f64) -> f64 {
     let scfg = SplineConfig {
         lift,
         order: StrokeOrder::Shortest,
+        pen_axis_smoothing: smoothing,
         ..SplineConfig::default()
     };
     let tcfg = TimingConfig::default();
@@ -153,6 +155,7 @@ fn check(mesh: &Mesh, strokes: &SurfaceStrokes, lift: f64) {
             }
         }
     }
+    path.report.draw_time
 }
 
 #[test]
@@ -165,7 +168,7 @@ fn rabbit_from_the_side() {
         0.4 * (lo[2] + hi[2]),
     ];
     let strokes = project(&mesh, centre, 0, 0.05);
-    check(&mesh, &strokes, 0.008);
+    check(&mesh, &strokes, 0.008, 0.0);
 }
 
 /// Reads `name` from `ROBODRAW_EXTRA_MESHES`, or says why the test is skipped.
@@ -197,7 +200,7 @@ fn spot_real_mesh() {
         return;
     };
     let strokes = project(&mesh, centre_of(&mesh), 0, 0.04);
-    check(&mesh, &strokes, 0.008);
+    check(&mesh, &strokes, 0.008, 0.0);
 }
 
 #[test]
@@ -207,7 +210,14 @@ fn bunny_real_mesh_with_holes() {
         return;
     };
     let strokes = project(&mesh, centre_of(&mesh), 2, 0.04);
-    check(&mesh, &strokes, 0.008);
+    let exact = check(&mesh, &strokes, 0.008, 0.0);
+    // Face normals of the scan jitter from facet to facet; averaging them
+    // over 3 mm lets the angular limit allow a much faster drawing.
+    let smoothed = check(&mesh, &strokes, 0.008, 0.003);
+    eprintln!(
+        "bunny drawing time: {exact:.1} s with face normals, {smoothed:.1} s smoothed over 3 mm"
+    );
+    assert!(smoothed < 0.5 * exact);
 }
 
 #[test]
@@ -217,5 +227,5 @@ fn fandisk_real_mesh_with_sharp_features() {
         return;
     };
     let strokes = project(&mesh, centre_of(&mesh), 2, 0.05);
-    check(&mesh, &strokes, 0.008);
+    check(&mesh, &strokes, 0.008, 0.0);
 }
