@@ -135,16 +135,25 @@ pub fn snap(mesh: &Mesh, anchor: &Anchor) -> Result<SnappedAnchor, AnchorError> 
 
 fn snap_face(mesh: &Mesh, face: u32, bary: [f64; 3]) -> Result<SnappedAnchor, AnchorError> {
     if face as usize >= mesh.faces.len() {
-        return Err(AnchorError::FaceOutOfRange { face, count: mesh.faces.len() });
+        return Err(AnchorError::FaceOutOfRange {
+            face,
+            count: mesh.faces.len(),
+        });
     }
     let sum: f64 = bary.iter().sum();
-    let valid = bary.iter().all(|b| b.is_finite() && *b >= -1e-9) && (sum - 1.0).abs() <= BARY_TOLERANCE;
+    let valid =
+        bary.iter().all(|b| b.is_finite() && *b >= -1e-9) && (sum - 1.0).abs() <= BARY_TOLERANCE;
     if !valid {
         return Err(AnchorError::BadBarycentric { face, bary, sum });
     }
     let bary = bary.map(|b| b.max(0.0) / sum);
     let point = interpolate(mesh.corners(face as usize), bary);
-    Ok(SnappedAnchor { face, bary, point, distance: 0.0 })
+    Ok(SnappedAnchor {
+        face,
+        bary,
+        point,
+        distance: 0.0,
+    })
 }
 
 /// `Σ bᵢ·pᵢ`.
@@ -156,10 +165,15 @@ pub(crate) fn interpolate(p: [[f64; 3]; 3], b: [f64; 3]) -> [f64; 3] {
 /// The closest point of `mesh` to `p` (no tolerance applied). Ties go to
 /// the lowest face index. The mesh must have a face.
 pub fn closest_point_on_mesh(mesh: &Mesh, p: [f64; 3]) -> SnappedAnchor {
-    let mut best = SnappedAnchor { face: 0, bary: [1.0, 0.0, 0.0], point: p, distance: f64::INFINITY };
+    let mut best = SnappedAnchor {
+        face: 0,
+        bary: [1.0, 0.0, 0.0],
+        point: p,
+        distance: f64::INFINITY,
+    };
     let mut best_d2 = f64::INFINITY;
-    for f in 0..mesh.faces.len() {
-        let tri = mesh.corners(f);
+    for (f, face) in mesh.faces.iter().enumerate() {
+        let tri = face.map(|v| mesh.positions[v as usize]);
         if aabb_distance2(&tri, p) >= best_d2 {
             continue;
         }
@@ -168,27 +182,27 @@ pub fn closest_point_on_mesh(mesh: &Mesh, p: [f64; 3]) -> SnappedAnchor {
         let d2 = dot(d, d);
         if d2 < best_d2 {
             best_d2 = d2;
-            best = SnappedAnchor { face: f as u32, bary, point: q, distance: d2.sqrt() };
+            best = SnappedAnchor {
+                face: f as u32,
+                bary,
+                point: q,
+                distance: d2.sqrt(),
+            };
         }
     }
     best
 }
 
 /// Squared distance from `p` to the bounding box of a triangle: a lower
-/// bound of the distance to the triangle.
+/// bound of the distance to the triangle. Branch-free: this runs for every
+/// face of the mesh.
 #[inline]
 fn aabb_distance2(tri: &[[f64; 3]; 3], p: [f64; 3]) -> f64 {
     let mut d2 = 0.0;
     for k in 0..3 {
         let lo = tri[0][k].min(tri[1][k]).min(tri[2][k]);
         let hi = tri[0][k].max(tri[1][k]).max(tri[2][k]);
-        let d = if p[k] < lo {
-            lo - p[k]
-        } else if p[k] > hi {
-            p[k] - hi
-        } else {
-            0.0
-        };
+        let d = (lo - p[k]).max(p[k] - hi).max(0.0);
         d2 += d * d;
     }
     d2
@@ -247,7 +261,12 @@ mod tests {
 
     fn square() -> Mesh {
         Mesh {
-            positions: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
+            positions: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
             faces: vec![[0, 1, 2], [0, 2, 3]],
         }
     }
@@ -266,7 +285,9 @@ mod tests {
     fn point_off_the_object_names_distance_and_nearest_point() {
         let err = snap(&square(), &Anchor::Point([2.0, 0.5, 0.0])).unwrap_err();
         match &err {
-            AnchorError::OffSurface { distance, nearest, .. } => {
+            AnchorError::OffSurface {
+                distance, nearest, ..
+            } => {
                 assert!((distance - 1.0).abs() < 1e-12);
                 assert!((nearest[0] - 1.0).abs() < 1e-12 && (nearest[1] - 0.5).abs() < 1e-12);
             }
@@ -280,18 +301,43 @@ mod tests {
     fn face_anchor_is_validated() {
         let m = square();
         assert!(matches!(
-            snap(&m, &Anchor::Face { face: 2, bary: [1.0, 0.0, 0.0] }),
+            snap(
+                &m,
+                &Anchor::Face {
+                    face: 2,
+                    bary: [1.0, 0.0, 0.0]
+                }
+            ),
             Err(AnchorError::FaceOutOfRange { face: 2, count: 2 })
         ));
         assert!(matches!(
-            snap(&m, &Anchor::Face { face: 0, bary: [0.5, 0.6, 0.0] }),
+            snap(
+                &m,
+                &Anchor::Face {
+                    face: 0,
+                    bary: [0.5, 0.6, 0.0]
+                }
+            ),
             Err(AnchorError::BadBarycentric { .. })
         ));
         assert!(matches!(
-            snap(&m, &Anchor::Face { face: 0, bary: [1.2, -0.2, 0.0] }),
+            snap(
+                &m,
+                &Anchor::Face {
+                    face: 0,
+                    bary: [1.2, -0.2, 0.0]
+                }
+            ),
             Err(AnchorError::BadBarycentric { .. })
         ));
-        let s = snap(&m, &Anchor::Face { face: 0, bary: [0.0, 0.5, 0.5] }).unwrap();
+        let s = snap(
+            &m,
+            &Anchor::Face {
+                face: 0,
+                bary: [0.0, 0.5, 0.5],
+            },
+        )
+        .unwrap();
         assert_eq!(s.point, [1.0, 0.5, 0.0]);
     }
 

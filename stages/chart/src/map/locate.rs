@@ -44,20 +44,23 @@ impl Bins {
         &self.items[self.start[cell] as usize..self.start[cell + 1] as usize]
     }
 
-    /// Builds bins from (cell, item) pairs.
-    fn build(cells: usize, mut pairs: Vec<(u32, u32)>) -> Bins {
-        pairs.sort_unstable();
+    /// Builds bins from (cell, item) pairs by a counting sort: linear, and
+    /// items keep their order inside a bin, so the result is deterministic.
+    fn build(cells: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> Bins {
         let mut start = vec![0u32; cells + 1];
-        for &(c, _) in &pairs {
+        for (c, _) in pairs.clone() {
             start[c as usize + 1] += 1;
         }
         for i in 0..cells {
             start[i + 1] += start[i];
         }
-        Bins {
-            start,
-            items: pairs.into_iter().map(|(_, i)| i).collect(),
+        let mut fill = start.clone();
+        let mut items = vec![0u32; start[cells] as usize];
+        for (c, i) in pairs {
+            items[fill[c as usize] as usize] = i;
+            fill[c as usize] += 1;
         }
+        Bins { start, items }
     }
 }
 
@@ -83,7 +86,7 @@ impl<'a> Locator<'a> {
         let (w, h) = (hi[0] - lo[0], hi[1] - lo[1]);
         let n = uv.len().max(1) as f64;
         let mut cell = (2.0 * w * h / n).sqrt();
-        if !(cell > 0.0) {
+        if cell.is_nan() || cell <= 0.0 {
             cell = (w.max(h) / n.sqrt()).max(f64::MIN_POSITIVE);
         }
         let nx = ((w / cell) as usize + 1).min(4096);
@@ -105,17 +108,15 @@ impl<'a> Locator<'a> {
             },
             triangle_bins: OnceCell::new(),
         };
-        let pairs = uv
-            .iter()
-            .enumerate()
-            .map(|(v, &p)| (loc.cell_of(p) as u32, v as u32))
-            .collect();
-        loc.vertex_bins = Bins::build(nx * ny, pairs);
+        let cells: Vec<u32> = uv.iter().map(|&p| loc.cell_of(p) as u32).collect();
+        loc.vertex_bins = Bins::build(
+            nx * ny,
+            cells.iter().enumerate().map(|(v, &c)| (c, v as u32)),
+        );
         let ring_pairs = tris
             .iter()
             .enumerate()
-            .flat_map(|(t, tri)| tri.map(|v| (v, t as u32)))
-            .collect();
+            .flat_map(|(t, tri)| tri.map(|v| (v, t as u32)));
         loc.rings = Bins::build(uv.len(), ring_pairs);
         loc
     }
@@ -131,6 +132,20 @@ impl<'a> Locator<'a> {
     fn cell_of(&self, p: [f64; 2]) -> usize {
         let (i, j) = self.cell_ij(p);
         j * self.nx + i
+    }
+
+    /// Like [`Locator::locate`], but first tries triangle `hint` (the
+    /// previous point's, for a dense polyline). The hint is taken only when
+    /// `p` lies strictly inside it, where the answer is unique, so the
+    /// result is exactly that of `locate`.
+    pub fn locate_near(&self, p: [f64; 2], hint: Option<u32>) -> Option<Hit> {
+        if let Some(t) = hint {
+            let bary = barycentric(self.corners(t), p);
+            if bary.iter().all(|&b| b > INSIDE_EPS) {
+                return Some(Hit { tri: t, bary });
+            }
+        }
+        self.locate(p)
     }
 
     /// The triangle holding `p`, or `None` when `p` is outside the chart.
@@ -234,7 +249,7 @@ impl<'a> Locator<'a> {
                 }
             }
         }
-        Bins::build(self.nx * self.ny, pairs)
+        Bins::build(self.nx * self.ny, pairs.into_iter())
     }
 }
 

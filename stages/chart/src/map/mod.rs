@@ -4,16 +4,16 @@
 //! 1. Choose the chart: the atlas chart that holds the anchor's face, or,
 //!    without an anchor, the chart of largest area (the thesis flattens one
 //!    chart; this is the natural reading for an atlas).
-//! 2. Place ([`placement`]): a similarity from the pattern plane into the
+//! 2. Place (`placement`): a similarity from the pattern plane into the
 //!    chart's UV plane, (3.22)–(3.27), with the anchor, size, rotation and
 //!    up direction users need on top.
-//! 3. Locate every placed point in a UV triangle ([`locate`], 3.3.1) and lift
-//!    it by barycentric interpolation ([`lift`], (3.29)–(3.31)), with the face
+//! 3. Locate every placed point in a UV triangle (`locate`, 3.3.1) and lift
+//!    it by barycentric interpolation (`lift`, (3.29)–(3.31)), with the face
 //!    normal (thesis) or interpolated vertex normals (default: the pen's
 //!    orientation does not jump at triangle edges).
 //! 4. Points outside the chart are an error naming stroke, point and
 //!    distance, or with `clip` the stroke is cut where it leaves the chart.
-//! 5. Report the distortion of every stroke ([`distortion`]).
+//! 5. Report the distortion of every stroke (`distortion`).
 //!
 //! UV is in metres with UV area = 3D area (flatten's contract), so a size in
 //! the pattern plane is a size on the surface.
@@ -460,7 +460,8 @@ impl Lifter<'_, '_> {
         let mut prev: Option<([f64; 2], [f64; 2], Option<Hit>)> = None;
         for (pi, &q) in stroke.points.iter().enumerate() {
             let h = self.sim.apply(q);
-            let hit = self.view.loc.locate(h);
+            let hint = prev.and_then(|(_, _, hit)| hit).map(|hit| hit.tri);
+            let hit = self.view.loc.locate_near(h, hint);
             match hit {
                 Some(hit) => {
                     if let Some((pq, ph, None)) = prev {

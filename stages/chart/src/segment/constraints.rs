@@ -19,8 +19,8 @@
 use robodraw_mesh::mesh::{dot, normalize};
 use robodraw_mesh::topology::NONE;
 
-use super::Context;
 use super::geodesic::{Geodesic, farthest_pair};
+use super::{Context, add_scaled};
 
 /// A chart being checked, and whether it is exempt from the caps.
 struct Work {
@@ -197,9 +197,7 @@ impl Checker<'_, '_> {
         let n = self.ctx.normals;
         let mut sum = [0.0; 3];
         for &f in faces {
-            for k in 0..3 {
-                sum[k] += self.ctx.areas[f as usize] * n[f as usize][k];
-            }
+            add_scaled(&mut sum, self.ctx.areas[f as usize], n[f as usize]);
         }
         let mean = normalize(sum);
         let most_off = |axis: [f64; 3]| {

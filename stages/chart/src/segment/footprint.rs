@@ -20,8 +20,8 @@ use std::collections::BinaryHeap;
 use robodraw_mesh::mesh::{dot, normalize, sub};
 use robodraw_mesh::topology::NONE;
 
-use super::Context;
 use super::geodesic::Near;
+use super::{Context, add_scaled};
 use crate::anchor::{SnappedAnchor, closest_point_on_triangle};
 
 /// Faces of the footprint disc, ascending.
@@ -91,9 +91,7 @@ fn grow_from_disc(
     let take = |f: u32, taken: &mut [bool], sum: &mut [f64; 3], out: &mut Vec<u32>| {
         taken[f as usize] = true;
         out.push(f);
-        for k in 0..3 {
-            sum[k] += ctx.areas[f as usize] * ctx.normals[f as usize][k];
-        }
+        add_scaled(sum, ctx.areas[f as usize], ctx.normals[f as usize]);
     };
     for &f in disc {
         take(f, &mut taken, &mut sum, &mut out);

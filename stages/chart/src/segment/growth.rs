@@ -40,8 +40,8 @@ use std::collections::{BTreeSet, BinaryHeap};
 use robodraw_mesh::mesh::{dot, norm, normalize, sub};
 use robodraw_mesh::topology::NONE;
 
-use super::Context;
 use super::geodesic::{Geodesic, Near, farthest_pair};
+use super::{Context, add_scaled};
 
 /// Distance-to-features per face ("height") and the forced seed pairs of
 /// components without any feature or boundary.
@@ -309,9 +309,7 @@ impl Grower<'_, '_> {
         self.members[c as usize].push(f);
         let n = self.ctx.normals[f as usize];
         let a = self.ctx.areas[f as usize];
-        for k in 0..3 {
-            self.normal_sum[c as usize][k] += a * n[k];
-        }
+        add_scaled(&mut self.normal_sum[c as usize], a, n);
         for k in 0..3 {
             let g = self.ctx.topo.face_neighbors[f as usize][k];
             if self.ctx.crossable(f, k) && self.chart_of[g as usize] != c {
@@ -380,9 +378,7 @@ impl Grower<'_, '_> {
         let moved = std::mem::take(&mut self.members[small as usize]);
         self.members[big as usize].extend(moved);
         let t = self.normal_sum[small as usize];
-        for k in 0..3 {
-            self.normal_sum[big as usize][k] += t[k];
-        }
+        add_scaled(&mut self.normal_sum[big as usize], 1.0, t);
         self.seed_height[big as usize] =
             self.seed_height[c as usize].max(self.seed_height[d as usize]);
         self.parent[small as usize] = big;

@@ -3,14 +3,14 @@
 //! for least-squares conformal flattening.
 //!
 //! Pipeline:
-//! 1. [`features`]: sharpness (3.21) of every edge, feature curves grown from
+//! 1. `features`: sharpness (3.21) of every edge, feature curves grown from
 //!    the sharpest edges, short curves dropped (3.2.1).
-//! 2. [`growth`]: distance to features per face, seeds at its local maxima,
+//! 2. `growth`: distance to features per face, seeds at its local maxima,
 //!    multi-source heap growth with Lévy's merge rule (3.2.2).
 //!    Charts smaller than `min_chart_faces` then join a neighbour.
-//! 3. [`footprint`]: the charts the pattern's footprint overlaps are merged
+//! 3. `footprint`: the charts the pattern's footprint overlaps are merged
 //!    into one (3.2.2, last paragraph).
-//! 4. [`constraints`]: every chart is made connected, manifold, open and
+//! 4. `constraints`: every chart is made connected, manifold, open and
 //!    within the caps, by splitting.
 //!
 //! Everything is sequential and ordered by indices, so the artifact is the
@@ -174,14 +174,20 @@ impl Context<'_> {
     fn within_cap(&self, faces: &[u32]) -> bool {
         let mut sum = [0.0; 3];
         for &f in faces {
-            for k in 0..3 {
-                sum[k] += self.areas[f as usize] * self.normals[f as usize][k];
-            }
+            add_scaled(&mut sum, self.areas[f as usize], self.normals[f as usize]);
         }
         let mean = normalize(sum);
         faces
             .iter()
             .all(|&f| dot(self.normals[f as usize], mean) >= self.cos_cap)
+    }
+}
+
+/// `acc += a · v`.
+#[inline]
+pub(crate) fn add_scaled(acc: &mut [f64; 3], a: f64, v: [f64; 3]) {
+    for (x, y) in acc.iter_mut().zip(v) {
+        *x += a * y;
     }
 }
 

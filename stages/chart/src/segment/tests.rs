@@ -55,9 +55,7 @@ pub(crate) fn check_invariants(mesh: &Mesh, charts: &Charts, cfg: &SegmentConfig
             for &f in faces {
                 let a = mesh.face_area(f as usize);
                 let n = normals[f as usize];
-                for k in 0..3 {
-                    sum[k] += a * n[k];
-                }
+                add_scaled(&mut sum, a, n);
             }
             let mean = normalize(sum);
             for &f in faces {
