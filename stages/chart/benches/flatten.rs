@@ -14,6 +14,7 @@
 
 use std::hint::black_box;
 use std::path::PathBuf;
+use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use faer::c64;
@@ -108,6 +109,8 @@ fn bench_bunny(c: &mut Criterion) {
         symbolic.is_supernodal()
     );
 
+    print_phase_table(&mesh, &faces, &cfg);
+
     let mut g = c.benchmark_group("bunny_one_chart");
     g.sample_size(20);
     g.bench_function("solve_chart", |b| {
@@ -151,6 +154,60 @@ fn bench_bunny(c: &mut Criterion) {
         b.iter(|| one_thread.install(|| flatten(&mesh, &charts, &cfg).unwrap()))
     });
     g.finish();
+}
+
+/// Runs the phases of `solve_chart` in sequence, as the stage does (cold
+/// buffers each time), and prints the median time of each.
+fn print_phase_table(mesh: &Mesh, faces: &[u32], cfg: &FlattenConfig) {
+    const RUNS: usize = 15;
+    let names = [
+        "chart mesh",
+        "pins",
+        "ordering + symbolic",
+        "assemble + pin",
+        "numeric LLᴴ",
+        "solve",
+        "normalise + metrics",
+    ];
+    let mut times = vec![Vec::new(); names.len()];
+    for _ in 0..RUNS {
+        let mut t = Instant::now();
+        let mut lap = |k: usize| {
+            times[k].push(t.elapsed().as_secs_f64() * 1e3);
+            t = Instant::now();
+        };
+        let chart = ChartMesh::new(mesh, faces);
+        lap(0);
+        let pin = pins::farthest_pair(&chart.positions, &chart.boundary_vertices()).unwrap();
+        lap(1);
+        let symbolic = LscmSymbolic::analyse(&chart).unwrap();
+        lap(2);
+        let mut val = lscm::assemble(&chart, cfg.degenerate_clamp);
+        let [p, q] = pin.map(|v| chart.positions[v as usize]);
+        let d = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+        let rhs = lscm::pin(
+            &chart,
+            &mut val,
+            pin,
+            [c64::new(0.0, 0.0), c64::new(d, 0.0)],
+        );
+        lap(3);
+        let factor = symbolic.factorize(&chart, &val).unwrap();
+        lap(4);
+        let x = factor.solve(&chart, rhs).unwrap();
+        lap(5);
+        let mut uv: Vec<[f64; 2]> = x.iter().map(|z| [z.re, z.im]).collect();
+        normalise(&chart, &mut uv);
+        black_box(metrics::chart_metrics(&chart, &uv));
+        lap(6);
+    }
+    let mut total = 0.0;
+    for (name, mut ts) in names.iter().zip(times) {
+        ts.sort_by(f64::total_cmp);
+        total += ts[RUNS / 2];
+        eprintln!("  {name:<22} {:>7.2} ms (median of {RUNS})", ts[RUNS / 2]);
+    }
+    eprintln!("  {:<22} {total:>7.2} ms", "sum of medians");
 }
 
 criterion_group!(benches, bench_bunny);
