@@ -3,8 +3,10 @@
 //! Run: `cargo bench -p robodraw-runtime --bench robot`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use robodraw_runtime::RobotModel;
 use robodraw_runtime::bench::{Workload, sample_states};
+use robodraw_runtime::nalgebra::Vector3;
+use robodraw_runtime::spatial::{Transform, rot_x};
+use robodraw_runtime::{PathIkConfig, RobotModel, solve_path};
 use std::hint::black_box;
 
 fn algorithms(c: &mut Criterion) {
@@ -21,5 +23,25 @@ fn algorithms(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, algorithms);
+/// The `check` stage's load: IK along 10,000 poses (a 0.15 m circle drawn
+/// pen-down in front of the robot, 0.09 mm apart).
+fn path_ik(c: &mut Criterion) {
+    let model = RobotModel::iiwa14();
+    let poses: Vec<Transform> = (0..10_000)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 10_000.0;
+            let p = Vector3::new(0.55 + 0.15 * a.cos(), 0.15 * a.sin(), 0.2);
+            Transform::new(rot_x(std::f64::consts::PI), p)
+        })
+        .collect();
+    let cfg = PathIkConfig::default();
+    let mut g = c.benchmark_group("path");
+    g.sample_size(10);
+    g.bench_function("path_ik_10k", |b| {
+        b.iter(|| black_box(solve_path(&model, black_box(&poses), None, &cfg).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, algorithms, path_ik);
 criterion_main!(benches);

@@ -83,7 +83,7 @@ impl Workload {
         }
     }
 
-    /// Pinocchio 4.1 on this machine class, same model [ns] (issue 5; KIT's
+    /// Pinocchio 4.1 on this machine class, same model (ns) (issue 5; KIT's
     /// IK claim of < 10 µs for the IK row, the issue's target being 2 µs).
     pub fn reference_ns(&self) -> f64 {
         match self {
@@ -122,9 +122,9 @@ impl Workload {
 pub struct BenchResult {
     /// Workload name.
     pub name: &'static str,
-    /// Best-round time per call [ns].
+    /// Best-round time per call (ns).
     pub ns_per_call: f64,
-    /// The reference time (Pinocchio 4.1 or the IK target) [ns].
+    /// The reference time (Pinocchio 4.1 or the IK target) (ns).
     pub reference_ns: f64,
 }
 

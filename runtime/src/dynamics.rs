@@ -35,9 +35,9 @@ use serde::{Deserialize, Serialize};
 /// a mass matrix `M(q) + (I + K_τ)⁻¹ B`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FlexibleJoints {
-    /// Diagonal of B: motor rotor inertias reflected to the link side [kg m²].
+    /// Diagonal of B: motor rotor inertias reflected to the link side (kg m²).
     pub motor_inertia: [f64; N_JOINTS],
-    /// Diagonal of the torque-controller gain K_τ of (2.41) [–].
+    /// Diagonal of the torque-controller gain K_τ of (2.41) (–).
     pub torque_gain: [f64; N_JOINTS],
 }
 

@@ -111,12 +111,12 @@ impl std::fmt::Display for GlobalConfig {
 /// Tolerances of the IK.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IkConfig {
-    /// |q2|, |q4| or |q6| below this is a singularity [rad]. At q2 = 0 (q6 = 0)
+    /// |q2|, |q4| or |q6| below this is a singularity (rad). At q2 = 0 (q6 = 0)
     /// only q1 + q3 (q5 + q7) is defined, so a configuration there is refused
     /// rather than returned with arbitrary pivots.
     pub singularity_tolerance: f64,
     /// Angle between `x_sw` and joint 1's axis below which the reference plane
-    /// (and so ψ) is undefined: the shoulder singularity [rad].
+    /// (and so ψ) is undefined: the shoulder singularity (rad).
     pub shoulder_tolerance: f64,
 }
 
@@ -141,9 +141,9 @@ pub enum IkError {
         "out of reach: too far — the wrist centre is {distance:.4} m from the shoulder, the arm reaches {reach:.4} m"
     )]
     TooFar {
-        /// |x_sw| [m].
+        /// |x_sw| (m).
         distance: f64,
-        /// d3 + d5 [m].
+        /// d3 + d5 (m).
         reach: f64,
     },
     /// Shoulder–wrist distance below what the elbow can fold to.
@@ -151,11 +151,11 @@ pub enum IkError {
         "out of reach: too close — the wrist centre is {distance:.4} m from the shoulder, at least {min:.4} m is needed (elbow limit {elbow_limit_deg:.1}°)"
     )]
     TooClose {
-        /// |x_sw| [m].
+        /// |x_sw| (m).
         distance: f64,
-        /// Smallest reachable |x_sw| [m].
+        /// Smallest reachable |x_sw| (m).
         min: f64,
-        /// The elbow limit that sets it [deg].
+        /// The elbow limit that sets it (deg).
         elbow_limit_deg: f64,
     },
     /// The arm would be stretched (q4 ≈ 0).
@@ -163,9 +163,9 @@ pub enum IkError {
         "elbow singularity: the arm is stretched (|q4| = {q4:.2e} rad, wrist centre {distance:.4} m from the shoulder)"
     )]
     ElbowSingular {
-        /// |q4| [rad].
+        /// |q4| (rad).
         q4: f64,
-        /// |x_sw| [m].
+        /// |x_sw| (m).
         distance: f64,
     },
     /// The wrist centre lies on joint 1's axis: ψ is undefined.
@@ -173,13 +173,13 @@ pub enum IkError {
         "shoulder singularity: the wrist centre is on joint 1's axis (angle {angle:.2e} rad), the arm angle is undefined"
     )]
     ShoulderSingular {
-        /// Angle between x_sw and the axis [rad].
+        /// Angle between x_sw and the axis (rad).
         angle: f64,
     },
     /// No global configuration is valid at the requested ψ.
     #[error("no configuration is valid at arm angle ψ = {psi:.4} rad: {reasons}")]
     NoValidConfiguration {
-        /// The arm angle tried [rad].
+        /// The arm angle tried (rad).
         psi: f64,
         /// Why each configuration failed.
         reasons: String,
@@ -194,7 +194,7 @@ pub enum ConfigError {
     Singular {
         /// 1-based joint (2, 4 or 6).
         joint: usize,
-        /// Its angle [rad].
+        /// Its angle (rad).
         angle: f64,
     },
     /// A joint outside its position limits.
@@ -202,11 +202,11 @@ pub enum ConfigError {
     Limit {
         /// 1-based joint.
         joint: usize,
-        /// Its angle [rad].
+        /// Its angle (rad).
         angle: f64,
-        /// Lower limit [rad].
+        /// Lower limit (rad).
         lower: f64,
-        /// Upper limit [rad].
+        /// Upper limit (rad).
         upper: f64,
     },
 }
@@ -361,7 +361,7 @@ impl ArmPose {
         })
     }
 
-    /// |x_sw|, the shoulder–wrist distance [m].
+    /// |x_sw|, the shoulder–wrist distance (m).
     pub fn shoulder_wrist_distance(&self) -> f64 {
         self.shoulder_wrist_distance
     }
@@ -658,7 +658,7 @@ impl FeasibleArmAngles {
         best.map(|(_, c)| c)
     }
 
-    /// Total measure of the feasible set [rad].
+    /// Total measure of the feasible set (rad).
     pub fn measure(&self) -> f64 {
         self.intervals.iter().map(|(a, b)| b - a).sum()
     }
@@ -672,7 +672,7 @@ pub fn circ_dist(a: f64, b: f64) -> f64 {
 /// The solutions of every global configuration at one arm angle.
 #[derive(Clone, Debug)]
 pub struct IkSolutions {
-    /// The arm angle [rad].
+    /// The arm angle (rad).
     pub psi: f64,
     /// Per [`GlobalConfig::ALL`] entry: the joints, or why not.
     pub results: [Result<Joints, ConfigError>; 8],

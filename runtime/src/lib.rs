@@ -12,9 +12,9 @@
 //! - [`dynamics`] has RNEA, CRBA, the Christoffel Coriolis matrix (2.37),
 //!   g(q) (2.35), ABA and the reduced flexible-joint model (2.42).
 //! - [`plant`] steps the rigid or flexible-joint arm with friction (RK4).
-//! - [`ik`] is the analytic arm-angle IK (2.1.2) with feasible ψ intervals;
+//! - [`ik`](mod@ik) is the analytic arm-angle IK (2.1.2) with feasible ψ intervals;
 //!   [`path_ik`] tracks one configuration and a continuous ψ along a path.
-//! - [`bench`] times every algorithm (criterion benches, `robodraw robot bench`).
+//! - [`bench`](mod@bench) times every algorithm (criterion benches, `robodraw robot bench`).
 //!
 //! Units are SI throughout; `T_a_b` maps frame-b coordinates to frame a;
 //! quaternions are (w, x, y, z). The runtime knows nothing of jobs or files.

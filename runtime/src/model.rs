@@ -38,7 +38,7 @@ pub type JointMatrix = SMatrix<f64, N_JOINTS, N_JOINTS>;
 /// A geometric Jacobian, rows `[v; ω]` (eq. 2.25).
 pub type Jacobian = SMatrix<f64, 6, N_JOINTS>;
 
-/// Standard gravity used for the mounts [m/s²] (the thesis's g).
+/// Standard gravity used for the mounts (m/s²) (the thesis's g).
 pub const STANDARD_GRAVITY: f64 = 9.81;
 
 /// Twist angles α_i of table 2.1.
@@ -46,7 +46,7 @@ pub const DH_ALPHA: [f64; N_JOINTS] = [
     FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, 0.0,
 ];
 
-/// Distance from DH frame 7 (wrist centre) to the iiwa flange along z7 [m].
+/// Distance from DH frame 7 (wrist centre) to the iiwa flange along z7 (m).
 pub const IIWA_WRIST_TO_FLANGE: f64 = 0.126;
 
 /// How the robot is mounted: the direction of gravity in base frame 0.
@@ -57,12 +57,12 @@ pub enum Mount {
     Floor,
     /// Hanging from the ceiling (the thesis cell): g along +z of the base, eq. (2.34).
     Ceiling,
-    /// Any gravity acceleration vector in base frame 0 [m/s²].
+    /// Any gravity acceleration vector in base frame 0 (m/s²).
     Custom([f64; 3]),
 }
 
 impl Mount {
-    /// Gravity acceleration in base frame 0 [m/s²].
+    /// Gravity acceleration in base frame 0 (m/s²).
     pub fn gravity(&self) -> Vector3<f64> {
         match self {
             Mount::Floor => Vector3::new(0.0, 0.0, -STANDARD_GRAVITY),
@@ -79,11 +79,11 @@ impl Mount {
 /// slender; a point mass is the honest amount of detail we know).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Tool {
-    /// d_e: distance from DH frame 7 (the wrist centre) to the pen tip along z7 [m].
+    /// d_e: distance from DH frame 7 (the wrist centre) to the pen tip along z7 (m).
     pub length: f64,
-    /// Tool mass [kg]; 0 ignores the tool in the dynamics.
+    /// Tool mass (kg); 0 ignores the tool in the dynamics.
     pub mass: f64,
-    /// Distance of the tool's centre of mass from frame 7 along z7 [m].
+    /// Distance of the tool's centre of mass from frame 7 along z7 (m).
     pub com_distance: f64,
 }
 
@@ -108,7 +108,7 @@ impl Tool {
     }
 }
 
-/// The S-R-S link lengths of table A.1 [m].
+/// The S-R-S link lengths of table A.1 (m).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DhParameters {
     /// Base to shoulder, d1.
@@ -331,7 +331,7 @@ impl RobotModel {
     pub fn mount(&self) -> Mount {
         self.mount
     }
-    /// Gravity acceleration in base frame 0 [m/s²].
+    /// Gravity acceleration in base frame 0 (m/s²).
     pub fn gravity(&self) -> Vector3<f64> {
         self.gravity
     }

@@ -38,11 +38,11 @@ use std::f64::consts::{PI, TAU};
 pub struct PathIkConfig {
     /// Tolerances of the single-pose IK.
     pub ik: IkConfig,
-    /// Largest change of ψ between consecutive poses while tracking [rad].
+    /// Largest change of ψ between consecutive poses while tracking (rad).
     pub max_psi_step: f64,
-    /// Largest change of any joint between consecutive poses; more is a jump [rad].
+    /// Largest change of any joint between consecutive poses; more is a jump (rad).
     pub max_joint_step: f64,
-    /// How far inside a feasible ψ interval to go when ψ must be moved [rad].
+    /// How far inside a feasible ψ interval to go when ψ must be moved (rad).
     pub limit_inset: f64,
 }
 
@@ -63,9 +63,9 @@ impl Default for PathIkConfig {
 /// Joint-space solution of a path.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PathIkSolution {
-    /// Joint angles per pose [rad].
+    /// Joint angles per pose (rad).
     pub joints: Vec<[f64; N_JOINTS]>,
-    /// Arm angle per pose [rad].
+    /// Arm angle per pose (rad).
     pub arm_angles: Vec<f64>,
     /// The global configuration of the whole path.
     pub config: GlobalConfig,
@@ -94,9 +94,9 @@ pub enum PathIkReason {
         config: GlobalConfig,
         /// 1-based joint.
         joint: usize,
-        /// The step [rad].
+        /// The step (rad).
         step: f64,
-        /// The allowed step [rad].
+        /// The allowed step (rad).
         max: f64,
     },
     /// The start configuration is singular or outside the limits.

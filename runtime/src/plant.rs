@@ -26,11 +26,11 @@ use serde::{Deserialize, Serialize};
 /// Joint friction `τ_f = −(F_v q̇ + F_c tanh(q̇ / v_s))`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Friction {
-    /// Viscous coefficients F_v [N m s/rad].
+    /// Viscous coefficients F_v (N m s/rad).
     pub viscous: [f64; N_JOINTS],
-    /// Coulomb levels F_c [N m].
+    /// Coulomb levels F_c (N m).
     pub coulomb: [f64; N_JOINTS],
-    /// Velocity over which the Coulomb step is smoothed, v_s [rad/s].
+    /// Velocity over which the Coulomb step is smoothed, v_s (rad/s).
     pub smoothing_velocity: f64,
 }
 
@@ -73,7 +73,7 @@ impl Default for Friction {
 /// How the plant is simulated.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlantConfig {
-    /// Integration step = control period T_s [s].
+    /// Integration step = control period T_s (s).
     pub period: f64,
     /// Motor inertias and torque gain of the reduced model (2.42).
     pub flexible: FlexibleJoints,
@@ -95,9 +95,9 @@ impl Default for PlantConfig {
 /// Joint positions and velocities.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantState {
-    /// q [rad].
+    /// q (rad).
     pub q: Joints,
-    /// q̇ [rad/s].
+    /// q̇ (rad/s).
     pub qd: Joints,
 }
 
@@ -178,7 +178,7 @@ impl Plant {
     pub fn state(&self) -> &PlantState {
         &self.state
     }
-    /// Simulated time [s].
+    /// Simulated time (s).
     pub fn time(&self) -> f64 {
         self.time
     }
@@ -210,7 +210,7 @@ impl Plant {
         self.time += h;
     }
 
-    /// Total mechanical energy `T + V` of the current state [J].
+    /// Total mechanical energy `T + V` of the current state (J).
     pub fn energy(&self) -> f64 {
         let s = &self.state;
         self.model.kinetic_energy(&s.q, &s.qd, &self.armature) + self.model.potential_energy(&s.q)

@@ -190,11 +190,11 @@ pub fn rotation_z_to(axis: &Vector3<f64>) -> Matrix3<f64> {
 /// frame it is expressed in.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpatialInertia {
-    /// Mass m [kg].
+    /// Mass m (kg).
     pub mass: f64,
-    /// First moment of mass `h = m c` [kg m], c the centre of mass.
+    /// First moment of mass `h = m c` (kg m), c the centre of mass.
     pub h: Vector3<f64>,
-    /// Rotational inertia about the frame origin [kg m²].
+    /// Rotational inertia about the frame origin (kg m²).
     pub inertia: Matrix3<f64>,
 }
 

@@ -30,13 +30,13 @@ pub const N_JOINTS: usize = 7;
 /// Per-joint limits, in joint order (rad, rad/s, N m).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct JointLimits {
-    /// Lower position limit [rad].
+    /// Lower position limit (rad).
     pub lower: [f64; N_JOINTS],
-    /// Upper position limit [rad].
+    /// Upper position limit (rad).
     pub upper: [f64; N_JOINTS],
-    /// Velocity limit, symmetric [rad/s].
+    /// Velocity limit, symmetric (rad/s).
     pub velocity: [f64; N_JOINTS],
-    /// Torque limit, symmetric [N m].
+    /// Torque limit, symmetric (N m).
     pub effort: [f64; N_JOINTS],
 }
 
