@@ -29,11 +29,12 @@ use crate::model::{JointMatrix, Joints, RobotModel};
 use crate::spatial::{JointFrame, SpatialInertia, Transform, skew};
 use crate::urdf::N_JOINTS;
 use nalgebra::{Matrix3, Vector3};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Reduced flexible-joint model (2.42): the closed torque loop (2.41) leaves
 /// a mass matrix `M(q) + (I + K_τ)⁻¹ B`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct FlexibleJoints {
     /// Diagonal of B: motor rotor inertias reflected to the link side (kg m²).
     pub motor_inertia: [f64; N_JOINTS],
@@ -248,6 +249,13 @@ impl RobotModel {
             }
         }
         c
+    }
+
+    /// `Cᵀ(q, q̇) q̇`, the term the momentum observer integrates
+    /// (`β = g − Cᵀ q̇`, notes/robot.md §4); with the Christoffel C it equals
+    /// `Ṁ q̇ − C q̇`.
+    pub fn coriolis_transpose_qd(&self, q: &Joints, qd: &Joints) -> Joints {
+        self.coriolis_matrix(q, qd).tr_mul(qd)
     }
 
     /// Forward dynamics q̈ by the articulated-body algorithm, for

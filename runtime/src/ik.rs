@@ -35,11 +35,14 @@ use crate::model::{Joints, RobotModel};
 use crate::spatial::{Transform, rot_x, rot_z, skew};
 use crate::urdf::{JointLimits, N_JOINTS};
 use nalgebra::{Matrix3, Vector3};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Global configuration: the signs (±1) of q2, q4 and q6.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, JsonSchema,
+)]
 pub struct GlobalConfig {
     /// Sign of q2 (shoulder).
     pub shoulder: i8,
@@ -109,7 +112,7 @@ impl std::fmt::Display for GlobalConfig {
 }
 
 /// Tolerances of the IK.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct IkConfig {
     /// |q2|, |q4| or |q6| below this is a singularity (rad). At q2 = 0 (q6 = 0)
     /// only q1 + q3 (q5 + q7) is defined, so a configuration there is refused

@@ -28,6 +28,7 @@
 use crate::spatial::{JointFrame, SpatialInertia, Transform, rot_x, rot_z};
 use crate::urdf::{Chain, JointLimits, N_JOINTS, NamedFrame, UrdfError, load_chain};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_2;
 
@@ -50,7 +51,7 @@ pub const DH_ALPHA: [f64; N_JOINTS] = [
 pub const IIWA_WRIST_TO_FLANGE: f64 = 0.126;
 
 /// How the robot is mounted: the direction of gravity in base frame 0.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default, JsonSchema)]
 pub enum Mount {
     /// Standing on the floor: g along −z of the base.
     #[default]
@@ -77,7 +78,7 @@ impl Mount {
 /// The tool mass is optional: when non-zero it is added to link 7 as a point
 /// mass on z7 at `com_distance` from frame 7 (a pen holder is light and
 /// slender; a point mass is the honest amount of detail we know).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Tool {
     /// d_e: distance from DH frame 7 (the wrist centre) to the pen tip along z7 (m).
     pub length: f64,
@@ -109,7 +110,7 @@ impl Tool {
 }
 
 /// The S-R-S link lengths of table A.1 (m).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct DhParameters {
     /// Base to shoulder, d1.
     pub d1: f64,

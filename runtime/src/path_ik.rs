@@ -30,11 +30,12 @@ use crate::ik::{
 use crate::model::{Joints, RobotModel};
 use crate::spatial::Transform;
 use crate::urdf::{JointLimits, N_JOINTS};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
 /// Settings of [`solve_path`].
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct PathIkConfig {
     /// Tolerances of the single-pose IK.
     pub ik: IkConfig,
@@ -61,7 +62,7 @@ impl Default for PathIkConfig {
 }
 
 /// Joint-space solution of a path.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct PathIkSolution {
     /// Joint angles per pose (rad).
     pub joints: Vec<[f64; N_JOINTS]>,

@@ -21,10 +21,11 @@
 use crate::dynamics::FlexibleJoints;
 use crate::model::{Joints, RobotModel};
 use crate::urdf::N_JOINTS;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Joint friction `τ_f = −(F_v q̇ + F_c tanh(q̇ / v_s))`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Friction {
     /// Viscous coefficients F_v (N m s/rad).
     pub viscous: [f64; N_JOINTS],
@@ -71,7 +72,7 @@ impl Default for Friction {
 }
 
 /// How the plant is simulated.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct PlantConfig {
     /// Integration step = control period T_s (s).
     pub period: f64,

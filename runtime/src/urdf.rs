@@ -18,6 +18,7 @@
 
 use crate::spatial::{SpatialInertia, Transform, rotation_z_to};
 use nalgebra::{Matrix3, Vector3};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -28,7 +29,7 @@ pub const IIWA14_URDF: &str = include_str!("iiwa14.urdf");
 pub const N_JOINTS: usize = 7;
 
 /// Per-joint limits, in joint order (rad, rad/s, N m).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct JointLimits {
     /// Lower position limit (rad).
     pub lower: [f64; N_JOINTS],

@@ -57,6 +57,15 @@ proptest! {
     }
 
     #[test]
+    fn coriolis_transpose_qd_is_mdot_qd_minus_c_qd(q in vec7(), qd in vec7()) {
+        let m = model();
+        let h = 1e-6;
+        let mdot = (m.mass_matrix(&(q + qd * h)) - m.mass_matrix(&(q - qd * h))) / (2.0 * h);
+        let expect = mdot * qd - m.coriolis_torques(&q, &qd);
+        prop_assert!((m.coriolis_transpose_qd(&q, &qd) - expect).norm() < 1e-7);
+    }
+
+    #[test]
     fn coriolis_matrix_is_the_christoffel_one(q in vec7(), qd in vec7()) {
         let m = model();
         let d: Vec<JointMatrix> = (0..7).map(|i| dm(&m, &q, i)).collect();
