@@ -11,6 +11,10 @@
 //! * `bunny_one_chart/phase_*`: the same, phase by phase.
 //! * `bunny_one_chart/flatten_until_valid`: the stage proper, which also
 //!   splits the chart where the single LSCM folds and re-flattens the parts.
+//! * `bunny_atlas_2_threads/segment_flatten`: `segment` with its defaults
+//!   and `flatten` of its atlas on two threads (issue target ≤ 300 ms;
+//!   uvunwrap 0.3 needs 0.82 s here for its 63-chart atlas), and
+//!   `flatten_only` for the flatten share.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -18,51 +22,11 @@ use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use faer::c64;
-use robodraw_chart::Charts;
 use robodraw_chart::flatten::chart_mesh::ChartMesh;
 use robodraw_chart::flatten::lscm::{self, LscmSymbolic};
 use robodraw_chart::flatten::{FlattenConfig, flatten, metrics, normalise, pins, solve_chart};
+use robodraw_chart::{Charts, SegmentConfig, segment};
 use robodraw_mesh::Mesh;
-
-/// Minimal OBJ reader (`v`, `f`; fans polygons; drops unreferenced
-/// vertices) until `robodraw_mesh::load` is in the tree.
-fn read_obj(text: &str) -> Mesh {
-    let mut positions: Vec<[f64; 3]> = Vec::new();
-    let mut faces: Vec<[u32; 3]> = Vec::new();
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("v") => {
-                let p: Vec<f64> = it.take(3).map(|s| s.parse().expect("number")).collect();
-                positions.push([p[0], p[1], p[2]]);
-            }
-            Some("f") => {
-                let idx: Vec<u32> = it
-                    .map(|s| s.split('/').next().unwrap().parse::<u32>().expect("index") - 1)
-                    .collect();
-                for k in 1..idx.len() - 1 {
-                    faces.push([idx[0], idx[k], idx[k + 1]]);
-                }
-            }
-            _ => {}
-        }
-    }
-    let mut map = vec![u32::MAX; positions.len()];
-    let mut used = Vec::new();
-    for t in &mut faces {
-        for v in t.iter_mut() {
-            if map[*v as usize] == u32::MAX {
-                map[*v as usize] = used.len() as u32;
-                used.push(positions[*v as usize]);
-            }
-            *v = map[*v as usize];
-        }
-    }
-    Mesh {
-        positions: used,
-        faces,
-    }
-}
 
 fn bunny() -> Option<Mesh> {
     let dir = std::env::var("ROBODRAW_EXTRA_MESHES")
@@ -70,8 +34,15 @@ fn bunny() -> Option<Mesh> {
         .unwrap_or_else(|_| {
             PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/meshes")
         });
-    let text = std::fs::read_to_string(dir.join("stanford-bunny.obj")).ok()?;
-    Some(read_obj(&text))
+    let bytes = std::fs::read(dir.join("stanford-bunny.obj")).ok()?;
+    let opts = robodraw_mesh::LoadOptions {
+        metres_per_unit: 1.0,
+    };
+    Some(
+        robodraw_mesh::load(&bytes, robodraw_mesh::MeshFormat::Obj, &opts)
+            .expect("bunny loads")
+            .mesh,
+    )
 }
 
 fn bench_bunny(c: &mut Criterion) {
@@ -152,6 +123,31 @@ fn bench_bunny(c: &mut Criterion) {
     };
     g.bench_function("flatten_until_valid", |b| {
         b.iter(|| one_thread.install(|| flatten(&mesh, &charts, &cfg).unwrap()))
+    });
+    g.finish();
+
+    // The stage pair as the pipeline runs it, on two threads.
+    let two_threads = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let seg = SegmentConfig::default();
+    let charts = segment(&mesh, &seg).unwrap();
+    let atlas = flatten(&mesh, &charts, &cfg).unwrap();
+    eprintln!(
+        "bunny segment: {} charts -> {} flattened charts",
+        charts.chart_count,
+        atlas.charts.len()
+    );
+    let mut g = c.benchmark_group("bunny_atlas_2_threads");
+    g.sample_size(20);
+    g.bench_function("segment_flatten", |b| {
+        b.iter(|| {
+            two_threads.install(|| flatten(&mesh, &segment(&mesh, &seg).unwrap(), &cfg).unwrap())
+        })
+    });
+    g.bench_function("flatten_only", |b| {
+        b.iter(|| two_threads.install(|| flatten(&mesh, &charts, &cfg).unwrap()))
     });
     g.finish();
 }

@@ -1,5 +1,5 @@
-//! Meshes for the flatten tests, made here, and a minimal OBJ reader for
-//! the real meshes in `ROBODRAW_EXTRA_MESHES` until `robodraw_mesh` loads.
+//! Meshes for the flatten tests, made here, and the real meshes of
+//! `ROBODRAW_EXTRA_MESHES` loaded and cleaned by `robodraw_mesh`.
 
 use robodraw_mesh::Mesh;
 
@@ -106,43 +106,6 @@ pub fn compact(positions: &[[f64; 3]], faces: Vec<[u32; 3]>) -> Mesh {
     }
 }
 
-/// The OBJ `v` and `f` lines of `text` (polygons fanned, `v/vt/vn` and
-/// negative indices understood), unreferenced vertices dropped, faces with
-/// a repeated index dropped.
-pub fn read_obj(text: &str) -> Mesh {
-    let mut positions = Vec::new();
-    let mut faces = Vec::new();
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("v") => {
-                let p: Vec<f64> = it.take(3).map(|s| s.parse().expect("number")).collect();
-                positions.push([p[0], p[1], p[2]]);
-            }
-            Some("f") => {
-                let idx: Vec<u32> = it
-                    .map(|s| {
-                        let i: i64 = s.split('/').next().unwrap().parse().expect("index");
-                        if i < 0 {
-                            (positions.len() as i64 + i) as u32
-                        } else {
-                            (i - 1) as u32
-                        }
-                    })
-                    .collect();
-                for k in 1..idx.len() - 1 {
-                    let t = [idx[0], idx[k], idx[k + 1]];
-                    if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
-                        faces.push(t);
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-    compact(&positions, faces)
-}
-
 /// Meshes in `ROBODRAW_EXTRA_MESHES` (`*.obj`, sorted by name), or `None`
 /// after printing the skip notice the house rules ask for.
 pub fn extra_meshes(test: &str) -> Option<Vec<(String, Mesh)>> {
@@ -160,10 +123,15 @@ pub fn extra_meshes(test: &str) -> Option<Vec<(String, Mesh)>> {
         names
             .into_iter()
             .map(|p| {
-                let text = std::fs::read_to_string(&p).expect("readable mesh");
+                let bytes = std::fs::read(&p).expect("readable mesh");
+                let opts = robodraw_mesh::LoadOptions {
+                    metres_per_unit: 1.0,
+                };
+                let format = robodraw_mesh::MeshFormat::Obj;
+                let loaded = robodraw_mesh::load(&bytes, format, &opts).expect("mesh loads");
                 (
                     p.file_name().unwrap().to_string_lossy().into_owned(),
-                    read_obj(&text),
+                    loaded.mesh,
                 )
             })
             .collect(),

@@ -417,6 +417,33 @@ fn real_meshes_flatten_without_flips() {
     }
 }
 
+/// The pipeline's own charts: `segment` with its defaults, then flatten.
+/// Every chart is valid; prints the distortion of the largest one.
+#[test]
+fn real_meshes_segmented_flatten_without_flips() {
+    let Some(meshes) = extra_meshes("real_meshes_segmented_flatten_without_flips") else {
+        return;
+    };
+    for (name, mesh) in meshes {
+        let charts = crate::segment(&mesh, &crate::SegmentConfig::default())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let atlas = flatten(&mesh, &charts, &FlattenConfig::default())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        for c in &atlas.charts {
+            assert_valid(&mesh, c);
+        }
+        let big = atlas.charts.iter().max_by_key(|c| c.faces.len()).unwrap();
+        eprintln!(
+            "{name}: {} segment charts -> {} charts; largest {} faces, σ1/σ2 mean {:.4} p99 {:.3}",
+            charts.chart_count,
+            atlas.charts.len(),
+            big.faces.len(),
+            big.metrics.qc_mean,
+            big.metrics.qc_p99
+        );
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
