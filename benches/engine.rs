@@ -1,0 +1,99 @@
+//! Engine benchmarks: a fully cached run (hash sources, look up and verify
+//! every entry), and a re-plan after changing only the rotation (map and
+//! what follows run, segment and flatten are cache hits).
+//!
+//! `ROBODRAW_EXTRA_MESHES=/path/to/meshes cargo bench --bench engine` adds
+//! the Stanford bunny; without it only the project's rabbit is measured.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+
+use robodraw::cache::Cache;
+use robodraw::job::JobFile;
+use robodraw::pipeline::{RunOptions, Status};
+use robodraw::stages::PIPELINE;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A job on `mesh` with the smiley at `anchor_mm`, written into `dir`.
+fn job(
+    dir: &Path,
+    name: &str,
+    mesh: &Path,
+    units: &str,
+    anchor_mm: [f64; 3],
+    rotation: f64,
+) -> JobFile {
+    let text = format!(
+        "[object]\nmesh = \"{}\"\nunits = \"{units}\"\n[pattern]\nfile = \"{}\"\n[placement]\nanchor = {{ point_mm = [{}, {}, {}] }}\nsize_mm = 30\nrotation_deg = {rotation}\n",
+        mesh.display(),
+        repo().join("examples/smiley.svg").display(),
+        anchor_mm[0],
+        anchor_mm[1],
+        anchor_mm[2],
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    JobFile::load(&path).unwrap()
+}
+
+fn run(job: &JobFile, cache: &Cache) -> Vec<Status> {
+    let opts = RunOptions {
+        until: None,
+        force: &[],
+        lock_timeout: Duration::from_secs(60),
+    };
+    let out = PIPELINE.run(job, cache, &opts, &mut |_| {}).unwrap();
+    assert!(
+        out.ok(),
+        "{:?}",
+        out.reports.iter().find_map(|r| r.error.as_ref())
+    );
+    out.reports.iter().map(|r| r.status).collect()
+}
+
+fn bench_mesh(c: &mut Criterion, name: &str, mesh: &Path, units: &str, anchor_mm: [f64; 3]) {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::create(&dir.path().join("cache")).unwrap();
+    let warm = job(dir.path(), name, mesh, units, anchor_mm, 0.0);
+    run(&warm, &cache);
+    c.bench_function(&format!("cached_run/{name}"), |b| {
+        b.iter(|| assert!(run(&warm, &cache).iter().all(|s| *s == Status::Cached)))
+    });
+    let mut k = 0u64;
+    c.bench_function(&format!("replan_after_rotation/{name}"), |b| {
+        b.iter(|| {
+            k += 1;
+            let rotated = job(dir.path(), name, mesh, units, anchor_mm, k as f64 * 1e-3);
+            run(&rotated, &cache)
+        })
+    });
+}
+
+fn benches(c: &mut Criterion) {
+    bench_mesh(
+        c,
+        "rabbit",
+        &repo().join("examples/rabbit.obj"),
+        "mm",
+        [-5.0, 38.0, 40.0],
+    );
+    match std::env::var_os("ROBODRAW_EXTRA_MESHES") {
+        Some(dir) => {
+            let bunny = Path::new(&dir).join("stanford-bunny.obj");
+            bench_mesh(c, "bunny", &bunny, "m", [-3.0, 75.0, 58.8]);
+        }
+        None => eprintln!("skipped: bunny benchmarks: ROBODRAW_EXTRA_MESHES is unset"),
+    }
+}
+
+criterion_group! {
+    name = engine;
+    config = Criterion::default().sample_size(20).measurement_time(Duration::from_secs(4));
+    targets = benches
+}
+criterion_main!(engine);
