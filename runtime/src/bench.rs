@@ -161,7 +161,12 @@ pub fn sample_states(model: &RobotModel, n: usize) -> Vec<BenchState> {
     let lim = *model.limits();
     let mut out = Vec::with_capacity(n);
     while out.len() < n {
-        let q = Joints::from_fn(|i, _| lim.lower[i] + (lim.upper[i] - lim.lower[i]) * next());
+        // continuous joints (infinite limits) are sampled over one turn
+        let q = Joints::from_fn(|i, _| {
+            let lo = lim.lower[i].max(-std::f64::consts::PI);
+            let hi = lim.upper[i].min(std::f64::consts::PI);
+            lo + (hi - lo) * next()
+        });
         let Some(config) = GlobalConfig::of(&q) else {
             continue;
         };

@@ -411,7 +411,7 @@ impl RobotModel {
     pub fn frame_pose(&self, name: &str, q: &Joints) -> Option<Transform> {
         let f = self.frames.iter().find(|f| f.name == name)?;
         let body = if f.body == 0 {
-            Transform::IDENTITY
+            self.base_from_root
         } else {
             self.link_frames(q)[f.body - 1]
         };
@@ -582,6 +582,9 @@ mod tests {
         let q = Joints::zeros();
         let flange = m.frame_pose("iiwa_link_ee_kuka", &q).unwrap();
         assert!((flange.translation - Vector3::new(0.0, 0.0, 1.306)).norm() < 1e-12);
+        let root = m.frame_pose("iiwa_link_0", &q).unwrap();
+        assert_eq!(&root, m.base_from_urdf_root());
+        assert!(m.frame_pose("no_such_link", &q).is_none());
         let tip = m.tool_pose(&q);
         assert!(
             (tip.translation - Vector3::new(0.0, 0.0, 0.36 + 0.42 + 0.40 + 0.276)).norm() < 1e-12
