@@ -201,7 +201,8 @@ pub struct CurveSegment {
     pub piece_count: u32,
     /// Parameter length (sum of the piece lengths); metres for chord length.
     pub length: f64,
-    /// Transitions: smallest distance of the travel part to the mesh, m.
+    /// Transitions: a proven lower bound of the travel part's distance to
+    /// the mesh, m (at least `lift / 2`; see the module documentation).
     pub min_clearance: Option<f64>,
     /// Transitions: whether travel knots had to be raised above `lift`.
     pub raised: bool,
@@ -240,7 +241,7 @@ pub struct SplineReport {
     pub transition_length: f64,
     /// Transitions whose travel had to be raised to clear the mesh.
     pub raised_transitions: u32,
-    /// Smallest travel clearance over all transitions, m.
+    /// Smallest proven travel clearance over all transitions, m.
     pub min_clearance: Option<f64>,
 }
 
@@ -414,13 +415,16 @@ fn smooth_normals(points: &[[f64; 3]], normals: &[[f64; 3]], window: f64) -> Vec
         .collect()
 }
 
-/// A key of a segment: position, pen axis, and whether it belongs to the
-/// travel part of a transition (checked for clearance).
+/// A key of a segment: position, pen axis, whether it belongs to the
+/// travel part of a transition (checked for clearance), and a lower bound
+/// of its distance to the mesh when one is known (a raised travel knot is
+/// at least `lift` clear), which saves a query.
 #[derive(Clone, Copy)]
 struct Key {
     p: [f64; 3],
     z: [f64; 3],
     travel: bool,
+    clear: Option<f64>,
 }
 
 /// End tangent of a segment.
@@ -481,6 +485,8 @@ struct Built {
     pieces: Vec<CurvePiece>,
     /// For each piece: both ends are travel keys.
     travel: Vec<bool>,
+    /// For each key: known lower bound of its distance to the mesh.
+    clear: Vec<Option<f64>>,
     frame: Frame,
 }
 
@@ -603,6 +609,7 @@ impl<'a> Builder<'a> {
             p: a,
             z: zn,
             travel: true,
+            clear: None,
         });
         let mut raised = false;
         for k in 1..count {
@@ -623,12 +630,14 @@ impl<'a> Builder<'a> {
                 p,
                 z: scale(up, -1.0),
                 travel: true,
+                clear: Some(l),
             });
         }
         keys.push(Key {
             p: b,
             z: zm,
             travel: true,
+            clear: None,
         });
         keys.push(p_key(add_scaled(hop.q, hop.m, 0.5 * l), zm));
         keys.push(p_key(hop.q, zm));
@@ -652,6 +661,7 @@ impl<'a> Builder<'a> {
             return Built {
                 pieces: vec![piece],
                 travel: vec![false],
+                clear: vec![None],
                 frame,
             };
         }
@@ -688,6 +698,7 @@ impl<'a> Builder<'a> {
         Built {
             pieces,
             travel,
+            clear: kept.iter().map(|k| k.clear).collect(),
             frame,
         }
     }
@@ -738,6 +749,7 @@ fn p_key(p: [f64; 3], z: [f64; 3]) -> Key {
         p,
         z,
         travel: false,
+        clear: None,
     }
 }
 
@@ -756,23 +768,23 @@ pub(crate) fn position_at(c: &CurvePiece, u: f64) -> [f64; 3] {
     std::array::from_fn(|k| cubic::eval(&c.position[k], u).0)
 }
 
-/// Smallest signed distance to the mesh over the travel pieces, and where.
+/// A lower bound of the signed distance to the mesh over the travel
+/// pieces, and the place where it is attained (or where the curve failed).
 ///
 /// Rigorous up to a 1/256 subdivision of a piece: the signed distance is
 /// 1-Lipschitz and the curve moves at most `speed · Δu` over `Δu`, so on an
 /// interval whose ends are `d0` and `d1` from the mesh every point is at
 /// least `(d0 + d1 − speed · Δu) / 2` away; an interval where that is below
-/// `required` is halved. Knot distances are shared by neighbouring pieces.
+/// `required` is halved. Knot distances are shared by neighbouring pieces,
+/// and the known bound of a raised knot is used without a query.
 fn travel_clearance(built: &Built, clearance: &Clearance, required: f64) -> (f64, [f64; 3]) {
     let mut worst = (f64::INFINITY, [0.0; 3]);
-    let mut probe = |u: f64, piece: &CurvePiece| {
-        let p = position_at(piece, u);
-        let d = clearance.signed(p);
+    let mut note = |d: f64, p: [f64; 3]| {
         if d < worst.0 {
             worst = (d, p);
         }
-        d
     };
+    let probe = |u: f64, piece: &CurvePiece| clearance.signed(position_at(piece, u));
     let mut known: Option<(usize, f64)> = None;
     let mut stack = Vec::new();
     for (i, piece) in built
@@ -782,16 +794,23 @@ fn travel_clearance(built: &Built, clearance: &Clearance, required: f64) -> (f64
         .filter(|(i, _)| built.travel[*i])
     {
         let speed = speed_bound(piece);
-        let d0 = match known {
-            Some((j, d)) if j + 1 == i => d,
+        let d0 = match (built.clear[i], known) {
+            (Some(d), _) => d,
+            (None, Some((j, d))) if j + 1 == i => d,
             _ => probe(0.0, piece),
         };
-        let d1 = probe(piece.length, piece);
+        let d1 = built.clear[i + 1].unwrap_or_else(|| probe(piece.length, piece));
         known = Some((i, d1));
         stack.push((0.0, d0, piece.length, d1, 0u32));
         while let Some((u0, d0, u1, d1, depth)) = stack.pop() {
-            let clear = 0.5 * (d0 + d1 - speed * (u1 - u0)) >= required;
-            if clear || d0 < required || d1 < required || depth == 8 {
+            let bound = 0.5 * (d0 + d1 - speed * (u1 - u0));
+            if bound >= required {
+                note(bound.min(d0).min(d1), position_at(piece, u0));
+                continue;
+            }
+            if d0 < required || d1 < required || depth == 8 {
+                let (d, u) = if d0 <= d1 { (d0, u0) } else { (d1, u1) };
+                note(d, position_at(piece, u));
                 continue;
             }
             let mid = 0.5 * (u0 + u1);

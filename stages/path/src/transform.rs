@@ -12,7 +12,7 @@ use nalgebra::Isometry3;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::geom::{qmul, qrotate};
+use crate::geom::qmul;
 use crate::pose::Pose;
 use crate::spline::CurvePiece;
 use crate::timeline::{Sample, Sampler, Timeline};
@@ -35,16 +35,24 @@ pub struct Trajectory {
 /// Maps `path` into the base frame with `t_0_j` (eq. 3.38).
 pub fn transform(path: &TimedPath, t_0_j: &Isometry3<f64>) -> Trajectory {
     let pose = Pose::from_isometry(t_0_j);
+    let r = t_0_j.rotation.to_rotation_matrix();
+    let r: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)]));
     let curves = path
         .timeline
         .curves
         .iter()
-        .map(|c| map_piece(c, &pose))
+        .map(|c| map_piece(c, &r, &pose))
         .collect();
+    let tl = &path.timeline;
     Trajectory {
         timeline: Timeline {
+            start: tl.start.clone(),
+            pieces: tl.pieces.clone(),
             curves,
-            ..path.timeline.clone()
+            duration: tl.duration,
+            force_target: tl.force_target,
+            bucket: tl.bucket.clone(),
+            bucket_width: tl.bucket_width,
         },
         segments: path.segments.clone(),
         t_0_j: pose,
@@ -52,19 +60,21 @@ pub fn transform(path: &TimedPath, t_0_j: &Isometry3<f64>) -> Trajectory {
     }
 }
 
-fn map_piece(c: &CurvePiece, pose: &Pose) -> CurvePiece {
+/// Maps one piece: every position coefficient by the rotation matrix `r`
+/// (the constant one also shifted), every quaternion coefficient by `Q_0j ⊗`.
+fn map_piece(c: &CurvePiece, r: &[[f64; 3]; 3], pose: &Pose) -> CurvePiece {
     let q = pose.orientation;
-    // Coefficient vectors per power of u, mapped, then back to per component.
-    let pos: [[f64; 3]; 4] = std::array::from_fn(|k| {
-        let v = qrotate(q, [c.position[0][k], c.position[1][k], c.position[2][k]]);
-        if k == 0 {
-            std::array::from_fn(|i| v[i] + pose.position[i])
-        } else {
-            v
+    let mut position = [[0.0; 4]; 3];
+    for k in 0..4 {
+        let v = [c.position[0][k], c.position[1][k], c.position[2][k]];
+        for (i, row) in r.iter().enumerate() {
+            let shift = if k == 0 { pose.position[i] } else { 0.0 };
+            position[i][k] = row[0] * v[0] + row[1] * v[1] + row[2] * v[2] + shift;
         }
-    });
-    let rot: [[f64; 4]; 4] = std::array::from_fn(|k| {
-        qmul(
+    }
+    let mut orientation = [[0.0; 4]; 4];
+    for k in 0..4 {
+        let v = qmul(
             q,
             [
                 c.orientation[0][k],
@@ -72,12 +82,15 @@ fn map_piece(c: &CurvePiece, pose: &Pose) -> CurvePiece {
                 c.orientation[2][k],
                 c.orientation[3][k],
             ],
-        )
-    });
+        );
+        for (i, vi) in v.into_iter().enumerate() {
+            orientation[i][k] = vi;
+        }
+    }
     CurvePiece {
         length: c.length,
-        position: std::array::from_fn(|i| std::array::from_fn(|k| pos[k][i])),
-        orientation: std::array::from_fn(|i| std::array::from_fn(|k| rot[k][i])),
+        position,
+        orientation,
     }
 }
 
