@@ -521,3 +521,58 @@ fn dense(pattern: &Strokes, n: usize) -> Strokes {
         .collect();
     strokes(lines)
 }
+
+/// A chart that flatten had to split: the pattern that straddles the split
+/// is reported as such, never silently drawn on one part.
+#[test]
+fn a_pattern_across_a_flatten_split_is_reported() {
+    let mesh = testmesh::grid(10, 10, 0.1, 0.1);
+    let whole = atlas_with(&mesh, |p| [p[0], p[1]]).charts.remove(0);
+    let part = |id: u32, left: bool| {
+        let faces: Vec<u32> = (0..mesh.faces.len() as u32)
+            .filter(|&f| {
+                (mesh.corners(f as usize).iter().map(|p| p[0]).sum::<f64>() / 3.0 < 0.05) == left
+            })
+            .collect();
+        ChartUv {
+            id,
+            triangles: faces.iter().map(|&f| whole.triangles[f as usize]).collect(),
+            faces,
+            ..whole.clone()
+        }
+    };
+    let atlas = Atlas {
+        charts: vec![part(0, true), part(1, false)],
+    };
+    let line = strokes(vec![(0..=20).map(|i| [i as f64 * 0.002, 0.0]).collect()]);
+    let placement = Placement {
+        anchor: Some(Anchor::Point([0.04, 0.05, 0.0])),
+        size: Some(0.04),
+        ..Default::default()
+    };
+    let msg = map(&mesh, &atlas, &line, &placement)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("segment chart 0 was split by flatten into 2 parts"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("point 16 falls 2.00 mm outside chart 0"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn map_is_deterministic() {
+    let (mesh, atlas) = bumpy();
+    let placement = Placement {
+        anchor: Some(Anchor::Point([0.1, 0.08, mesh_z(0.1, 0.08)])),
+        size: Some(0.05),
+        rotation: 0.4,
+        ..Default::default()
+    };
+    let a = map(&mesh, &atlas, &dense(&zigzag(), 20), &placement).unwrap();
+    let b = map(&mesh, &atlas, &dense(&zigzag(), 20), &placement).unwrap();
+    assert_eq!(a, b);
+}

@@ -1,5 +1,5 @@
 //! Meshes for the crate's tests, made here, and the real meshes named by
-//! `ROBODRAW_EXTRA_MESHES`.
+//! `ROBODRAW_EXTRA_MESHES` (loaded and cleaned by `robodraw_mesh::load`).
 
 use std::collections::BTreeMap;
 
@@ -110,51 +110,6 @@ pub(crate) fn sphere(nu: usize, nv: usize) -> Mesh {
     m
 }
 
-/// Reads the `v` and `f` lines of an OBJ (polygons fanned) and drops
-/// unreferenced vertices. Stands in for `robodraw_mesh::load` in tests.
-pub(crate) fn read_obj(text: &str) -> Mesh {
-    let mut positions = Vec::new();
-    let mut faces = Vec::new();
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("v") => {
-                let c: Vec<f64> = it.take(3).map(|x| x.parse().expect("number")).collect();
-                positions.push([c[0], c[1], c[2]]);
-            }
-            Some("f") => {
-                let idx: Vec<u32> = it
-                    .map(|t| {
-                        let i: i64 = t.split('/').next().unwrap().parse().expect("index");
-                        (if i < 0 {
-                            positions.len() as i64 + i
-                        } else {
-                            i - 1
-                        }) as u32
-                    })
-                    .collect();
-                for k in 1..idx.len() - 1 {
-                    faces.push([idx[0], idx[k], idx[k + 1]]);
-                }
-            }
-            _ => {}
-        }
-    }
-    let mut used = vec![u32::MAX; positions.len()];
-    let mut m = Mesh::default();
-    for f in &mut faces {
-        for v in f.iter_mut() {
-            if used[*v as usize] == u32::MAX {
-                used[*v as usize] = m.positions.len() as u32;
-                m.positions.push(positions[*v as usize]);
-            }
-            *v = used[*v as usize];
-        }
-    }
-    m.faces = faces;
-    m
-}
-
 /// The meshes in `ROBODRAW_EXTRA_MESHES` (name, mesh), sorted by name, or
 /// `None` (after printing the skip notice) when the variable is unset.
 pub(crate) fn extra_meshes(test: &str) -> Option<Vec<(String, Mesh)>> {
@@ -171,8 +126,11 @@ pub(crate) fn extra_meshes(test: &str) -> Option<Vec<(String, Mesh)>> {
     for e in entries {
         let name = e.file_name().to_string_lossy().into_owned();
         if name.ends_with(".obj") {
-            let text = std::fs::read_to_string(e.path()).expect("readable mesh");
-            out.push((name, read_obj(&text)));
+            let bytes = std::fs::read(e.path()).expect("readable mesh");
+            let opts = robodraw_mesh::LoadOptions { metres_per_unit: 1.0 };
+            let loaded = robodraw_mesh::load(&bytes, robodraw_mesh::MeshFormat::Obj, &opts)
+                .unwrap_or_else(|err| panic!("{name}: {err}"));
+            out.push((name, loaded.mesh));
         }
     }
     Some(out)
