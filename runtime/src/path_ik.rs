@@ -7,9 +7,10 @@
 //! - At each pose, candidates `ψ, ψ ± δ/2, ψ ± δ` (δ = `max_psi_step`) are
 //!   solved analytically; the valid one (limits, hinge singularities, and a
 //!   joint step no larger than `max_joint_step` from the previous pose) with
-//!   the lowest limit-barrier cost `Σ_i range_i / distance_to_limit_i` wins, ψ
-//!   itself winning ties. So ψ drifts at most δ per pose towards the middle of
-//!   the joint ranges and never jumps.
+//!   the lowest limit-barrier cost `Σ_i range_i / distance_to_limit_i` wins;
+//!   ψ stays put unless a move lowers the cost by a relative 1e-4
+//!   (hysteresis, so ψ does not chatter around the optimum). So ψ drifts at
+//!   most δ per pose towards the middle of the joint ranges and never jumps.
 //! - When no candidate is valid (a limit sweeps over ψ faster than δ), the
 //!   feasible ψ set of the pose is computed ([`ArmPose::feasible_arm_angles`])
 //!   and ψ moves to the nearest feasible angle, `limit_inset` inside its
@@ -34,6 +35,9 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
+/// Relative cost decrease needed to move ψ away from its previous value.
+const HYSTERESIS: f64 = 1e-4;
+
 /// Settings of [`solve_path`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct PathIkConfig {
@@ -48,13 +52,15 @@ pub struct PathIkConfig {
 }
 
 impl Default for PathIkConfig {
-    /// δψ 5 mrad, joint step 0.05 rad, inset 10 mrad: at the 1–10 ms pose
-    /// spacing of a timed path that is ψ̇ ≤ 0.5–5 rad/s and a joint jump
-    /// threshold of 5–50 rad/s, far above the iiwa's 1.3–2.4 rad/s limits.
+    /// δψ 1 mrad, joint step 0.05 rad, inset 10 mrad: at the 1–10 ms pose
+    /// spacing of a timed path that is a voluntary ψ̇ ≤ 0.1–1 rad/s and a
+    /// jump threshold of 5–50 rad/s, far above the iiwa's 1.3–2.4 rad/s
+    /// limits. A caller that knows the spacing Δt should set
+    /// `max_psi_step = ψ̇_max Δt` and `max_joint_step` from the velocity limits.
     fn default() -> Self {
         Self {
             ik: IkConfig::default(),
-            max_psi_step: 5e-3,
+            max_psi_step: 1e-3,
             max_joint_step: 0.05,
             limit_inset: 1e-2,
         }
@@ -265,8 +271,12 @@ fn track(
         let arm = ArmPose::new(model, pose, &cfg.ik).map_err(|e| fail(e.into()))?;
         let continuous =
             |q: &Joints| prev.is_none_or(|p| largest_step(&p, q).1 <= cfg.max_joint_step);
-        let mut best: Option<(f64, f64, Joints)> = None;
-        for c in [psi, psi - 0.5 * d, psi + 0.5 * d, psi - d, psi + d] {
+        let mut stay: Option<(f64, f64, Joints)> = None;
+        let mut moved: Option<(f64, f64, Joints)> = None;
+        for (n, c) in [psi, psi - 0.5 * d, psi + 0.5 * d, psi - d, psi + d]
+            .into_iter()
+            .enumerate()
+        {
             let Ok(q) = arm.solve_checked(wrap(c), gc) else {
                 continue;
             };
@@ -274,10 +284,19 @@ fn track(
                 continue;
             }
             let k = cost(&q, lim);
-            if best.as_ref().is_none_or(|b| k < b.0) {
-                best = Some((k, wrap(c), q));
+            if n == 0 {
+                stay = Some((k, wrap(c), q));
+            } else if moved.as_ref().is_none_or(|b| k < b.0) {
+                moved = Some((k, wrap(c), q));
             }
         }
+        // hysteresis: leave ψ only for a clear gain, so ψ does not chatter by
+        // ±δ/2 around the optimum (that would be joint-velocity noise)
+        let best = match (stay, moved) {
+            (Some(s), Some(m)) if m.0 < s.0 * (1.0 - HYSTERESIS) => Some(m),
+            (Some(s), _) => Some(s),
+            (None, m) => m,
+        };
         let (next_psi, q) = match best {
             Some((_, p, q)) => (p, q),
             None => {

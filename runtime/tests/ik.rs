@@ -244,6 +244,19 @@ fn path_ik_is_continuous_and_exact() {
             );
         }
     }
+    // ψ does not chatter: its direction of motion reverses only rarely
+    let steps: Vec<f64> = sol
+        .arm_angles
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| d.abs() > 1e-15)
+        .collect();
+    let reversals = steps.windows(2).filter(|w| w[0] * w[1] < 0.0).count();
+    eprintln!(
+        "ψ moved on {} of 499 steps, {reversals} reversals",
+        steps.len()
+    );
+    assert!(reversals <= 3, "{reversals} reversals of ψ");
     // from a given start configuration the configuration and ψ are kept
     let start = Joints::from(sol.joints[0]);
     let again = solve_path(&m, &poses, Some(&start), &cfg).unwrap();
