@@ -308,6 +308,32 @@ fn bad_inputs_have_clear_errors() {
     );
 }
 
+/// A limit no chart can meet ends in a single triangle that still fails:
+/// a clear error naming the faces, not a panic or an endless split.
+#[test]
+fn a_chart_that_cannot_be_made_valid_is_an_error() {
+    let mesh = grid(2, 2, |x, y| [x, y, 0.0]);
+    let cfg = FlattenConfig {
+        max_qc_mean: Some(0.5),
+        ..FlattenConfig::default()
+    };
+    let e = flatten_faces(&mesh, &all_faces(&mesh), &cfg).unwrap_err();
+    let FlattenError::Unflattenable {
+        faces: 1,
+        first_face,
+        flipped: 0,
+        depth,
+        ref listed,
+        ..
+    } = e
+    else {
+        panic!("{e:?}");
+    };
+    assert!(depth >= 3 && listed == &vec![first_face], "{e:?}");
+    let text = format!("the chart part of 1 faces containing face {first_face}");
+    assert!(e.to_string().contains(&text), "{e}");
+}
+
 /// A closed surface has no boundary to pin: a clear error, no panic.
 #[test]
 fn a_closed_chart_cannot_be_flattened() {
