@@ -64,17 +64,17 @@ pub fn transform(path: &TimedPath, t_0_j: &Isometry3<f64>) -> Trajectory {
 /// (the constant one also shifted), every quaternion coefficient by `Q_0j ⊗`.
 fn map_piece(c: &CurvePiece, r: &[[f64; 3]; 3], pose: &Pose) -> CurvePiece {
     let q = pose.orientation;
-    let mut position = [[0.0; 4]; 3];
-    for k in 0..4 {
-        let v = [c.position[0][k], c.position[1][k], c.position[2][k]];
-        for (i, row) in r.iter().enumerate() {
+    let position = std::array::from_fn(|i| {
+        std::array::from_fn(|k| {
             let shift = if k == 0 { pose.position[i] } else { 0.0 };
-            position[i][k] = row[0] * v[0] + row[1] * v[1] + row[2] * v[2] + shift;
-        }
-    }
-    let mut orientation = [[0.0; 4]; 4];
-    for k in 0..4 {
-        let v = qmul(
+            r[i][0] * c.position[0][k]
+                + r[i][1] * c.position[1][k]
+                + r[i][2] * c.position[2][k]
+                + shift
+        })
+    });
+    let rotated: [[f64; 4]; 4] = std::array::from_fn(|k| {
+        qmul(
             q,
             [
                 c.orientation[0][k],
@@ -82,11 +82,9 @@ fn map_piece(c: &CurvePiece, r: &[[f64; 3]; 3], pose: &Pose) -> CurvePiece {
                 c.orientation[2][k],
                 c.orientation[3][k],
             ],
-        );
-        for (i, vi) in v.into_iter().enumerate() {
-            orientation[i][k] = vi;
-        }
-    }
+        )
+    });
+    let orientation = std::array::from_fn(|i| std::array::from_fn(|k| rotated[k][i]));
     CurvePiece {
         length: c.length,
         position,
