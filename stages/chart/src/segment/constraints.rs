@@ -6,9 +6,9 @@
 //!   (non-manifold edges become chart boundaries);
 //! - **open**: it has a boundary, so LSCM can pin two boundary vertices
 //!   (closed charts collapse, notes/mesh.md §3);
-//! - **capped**: at most `max_chart_faces` faces, and no face normal deviates
-//!   from the chart's area-weighted mean normal by more than
-//!   `max_normal_deviation_deg`. The cap is what keeps the LSCM angle
+//! - **capped**: at most `max_chart_faces` faces, and no more than
+//!   [`CAP_AREA_SLACK`] of its area has a normal deviating from the chart's
+//!   area-weighted mean normal by more than `max_normal_deviation_deg`. The cap is what keeps the LSCM angle
 //!   distortion of a chart low; the anchor chart is exempt, because its
 //!   footprint must stay in one piece (`map` reports when it flattens badly).
 //!
@@ -16,11 +16,11 @@
 //! between two seed faces chosen for that rule, and both halves are checked
 //! again. Each split makes both parts strictly smaller, so this ends.
 
-use robodraw_mesh::mesh::{dot, normalize};
+use robodraw_mesh::mesh::dot;
 use robodraw_mesh::topology::NONE;
 
 use super::geodesic::{Geodesic, farthest_pair};
-use super::{Context, add_scaled};
+use super::{CAP_AREA_SLACK, Context};
 
 /// A chart being checked, and whether it is exempt from the caps.
 struct Work {
@@ -195,11 +195,10 @@ impl Checker<'_, '_> {
     /// normal and the face deviating most from that one.
     fn normal_extremes(&self, faces: &[u32]) -> Option<(u32, u32)> {
         let n = self.ctx.normals;
-        let mut sum = [0.0; 3];
-        for &f in faces {
-            add_scaled(&mut sum, self.ctx.areas[f as usize], n[f as usize]);
+        let mean = self.ctx.mean_normal(faces);
+        if self.ctx.off_cap_fraction(faces, mean) <= CAP_AREA_SLACK {
+            return None;
         }
-        let mean = normalize(sum);
         let most_off = |axis: [f64; 3]| {
             faces
                 .iter()
@@ -212,9 +211,6 @@ impl Checker<'_, '_> {
                 .expect("a chart has faces")
         };
         let a = most_off(mean);
-        if dot(n[a as usize], mean) >= self.ctx.cos_cap {
-            return None;
-        }
         let b = most_off(n[a as usize]);
         if a == b {
             return None;

@@ -41,7 +41,7 @@ use robodraw_mesh::mesh::{dot, norm, normalize, sub};
 use robodraw_mesh::topology::NONE;
 
 use super::geodesic::{Geodesic, Near, farthest_pair};
-use super::{Context, add_scaled};
+use super::{CAP_AREA_SLACK, Context, add_scaled};
 
 /// Distance-to-features per face ("height") and the forced seed pairs of
 /// components without any feature or boundary.
@@ -366,9 +366,7 @@ impl Grower<'_, '_> {
             let s = self.normal_sum[c as usize];
             let t = self.normal_sum[d as usize];
             let mean = normalize([s[0] + t[0], s[1] + t[1], s[2] + t[2]]);
-            mc.iter()
-                .chain(md)
-                .all(|&f| dot(self.ctx.normals[f as usize], mean) >= self.ctx.cos_cap)
+            self.ctx.off_cap_fraction(mc.iter().chain(md), mean) <= CAP_AREA_SLACK
         };
         if !fits {
             self.refused.insert(key);

@@ -70,11 +70,14 @@ pub struct SegmentConfig {
     /// distance-to-features within this fraction of both seeds' own distance.
     /// Also the plateau radius of the seed selection. Default 0.3.
     pub merge_distance_ratio: f64,
-    /// No face normal of a chart (smoothed over its vertices' one-rings, so
-    /// scan noise does not count) deviates more than this from the chart's
-    /// area-weighted mean normal (degrees). Keeps LSCM distortion low: a chart within
-    /// 50° of its mean normal flattens with an area-weighted σ1/σ2 of a few
-    /// percent. The anchor chart is exempt. Default 50°.
+    /// Face normals of a chart (smoothed over their vertices' one-rings, so
+    /// scan noise does not count) stay within this angle of the chart's
+    /// area-weighted mean normal (degrees), except for at most
+    /// [`CAP_AREA_SLACK`] of its area. Keeps LSCM distortion low: such a
+    /// chart flattens with an area-weighted σ1/σ2 of a few percent (≤ 1.03
+    /// on the bunny, spot and fandisk), while 60° already lets footprint
+    /// charts on the fandisk fold. The anchor chart's footprint disc is
+    /// exempt. Default 50°.
     pub max_normal_deviation_deg: f64,
     /// Most faces in one chart (bounds the LSCM solve). Default 30,000.
     pub max_chart_faces: u32,
@@ -169,19 +172,46 @@ impl Context<'_> {
             && !self.feature[self.topo.face_edges[f as usize][k] as usize]
     }
 
-    /// Whether no face of `faces` deviates from their mean normal by more
-    /// than the cap.
-    fn within_cap(&self, faces: &[u32]) -> bool {
+    /// Area-weighted mean normal of `faces`.
+    fn mean_normal<'f>(&self, faces: impl IntoIterator<Item = &'f u32>) -> [f64; 3] {
         let mut sum = [0.0; 3];
         for &f in faces {
             add_scaled(&mut sum, self.areas[f as usize], self.normals[f as usize]);
         }
-        let mean = normalize(sum);
-        faces
-            .iter()
-            .all(|&f| dot(self.normals[f as usize], mean) >= self.cos_cap)
+        normalize(sum)
+    }
+
+    /// Fraction of the area of `faces` whose normal deviates from `mean` by
+    /// more than the cap.
+    fn off_cap_fraction<'f>(
+        &self,
+        faces: impl IntoIterator<Item = &'f u32> + Clone,
+        mean: [f64; 3],
+    ) -> f64 {
+        let (mut off, mut total) = (0.0, 0.0);
+        for &f in faces {
+            let a = self.areas[f as usize];
+            total += a;
+            if dot(self.normals[f as usize], mean) < self.cos_cap {
+                off += a;
+            }
+        }
+        if total > 0.0 { off / total } else { 0.0 }
+    }
+
+    /// Whether `faces` respect the normal cap (see [`CAP_AREA_SLACK`]).
+    fn within_cap(&self, faces: &[u32]) -> bool {
+        self.off_cap_fraction(faces, self.mean_normal(faces)) <= CAP_AREA_SLACK
     }
 }
+
+/// At most this fraction of a chart's area may deviate from the chart's
+/// mean normal by more than `max_normal_deviation_deg`. A strict per-face
+/// rule leaves pockets of a few faces inside big charts wherever a scan is
+/// bumpy near the edge of the chart's normal cone (the bunny had dozens);
+/// a pocket that small cannot fold an LSCM (flatten splits the chart if it
+/// does), so it may stay in the chart that surrounds it.
+pub(crate) const CAP_AREA_SLACK: f64 = 0.01;
 
 /// `acc += a · v`.
 #[inline]

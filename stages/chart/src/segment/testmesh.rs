@@ -127,7 +127,9 @@ pub(crate) fn extra_meshes(test: &str) -> Option<Vec<(String, Mesh)>> {
         let name = e.file_name().to_string_lossy().into_owned();
         if name.ends_with(".obj") {
             let bytes = std::fs::read(e.path()).expect("readable mesh");
-            let opts = robodraw_mesh::LoadOptions { metres_per_unit: 1.0 };
+            let opts = robodraw_mesh::LoadOptions {
+                metres_per_unit: 1.0,
+            };
             let loaded = robodraw_mesh::load(&bytes, robodraw_mesh::MeshFormat::Obj, &opts)
                 .unwrap_or_else(|err| panic!("{name}: {err}"));
             out.push((name, loaded.mesh));

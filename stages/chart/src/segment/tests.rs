@@ -58,14 +58,18 @@ pub(crate) fn check_invariants(mesh: &Mesh, charts: &Charts, cfg: &SegmentConfig
                 add_scaled(&mut sum, a, n);
             }
             let mean = normalize(sum);
+            let (mut off, mut total) = (0.0, 0.0);
             for &f in faces {
-                assert!(
-                    dot(normals[f as usize], mean) >= cos_cap - 1e-12,
-                    "chart {c} ({} faces) breaks the normal cap: {} < {cos_cap}",
-                    faces.len(),
-                    dot(normals[f as usize], mean)
-                );
+                total += mesh.face_area(f as usize);
+                if dot(normals[f as usize], mean) < cos_cap - 1e-12 {
+                    off += mesh.face_area(f as usize);
+                }
             }
+            assert!(
+                off <= CAP_AREA_SLACK * total * (1.0 + 1e-9),
+                "chart {c} breaks the normal cap on {:.2} % of its area",
+                100.0 * off / total
+            );
         }
     }
 }
