@@ -17,6 +17,11 @@
 //! pieces that [`Timeline::sample`] (binary search) or a [`Sampler`]
 //! (cursor, O(1) for increasing times) evaluate without allocating.
 
+/// Version of the output of `spline`, `timing` and `transform`: bumped
+/// whenever the same inputs and settings would give different artifact
+/// bytes (part of the engine's cache key for all three stages).
+pub const VERSION: u32 = 1;
+
 pub mod clearance;
 pub mod cubic;
 pub mod export;

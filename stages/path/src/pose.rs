@@ -730,8 +730,10 @@ struct PoseJson {
     quaternion_order: QuaternionOrder,
 }
 
-/// Reads `T_m^r` from a JSON pose file (format in [`PoseJson`]'s comment:
-/// `position_mm` or `position_m`, `quaternion`, `quaternion_order`).
+/// Reads `T_m^r` from a JSON pose file:
+/// `{"position_mm": [x, y, z], "quaternion": [..], "quaternion_order": "wxyz"}`
+/// (or `"position_m"`; order `"wxyz"` or `"xyzw"`). Unknown keys are
+/// errors, so a typo is not silently ignored; errors give line and column.
 pub fn parse_pose_json(bytes: &[u8]) -> Result<MeasuredPose, PoseError> {
     let json_err = |e: serde_json::Error| PoseError::Json {
         line: e.line(),

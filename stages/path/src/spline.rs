@@ -574,7 +574,9 @@ impl<'a> Builder<'a> {
                     from: hop.from as u32,
                     to: hop.to as u32,
                 };
-                self.commit(kind, built, Some(min), raised);
+                // No travel pieces (the next stroke starts where this one ended):
+                // nothing to bound.
+                self.commit(kind, built, min.is_finite().then_some(min), raised);
                 return Ok(());
             }
             worst = (min, at);

@@ -444,3 +444,39 @@ mod random {
         }
     }
 }
+
+#[test]
+fn stroke_that_starts_where_the_last_ended_lifts_and_comes_back() {
+    let strokes = Body::Plane.wrap(&[
+        vec![[0.0, 0.0], [0.01, 0.0]],
+        vec![[0.01, 0.0], [0.01, 0.01]],
+    ]);
+    let mesh = fixtures::plane_mesh(0.1, 4);
+    let cfg = config();
+    let (curves, path) = run(&strokes, &mesh, &SplineConfig::default(), &cfg);
+    let tr = curves
+        .segments
+        .iter()
+        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
+        .unwrap();
+    assert_eq!(tr.min_clearance, None, "no travel part to bound");
+    // The pen still goes up by the lift and comes back down.
+    let seg = path
+        .segments
+        .iter()
+        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
+        .unwrap();
+    let top = (0..=100)
+        .map(|k| {
+            path.sample(seg.t_start + (seg.t_end - seg.t_start) * k as f64 / 100.0)
+                .position[2]
+        })
+        .fold(0.0, f64::max);
+    assert!((top - 0.01).abs() < 1e-3, "lifted to {top}");
+    check_continuity(&path.timeline);
+    check_dense(&path, &cfg, 1e-3);
+    // Every number is finite (serde_json would write an infinity as null).
+    let json = serde_json::to_string(&curves).unwrap();
+    assert!(!json.contains("null"), "{json}");
+    assert!(serde_json::from_str::<Curves>(&json).is_ok());
+}
