@@ -475,8 +475,21 @@ fn stroke_that_starts_where_the_last_ended_lifts_and_comes_back() {
     assert!((top - 0.01).abs() < 1e-3, "lifted to {top}");
     check_continuity(&path.timeline);
     check_dense(&path, &cfg, 1e-3);
-    // Every number is finite (serde_json would write an infinity as null).
-    let json = serde_json::to_string(&curves).unwrap();
-    assert!(!json.contains("null"), "{json}");
-    assert!(serde_json::from_str::<Curves>(&json).is_ok());
+    // Every number is finite (serde_json would write an infinity as null,
+    // which does not read back as a number).
+    let finite = |v: &f64| v.is_finite();
+    assert!(
+        curves
+            .segments
+            .iter()
+            .all(|s| s.length.is_finite() && s.min_clearance.is_none_or(|c| c.is_finite()))
+    );
+    assert!(curves.pieces.iter().all(|p| {
+        p.position
+            .iter()
+            .chain(&p.orientation)
+            .flatten()
+            .all(finite)
+    }));
+    assert!(serde_json::from_str::<Curves>(&serde_json::to_string(&curves).unwrap()).is_ok());
 }
