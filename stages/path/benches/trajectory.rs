@@ -78,6 +78,11 @@ fn sampling(c: &mut Criterion) {
             black_box(traj.sample(black_box(times[i])))
         })
     });
+    // The same instant again and again: the arithmetic alone, all in cache.
+    let t_fixed = 0.37 * d;
+    c.bench_function("sample at one instant (in cache)", |b| {
+        b.iter(|| black_box(traj.sample(black_box(t_fixed))))
+    });
     let mut sampler = traj.sampler();
     let mut t = 0.0;
     c.bench_function("sampler at 8 kHz (sequential)", |b| {

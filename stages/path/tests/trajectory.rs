@@ -493,3 +493,31 @@ fn stroke_that_starts_where_the_last_ended_lifts_and_comes_back() {
     }));
     assert!(serde_json::from_str::<Curves>(&serde_json::to_string(&curves).unwrap()).is_ok());
 }
+
+mod noisy {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        /// Normals tilted at random by up to 40° from point to point (a
+        /// faceted scan at its worst): the quaternion spline swings between
+        /// keys, and the angular limit must still hold everywhere.
+        #[test]
+        fn jittered_normals_keep_the_angular_limit(
+            tilts in prop::collection::vec((-0.7f64..0.7, -0.7f64..0.7), 3..40),
+            spacing in 0.0002f64..0.003,
+            angular_deg in 5.0f64..90.0,
+        ) {
+            let mut strokes = Body::Plane.wrap(&[tilts.iter().enumerate().map(|(i, _)| [i as f64 * spacing, 0.0]).collect()]);
+            for (p, (a, b)) in strokes.strokes[0].points.iter_mut().zip(&tilts) {
+                p.normal = robodraw_path::geom::normalize([a.sin(), b.sin(), 1.0]);
+            }
+            let mesh = fixtures::plane_mesh(0.5, 4);
+            let cfg = TimingConfig { angular_speed: angular_deg.to_radians(), ..config() };
+            let (_, path) = run(&strokes, &mesh, &SplineConfig::default(), &cfg);
+            check_continuity(&path.timeline);
+            check_dense(&path, &cfg, (path.duration() / 20000.0).max(2e-5));
+        }
+    }
+}
