@@ -90,6 +90,11 @@ enum Command {
         #[command(subcommand)]
         command: CacheCommand,
     },
+    /// Inspect the robot model: URDF, kinematics, IK, dynamics, speed (JSON on stdout).
+    Robot {
+        #[command(subcommand)]
+        command: crate::robot_cmd::RobotCommand,
+    },
     /// Print the JSON Schema (draft-07) of the job file, or of a stage's artifact.
     Schema {
         /// A stage name: print its artifact's schema instead.
@@ -212,6 +217,9 @@ fn dispatch(command: Command, cache: &std::path::Path) -> Result<u8, Failure> {
             CacheCommand::Gc => cache_cmd::gc(cache),
             CacheCommand::Clean => cache_cmd::clean(cache),
         },
+        Command::Robot { command } => crate::robot_cmd::run(&command)
+            .map(|()| 0)
+            .map_err(|e| Failure::usage(format!("error: {e:#}"))),
         Command::Schema { artifact } => {
             let schema = match artifact {
                 None => robodraw::schema::job_schema(),
