@@ -3,12 +3,16 @@
 //!
 //! Design:
 //! - **Limits per spline piece.** For each piece the stage bounds `|dx/du|`
-//!   (`D`), `|d²x/du²|` (`K`, exact: it is linear in `u`) and the angular
-//!   rate per unit parameter `|dω/du| = 2|dq/du|` (`W`, of the normalised
-//!   quaternion). With `u̇` the parameter speed, the tip speed is at most
-//!   `D u̇`, the angular speed `W u̇`, and the acceleration
-//!   `|ẍ| ≤ K u̇² + D |ü|` (centripetal and tangential together). The piece's
-//!   speed cap is `min(v/D, ω/W, √(a/(2K)))`.
+//!   (`D`: sampled at 5 points plus `K h/8`, which is rigorous),
+//!   `|d²x/du²|` (`K`, exact: it is linear in `u`) and the angular rate per
+//!   unit parameter, `2|dq/du|` of the normalised quaternion (`W`: sampled
+//!   at 5 points plus the largest change between neighbouring samples; there
+//!   is no cheap exact bound, and dense sampling of random and jittered
+//!   inputs in the tests finds no violation). With `u̇` the parameter speed,
+//!   the tip speed is at most `D u̇`, the angular speed `W u̇`, and the
+//!   acceleration `|ẍ| ≤ K u̇² + D |ü|` (centripetal and tangential
+//!   together). The piece's speed cap is `min(v/D, ω/W, √(a/(2K)))`. The
+//!   angular acceleration is not limited (the issue asks for none).
 //! - **Zones.** Consecutive pieces whose caps are within 10 % of each other
 //!   form a zone. A zone has one cap `c` (the smallest) and a ramp
 //!   acceleration `a_z = (a − K c²)/D ≥ a/(2D)`, so inside the zone
