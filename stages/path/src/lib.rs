@@ -19,8 +19,9 @@
 
 /// Version of the output of `spline`, `timing` and `transform`: bumped
 /// whenever the same inputs and settings would give different artifact
-/// bytes (part of the engine's cache key for all three stages).
-pub const VERSION: u32 = 1;
+/// bytes (part of the engine's cache key for all three stages). 2: travel
+/// knots raised by a first guess, clearance reported as a proven bound.
+pub const VERSION: u32 = 2;
 
 pub mod clearance;
 pub mod cubic;
