@@ -118,6 +118,22 @@ pub enum PathError {
         /// Where, mm, object frame.
         at_mm: [f64; 3],
     },
+    /// Lifting off a stroke end along its normal goes into the object.
+    #[error(
+        "stroke {stroke}, point {point}: the point path.lift_mm = {lift_mm} mm along the normal is \
+         {depth_mm:.2} mm inside the object; the surface normals must point out of the object \
+         (check the mesh orientation), or the lift must fit above the surface there"
+    )]
+    LiftInside {
+        /// Stroke index.
+        stroke: usize,
+        /// Point index in the stroke (its first or last point).
+        point: usize,
+        /// How far inside, mm.
+        depth_mm: f64,
+        /// The lift, mm.
+        lift_mm: f64,
+    },
     /// The curves artifact has no segments.
     #[error("the curves have no segments; run the spline stage on non-empty strokes")]
     EmptyCurves,

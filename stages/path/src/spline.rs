@@ -159,7 +159,7 @@ pub struct Curves {
 
 /// What a segment is for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "snake_case", tag = "kind")]
+#[serde(rename_all = "snake_case")]
 pub enum SegmentKind {
     /// Descent from `lift` above the first stroke's start onto it.
     Approach,
@@ -250,10 +250,13 @@ const REPEAT_EPS: f64 = 1e-9;
 /// Rebuilds of a transition with doubled knot density before giving up.
 const TRANSITION_RETRIES: usize = 5;
 
-/// A validated stroke: positions and unit normals.
+/// A validated stroke: positions and unit normals, and the input indices
+/// of its first and last point (for messages).
 struct Clean {
     points: Vec<[f64; 3]>,
     normals: Vec<[f64; 3]>,
+    first_index: usize,
+    last_index: usize,
 }
 
 /// Runs the `spline` stage. See the module documentation for the design.
@@ -278,11 +281,8 @@ pub fn spline(
         StrokeOrder::Given => given.clone(),
         StrokeOrder::Shortest => order::shortest(&endpoints),
     };
-    let clearance = if clean.len() > 1 {
-        Some(Clearance::new(mesh)?)
-    } else {
-        None
-    };
+    let clearance = Clearance::new(mesh)?;
+    check_lift_points(&clean, cfg.lift, &clearance)?;
 
     let mut b = Builder::new(cfg);
     let first = oriented(&clean[chosen[0].stroke], chosen[0]);
@@ -290,7 +290,7 @@ pub fn spline(
     let mut prev: Option<(Oriented, [f64; 3], [f64; 3])> = None;
     for &o in &chosen {
         let (pts, nrm) = oriented(&clean[o.stroke], o);
-        if let (Some((from, p, n)), Some(c)) = (prev, clearance.as_ref()) {
+        if let Some((from, p, n)) = prev {
             b.transition(
                 Hop {
                     from: from.stroke,
@@ -300,7 +300,7 @@ pub fn spline(
                     q: pts[0],
                     m: nrm[0],
                 },
-                c,
+                &clearance,
             )?;
         }
         b.draw(o, &pts, &nrm);
@@ -323,6 +323,30 @@ pub fn spline(
         ..SplineReport::default()
     };
     Ok(b.finish(report))
+}
+
+/// The pen leaves and reaches every stroke along its normal, so the point
+/// `lift` above each stroke end must lie outside the object. When it does
+/// not, the normals point inward (or the lift does not fit above the
+/// surface there), and the approach, retreat or a transition would go
+/// through the object: refuse with the place.
+fn check_lift_points(clean: &[Clean], lift: f64, clearance: &Clearance) -> Result<(), PathError> {
+    for (stroke, c) in clean.iter().enumerate() {
+        let last = c.points.len() - 1;
+        for (point, i) in [(c.first_index, 0), (c.last_index, last)] {
+            let above = add_scaled(c.points[i], c.normals[i], lift);
+            let d = clearance.signed(above);
+            if d <= 0.0 {
+                return Err(PathError::LiftInside {
+                    stroke,
+                    point,
+                    depth_mm: -d * 1e3,
+                    lift_mm: lift * 1e3,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The stroke's points and normals in drawing direction.
@@ -350,6 +374,8 @@ fn clean_strokes(strokes: &SurfaceStrokes) -> Result<(Vec<Clean>, u32), PathErro
         let mut c = Clean {
             points: Vec::new(),
             normals: Vec::new(),
+            first_index: 0,
+            last_index: 0,
         };
         for (pi, sp) in stroke.points.iter().enumerate() {
             if !finite3(sp.position) {
@@ -376,6 +402,7 @@ fn clean_strokes(strokes: &SurfaceStrokes) -> Result<(Vec<Clean>, u32), PathErro
                 dropped += 1;
                 continue;
             }
+            c.last_index = pi;
             c.points.push(sp.position);
             c.normals.push(scale(sp.normal, 1.0 / len));
         }
@@ -875,6 +902,28 @@ mod tests {
             spline(&s, &mesh, &SplineConfig::default()),
             Err(PathError::NoStrokes)
         ));
+    }
+
+    #[test]
+    fn inward_normals_are_refused_with_the_place() {
+        let mut s = fixtures::plane_pattern(2, 10);
+        for p in &mut s.strokes[1].points {
+            p.normal = [0.0, 0.0, -1.0];
+        }
+        let mesh = fixtures::plane_mesh(0.3, 10);
+        let err = spline(&s, &mesh, &SplineConfig::default()).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                PathError::LiftInside {
+                    stroke: 1,
+                    point: 0,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert!(err.to_string().contains("point out of the object"), "{err}");
     }
 
     #[test]
