@@ -24,6 +24,9 @@ use std::cell::OnceCell;
 /// its size) still counts as inside, so points on shared edges are never lost.
 const INSIDE_EPS: f64 = 1e-10;
 
+/// Most triangles [`Locator::locate_near`] walks before it searches.
+const WALK_STEPS: usize = 4;
+
 /// A triangle that holds a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Hit {
@@ -134,18 +137,36 @@ impl<'a> Locator<'a> {
         j * self.nx + i
     }
 
-    /// Like [`Locator::locate`], but first tries triangle `hint` (the
-    /// previous point's, for a dense polyline). The hint is taken only when
-    /// `p` lies strictly inside it, where the answer is unique, so the
-    /// result is exactly that of `locate`.
+    /// Like [`Locator::locate`], but first walks from triangle `hint` (the
+    /// previous point's, for a dense polyline): up to [`WALK_STEPS`] steps,
+    /// each across the edge opposite the most negative barycentric
+    /// coordinate. A triangle is taken only when `p` lies strictly inside
+    /// it, where the answer is unique, so the result is exactly that of
+    /// `locate`; otherwise `locate` decides.
     pub fn locate_near(&self, p: [f64; 2], hint: Option<u32>) -> Option<Hit> {
-        if let Some(t) = hint {
-            let bary = barycentric(self.corners(t), p);
+        let mut t = hint;
+        for _ in 0..WALK_STEPS {
+            let Some(cur) = t else { break };
+            let bary = barycentric(self.corners(cur), p);
             if bary.iter().all(|&b| b > INSIDE_EPS) {
-                return Some(Hit { tri: t, bary });
+                return Some(Hit { tri: cur, bary });
             }
+            let k = (0..3)
+                .min_by(|&i, &j| bary[i].total_cmp(&bary[j]))
+                .unwrap_or(0);
+            let tri = self.tris[cur as usize];
+            t = self.across(cur, tri[(k + 1) % 3], tri[(k + 2) % 3]);
         }
         self.locate(p)
+    }
+
+    /// The triangle other than `t` on the edge `a b` (from the one-rings).
+    fn across(&self, t: u32, a: u32, b: u32) -> Option<u32> {
+        self.rings
+            .of(a as usize)
+            .iter()
+            .copied()
+            .find(|&u| u != t && self.tris[u as usize].contains(&b))
     }
 
     /// The triangle holding `p`, or `None` when `p` is outside the chart.
@@ -348,6 +369,15 @@ mod tests {
             let c = loc.corners(hit.tri);
             let back = [0, 1].map(|k| hit.bary[0] * c[0][k] + hit.bary[1] * c[1][k] + hit.bary[2] * c[2][k]);
             prop_assert!((back[0] - x).abs() < 1e-12 && (back[1] - y).abs() < 1e-12);
+        }
+
+        #[test]
+        fn walking_from_a_hint_gives_the_same_answer(
+            seed in 0u64..1000, x in -0.1f64..1.1, y in -0.1f64..1.1, hint in 0u32..98,
+        ) {
+            let (uv, tris) = jittered(7, seed);
+            let loc = Locator::new(&uv, &tris);
+            prop_assert_eq!(loc.locate_near([x, y], Some(hint)), loc.locate([x, y]));
         }
 
         #[test]
