@@ -34,6 +34,11 @@
 //!   rebuilt with twice as many knots, a few times, before giving up with an
 //!   error that names the transition. The pen axis follows the up
 //!   directions, so during travel the pen points at the surface below.
+//! - **Checks.** Every point must be finite with a normal of about unit
+//!   length (renormalised); repeated points are dropped; the point `lift`
+//!   above each stroke end must lie outside the object, which catches
+//!   inward normals before the pen is sent through the object. The
+//!   approach and retreat are not checked for clearance beyond that.
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
