@@ -171,6 +171,16 @@ fn rabbit_from_the_side() {
     check(&mesh, &strokes, 0.008, 0.0);
 }
 
+#[test]
+fn whiteboard_from_above() {
+    // The thesis's planar experiment (5.2.3): a 600 × 400 × 20 mm plate.
+    let mesh = robodraw_mesh::examples::whiteboard();
+    let (lo, hi) = mesh.bounds().unwrap();
+    let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2]];
+    let strokes = project(&mesh, centre, 2, 0.3);
+    check(&mesh, &strokes, 0.01, 0.0);
+}
+
 /// Reads `name` from `ROBODRAW_EXTRA_MESHES`, or says why the test is skipped.
 fn extra(test: &str, name: &str, metres_per_unit: f64) -> Option<Mesh> {
     let Ok(dir) = std::env::var("ROBODRAW_EXTRA_MESHES") else {
