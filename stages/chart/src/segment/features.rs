@@ -119,7 +119,7 @@ pub(crate) fn detect(
     let mut order: Vec<u32> = (0..sharp.len() as u32)
         .filter(|&e| sharp[e as usize] > params.angle)
         .collect();
-    order.sort_by(|&a, &b| {
+    order.sort_unstable_by(|&a, &b| {
         sharp[b as usize]
             .total_cmp(&sharp[a as usize])
             .then(a.cmp(&b))

@@ -169,7 +169,7 @@ fn higher(height: &[f64], f: u32, g: u32) -> bool {
 pub(crate) fn seeds(ctx: &Context, h: &Heights, geo: &mut Geodesic) -> Vec<u32> {
     let nf = ctx.mesh.faces.len() as u32;
     let mut order: Vec<u32> = (0..nf).filter(|&f| h.height[f as usize] >= 0.0).collect();
-    order.sort_by(|&a, &b| {
+    order.sort_unstable_by(|&a, &b| {
         h.height[b as usize]
             .total_cmp(&h.height[a as usize])
             .then(a.cmp(&b))
@@ -266,7 +266,7 @@ pub(crate) fn grow(ctx: &Context, h: &Heights, seeds: &[u32]) -> Vec<u32> {
     g.drain();
     // Faces no chart took start charts of their own, highest first.
     let mut order: Vec<u32> = (0..nf as u32).collect();
-    order.sort_by(|&a, &b| {
+    order.sort_unstable_by(|&a, &b| {
         h.height[b as usize]
             .total_cmp(&h.height[a as usize])
             .then(a.cmp(&b))
@@ -396,7 +396,7 @@ pub(crate) fn absorb_small(ctx: &Context, labels: &mut [u32], min_faces: usize) 
     let mut order: Vec<u32> = (0..count as u32)
         .filter(|&c| !members[c as usize].is_empty())
         .collect();
-    order.sort_by_key(|&c| (members[c as usize].len(), c));
+    order.sort_unstable_by_key(|&c| (members[c as usize].len(), c));
     for c in order {
         let faces = &members[c as usize];
         if faces.is_empty() || faces.len() >= min_faces {
