@@ -580,9 +580,19 @@ fn map_is_deterministic() {
 #[test]
 fn a_face_anchor_places_like_the_point_it_names() {
     let (mesh, atlas) = bumpy();
-    let point = Placement { anchor: Some(Anchor::Point([0.1, 0.08, mesh_z(0.1, 0.08)])), size: Some(0.05), ..Default::default() };
+    let point = Placement {
+        anchor: Some(Anchor::Point([0.1, 0.08, mesh_z(0.1, 0.08)])),
+        size: Some(0.05),
+        ..Default::default()
+    };
     let snapped = crate::anchor::snap(&mesh, point.anchor.as_ref().unwrap()).unwrap();
-    let face = Placement { anchor: Some(Anchor::Face { face: snapped.face, bary: snapped.bary }), ..point.clone() };
+    let face = Placement {
+        anchor: Some(Anchor::Face {
+            face: snapped.face,
+            bary: snapped.bary,
+        }),
+        ..point.clone()
+    };
     let a = map(&mesh, &atlas, &dense(&zigzag(), 10), &point).unwrap();
     let b = map(&mesh, &atlas, &dense(&zigzag(), 10), &face).unwrap();
     for (sa, sb) in a.strokes.iter().zip(&b.strokes) {
