@@ -5,7 +5,11 @@
 //! *Euclidean-on-surface* disc: the faces connected to the anchor face whose
 //! closest point lies within `radius` of the anchor point in space. Euclidean
 //! distance never exceeds geodesic distance, so this disc contains the
-//! geodesic one: the merged chart covers at least the pattern. A disc is
+//! geodesic one: the merged chart covers at least the pattern. Faces also
+//! have to be reachable along the surface within 1.2 · `radius` (centroid
+//! paths, which overestimate geodesics by up to ~15 %), so that on a thin part, such as an ear, the disc does not wrap
+//! around the rim onto the other side, which is near in space but far on the
+//! surface. A disc is
 //! invariant under the placement's rotation, so rotating the pattern never
 //! changes the segmentation.
 //!
@@ -17,15 +21,35 @@
 
 use std::collections::BinaryHeap;
 
-use robodraw_mesh::mesh::{dot, normalize, sub};
+use robodraw_mesh::mesh::{dot, norm, normalize, sub};
 use robodraw_mesh::topology::NONE;
 
-use super::geodesic::Near;
+use super::geodesic::{Geodesic, Near};
+
+/// How much longer than the radius a centroid path to a disc face may be:
+/// such paths overestimate the geodesic distance by up to ~15 %.
+const GEODESIC_SLACK: f64 = 1.2;
 use super::{Context, add_scaled};
 use crate::anchor::{SnappedAnchor, closest_point_on_triangle};
 
 /// Faces of the footprint disc, ascending.
-pub(crate) fn disc_faces(ctx: &Context, anchor: &SnappedAnchor, radius: f64) -> Vec<u32> {
+pub(crate) fn disc_faces(
+    ctx: &Context,
+    anchor: &SnappedAnchor,
+    radius: f64,
+    geo: &mut Geodesic,
+) -> Vec<u32> {
+    // The surface path bound: centroid paths overestimate geodesics by up
+    // to ~15 % on regular grids, and start at the anchor face's centroid.
+    let offset = norm(sub(ctx.graph.centroids[anchor.face as usize], anchor.point));
+    let limit = GEODESIC_SLACK * radius + offset;
+    geo.run(
+        &ctx.graph,
+        &[(anchor.face, 0.0)],
+        limit,
+        |_| true,
+        |_, _| true,
+    );
     let mut seen = vec![false; ctx.mesh.faces.len()];
     let mut out = vec![anchor.face];
     seen[anchor.face as usize] = true;
@@ -34,7 +58,7 @@ pub(crate) fn disc_faces(ctx: &Context, anchor: &SnappedAnchor, radius: f64) -> 
         let f = out[i];
         i += 1;
         for &g in &ctx.topo.face_neighbors[f as usize] {
-            if g == NONE || seen[g as usize] {
+            if g == NONE || seen[g as usize] || geo.dist(g) > limit {
                 continue;
             }
             seen[g as usize] = true;

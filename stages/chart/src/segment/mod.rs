@@ -266,7 +266,7 @@ pub fn segment(mesh: &Mesh, cfg: &SegmentConfig) -> Result<Charts, SegmentError>
     let anchor_face = match &cfg.footprint {
         Some(fp) => {
             let snapped = snap(mesh, &fp.anchor)?;
-            let disc = footprint::disc_faces(&ctx, &snapped, fp.radius);
+            let disc = footprint::disc_faces(&ctx, &snapped, fp.radius, &mut geo);
             let fresh = labels.iter().copied().max().unwrap_or(0) + 1;
             footprint::merge(&ctx, &mut labels, &disc, snapped.face, fresh);
             Some(snapped.face)

@@ -259,3 +259,30 @@ fn real_meshes_keep_the_chart_invariants() {
         check_invariants(&m, &c, &cfg);
     }
 }
+
+#[test]
+fn the_footprint_does_not_wrap_far_around_a_plate() {
+    // A 1 × 1 × 0.2 plate, the anchor 5 cm from the rim of its top. Bottom
+    // faces near x = 0.75 are within 0.3 in space but ~0.45 away along the
+    // surface: not part of the footprint.
+    let mut m = testmesh::cube(20);
+    for p in &mut m.positions {
+        p[2] *= 0.2;
+    }
+    let cfg = SegmentConfig {
+        footprint: Some(Footprint {
+            anchor: Anchor::Point([0.95, 0.5, 0.2]),
+            radius: 0.3,
+        }),
+        ..Default::default()
+    };
+    let c = segment(&m, &cfg).unwrap();
+    check_invariants(&m, &c, &cfg);
+    let anchor = c.anchor_chart.unwrap();
+    for f in 0..m.faces.len() {
+        let x = m.corners(f).iter().map(|p| p[0]).sum::<f64>() / 3.0;
+        if c.face_chart[f] == anchor && m.face_normal(f)[2] < -0.5 {
+            assert!(x > 0.8, "bottom face {f} at x = {x} is in the anchor chart");
+        }
+    }
+}
