@@ -25,8 +25,6 @@ pub(crate) struct Similarity {
     pub from: [f64; 2],
     /// UV centre c.
     pub to: [f64; 2],
-    /// Scale s.
-    pub scale: f64,
 }
 
 impl Similarity {
@@ -37,7 +35,7 @@ impl Similarity {
             [scale * c, -scale * s],
             [mirror * scale * s, mirror * scale * c],
         ];
-        Similarity { m, from, to, scale }
+        Similarity { m, from, to }
     }
 
     /// h = M·(p − p_cent) + c (3.27).
