@@ -149,3 +149,38 @@ fn status_exit_code_says_whether_the_job_is_up_to_date() {
     assert_code(&out, 0);
     assert!(stderr(&out).contains("up to date"));
 }
+
+#[test]
+fn a_pose_behind_the_robot_base_is_refused_by_check_before_execution() {
+    let sb = Sandbox::new();
+    let job =
+        sb.rabbit_job("[pose.fixed]\nposition_mm = [600, 0, -400]\nquaternion = [1, 0, 0, 0]\n");
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert_code(&out, 1);
+    let err = stderr(&out);
+    assert!(err.contains("stage `check` failed"), "{err}");
+    assert!(
+        err.contains("behind the robot's base") && err.contains("at t = 0.000 s"),
+        "{err}"
+    );
+    let statuses = stage_statuses(&out);
+    assert_eq!(
+        statuses.last(),
+        Some(&("check".to_string(), "failed".to_string())),
+        "{statuses:?}"
+    );
+}
+
+#[test]
+fn an_unreachable_pose_names_the_time_and_why() {
+    let sb = Sandbox::new();
+    let job =
+        sb.rabbit_job("[pose.fixed]\nposition_mm = [1800, 0, 100]\nquaternion = [1, 0, 0, 0]\n");
+    let out = sb.robodraw(&["run", job.to_str().unwrap()]);
+    assert_code(&out, 1);
+    let err = stderr(&out);
+    assert!(
+        err.contains("cannot follow the pen") && err.contains("too far"),
+        "{err}"
+    );
+}

@@ -34,7 +34,9 @@ fn extra_meshes(test: &str) -> Option<PathBuf> {
 
 #[test]
 fn every_real_mesh_runs_through_map_without_folds_and_with_a_conformal_anchor_chart() {
-    let Some(dir) = extra_meshes("every_real_mesh_runs_through_map_without_folds_and_with_a_conformal_anchor_chart") else {
+    let Some(dir) = extra_meshes(
+        "every_real_mesh_runs_through_map_without_folds_and_with_a_conformal_anchor_chart",
+    ) else {
         return;
     };
     for (file, units, [x, y, z], size) in MESHES {
@@ -46,10 +48,18 @@ fn every_real_mesh_runs_through_map_without_folds_and_with_a_conformal_anchor_ch
         );
         let job = JobFile::load(&sb.write("job.toml", &text)).unwrap_or_else(|d| panic!("{d}"));
         let cache = Cache::create(&sb.cache()).unwrap();
-        let opts = RunOptions { until: Some("map"), force: &[], lock_timeout: Duration::from_secs(60) };
+        let opts = RunOptions {
+            until: Some("map"),
+            force: &[],
+            lock_timeout: Duration::from_secs(60),
+        };
         let out = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
         if let Some(r) = out.reports.iter().find(|r| r.error.is_some()) {
-            panic!("{file}: stage {} failed: {}", r.stage, r.error.as_ref().unwrap());
+            panic!(
+                "{file}: stage {} failed: {}",
+                r.stage,
+                r.error.as_ref().unwrap()
+            );
         }
         let charts = out.artifacts.get::<Charts>("segment").unwrap();
         let atlas = out.artifacts.get::<Atlas>("flatten").unwrap();
@@ -57,7 +67,11 @@ fn every_real_mesh_runs_through_map_without_folds_and_with_a_conformal_anchor_ch
         let flipped: u32 = atlas.charts.iter().map(|c| c.metrics.flipped).sum();
         assert_eq!(flipped, 0, "{file}: flipped triangles in the atlas");
         let anchor_chart = &atlas.charts[surface.chart as usize];
-        assert_eq!(Some(anchor_chart.source_chart), charts.anchor_chart, "{file}: the pattern is on the anchor's chart");
+        assert_eq!(
+            Some(anchor_chart.source_chart),
+            charts.anchor_chart,
+            "{file}: the pattern is on the anchor's chart"
+        );
         assert!(
             anchor_chart.metrics.qc_mean <= 1.05,
             "{file}: area-weighted mean σ1/σ2 of the anchor chart is {:.4}",

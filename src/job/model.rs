@@ -294,6 +294,18 @@ pub struct PathSettings {
     /// Spline parameter of the strokes.
     #[serde(default)]
     pub parameterization: Parameterization,
+    /// Smooth the pen axis along a stroke over this arc length, mm (0: the
+    /// surface normal at every point). A few millimetres keep a scanned
+    /// mesh's normal noise from slowing the pen through the angular limit.
+    #[serde(default)]
+    pub pen_axis_smoothing_mm: f64,
+    /// Largest turn of the pen axis between two transition knots, degrees.
+    #[serde(default = "default_max_key_turn")]
+    pub max_key_turn_deg: f64,
+}
+
+fn default_max_key_turn() -> f64 {
+    10.0
 }
 
 fn default_transition_spacing() -> f64 {
@@ -339,6 +351,8 @@ impl Default for PathSettings {
             angular_speed_deg_s: default_angular_speed(),
             transition_spacing_mm: default_transition_spacing(),
             parameterization: Parameterization::default(),
+            pen_axis_smoothing_mm: 0.0,
+            max_key_turn_deg: default_max_key_turn(),
         }
     }
 }

@@ -10,6 +10,7 @@
 //! - `export(artifacts, job)`: files other tools open.
 
 mod chart;
+mod check;
 mod mesh;
 mod path;
 mod pattern;
@@ -23,7 +24,7 @@ use crate::pipeline::{Artifacts, CachePolicy, ExportFile, Pipeline, StageDef, St
 /// Every stage, in topological order.
 pub static PIPELINE: Pipeline = Pipeline { stages: &STAGES };
 
-static STAGES: [StageDef; 8] = [
+static STAGES: [StageDef; 9] = [
     StageDef {
         name: "mesh",
         version: robodraw_mesh::VERSION,
@@ -86,7 +87,7 @@ static STAGES: [StageDef; 8] = [
     },
     StageDef {
         name: "spline",
-        version: 1,
+        version: robodraw_path::VERSION,
         inputs: &["mesh", "map"],
         summary: "C2 splines of position and orientation with pen lifts (3.4, 5.2.1)",
         artifact: "Curves",
@@ -98,7 +99,7 @@ static STAGES: [StageDef; 8] = [
     },
     StageDef {
         name: "timing",
-        version: 1,
+        version: robodraw_path::VERSION,
         inputs: &["spline"],
         summary: "C2 time law within the limits, contact mode and force (Fig 3.4, 5.2.3)",
         artifact: "TimedPath",
@@ -110,7 +111,7 @@ static STAGES: [StageDef; 8] = [
     },
     StageDef {
         name: "transform",
-        version: 1,
+        version: robodraw_path::VERSION,
         inputs: &["timing"],
         summary: "the trajectory in the robot base frame by the object's pose (3.38)",
         artifact: "Trajectory",
@@ -119,6 +120,18 @@ static STAGES: [StageDef; 8] = [
         run: path::transform_run,
         cache: CachePolicy::Cached,
         export: path::transform_export,
+    },
+    StageDef {
+        name: "check",
+        version: robodraw_check::VERSION,
+        inputs: &["transform"],
+        summary: "joint-space plan by arm-angle IK; refused if it breaks a limit (2.1.2)",
+        artifact: "JointPlan",
+        params: check::params,
+        sources: no_sources,
+        run: check::run,
+        cache: CachePolicy::Cached,
+        export: check::export,
     },
 ];
 
@@ -134,6 +147,7 @@ pub fn artifact_schema(stage: &str) -> Option<Value> {
         "spline" => schema_for::<robodraw_path::Curves>(),
         "timing" => schema_for::<robodraw_path::TimedPath>(),
         "transform" => schema_for::<robodraw_path::Trajectory>(),
+        "check" => schema_for::<robodraw_check::JointPlan>(),
         _ => return None,
     })
 }

@@ -23,6 +23,8 @@ pub fn spline_params(job: &JobFile) -> Value {
         "order": p.order,
         "transition_spacing_mm": p.transition_spacing_mm,
         "parameterization": p.parameterization,
+        "pen_axis_smoothing_mm": p.pen_axis_smoothing_mm,
+        "max_key_turn_deg": p.max_key_turn_deg,
     }})
 }
 
@@ -41,7 +43,8 @@ pub fn spline_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
             job::Parameterization::Chord => Parameterization::ChordLength,
             job::Parameterization::Centripetal => Parameterization::Centripetal,
         },
-        ..SplineConfig::default()
+        max_key_turn: p.max_key_turn_deg.to_radians(),
+        pen_axis_smoothing: p.pen_axis_smoothing_mm * 1e-3,
     };
     let curves = robodraw_path::spline(&surface, &mesh.mesh, &cfg)
         .map_err(|e| StageError::new(format!("spline: {e}")))?;

@@ -40,7 +40,12 @@ impl Sandbox {
         } else {
             "[placement]\nanchor = { point_mm = [-5, 38, 40] }\nsize_mm = 40\nup = [0, 0, 1]\n"
         };
-        let extra = format!("{placement}{extra}");
+        let pose = if extra.contains("[pose") {
+            ""
+        } else {
+            "[pose.fixed]\nposition_mm = [800, 0, 150]\nquaternion = [0.7071067811865476, 0, 0, 0.7071067811865476]\n"
+        };
+        let extra = format!("{placement}{pose}{extra}");
         let text = format!(
             "[object]\nmesh = \"{}\"\n\n[pattern]\nfile = \"{}\"\n\n{extra}\n",
             ex.join("rabbit.obj").display(),

@@ -1,0 +1,81 @@
+//! Stage `check`: the trajectory in joint space, refused if it breaks a limit.
+
+use std::fmt::Write;
+
+use serde_json::{Value, json};
+
+use robodraw_check::{CheckConfig, JointPlan};
+use robodraw_path::Trajectory;
+use robodraw_runtime::{Mount, RobotModel, Tool};
+
+use super::artifact_json;
+use crate::job::{self, JobFile};
+use crate::pipeline::{Artifacts, ExportFile, StageCtx, StageError, StageOutput};
+
+pub fn params(job: &JobFile) -> Value {
+    json!({ "robot": job.job.robot, "force": { "limit_n": job.job.force.limit_n } })
+}
+
+/// The robot model the job names: the built-in iiwa 14 with the job's pen
+/// and mounting.
+pub fn robot_model(job: &JobFile) -> Result<RobotModel, StageError> {
+    let r = &job.job.robot;
+    let tool = Tool {
+        length: r.tool_length_mm * 1e-3,
+        ..Tool::default()
+    };
+    let mount = match r.mount {
+        job::Mount::Floor => Mount::Floor,
+        job::Mount::Ceiling => Mount::Ceiling,
+    };
+    RobotModel::iiwa14()
+        .with_tool(tool)
+        .and_then(|m| m.with_mount(mount))
+        .map_err(|e| StageError::new(format!("robot model: {e}")))
+}
+
+pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let traj = ctx.input::<Trajectory>("transform")?;
+    let model = robot_model(ctx.job)?;
+    let cfg = CheckConfig {
+        force_limit: ctx.job.job.force.limit_n,
+        ..CheckConfig::default()
+    };
+    let plan = robodraw_check::check(&traj, &model, &cfg)
+        .map_err(|e| StageError::new(format!("check: the plan is refused: {e}")))?;
+    let p = &plan.peaks;
+    let use_of = |v: &[f64; 7], l: &[f64; 7]| {
+        (0..7)
+            .map(|j| (v[j] / l[j], j + 1))
+            .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a })
+    };
+    let (vel, vj) = use_of(&p.velocity, &p.velocity_limit);
+    let (tau, tj) = use_of(&p.torque, &p.torque_limit);
+    let margin = p.position_margin.iter().copied().fold(f64::MAX, f64::min);
+    ctx.note(format!(
+        "feasible in configuration {}: {} samples; peak joint speed {:.0} % of its limit (joint {vj}), peak torque {:.0} % (joint {tj}), closest joint limit {:.1}°",
+        plan.config,
+        plan.joints.len(),
+        vel * 100.0,
+        tau * 100.0,
+        margin.to_degrees()
+    ));
+    Ok(StageOutput::new(plan))
+}
+
+pub fn export(artifacts: &Artifacts, _job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+    let plan = artifacts.get::<JointPlan>("check")?;
+    let mut csv = String::from("t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,q7_rad,psi_rad\n");
+    for (k, (q, psi)) in plan.joints.iter().zip(&plan.arm_angles).enumerate() {
+        let t = (k as f64 * plan.period).min(plan.duration);
+        let _ = write!(csv, "{t:.6}");
+        for v in q {
+            let _ = write!(csv, ",{v:.9}");
+        }
+        let _ = writeln!(csv, ",{psi:.9}");
+    }
+    Ok(vec![
+        ExportFile::text("joints.csv", csv),
+        artifact_json::<JointPlan>(artifacts, "check")?,
+    ])
+}

@@ -1,0 +1,32 @@
+//! Stage `check`: is the planned trajectory something the robot can do?
+//!
+//! The trajectory (pen tip pose in the base frame, from `transform`) is
+//! sampled at a fixed period and turned into joint space by the analytic
+//! arm-angle IK along the path (thesis 2.1.2, `robodraw_runtime::solve_path`:
+//! one global configuration, ψ tracked continuously). Then every sample is
+//! checked, in this order, and the first violation refuses the plan, naming
+//! its time and joint:
+//!
+//! 1. the pen stays on the robot's side of its mounting plane (a floor robot
+//!    works above its base plate; a pose that puts the object behind it is
+//!    a pose error, not an IK curiosity);
+//! 2. every pose is reachable within the joint position limits without a
+//!    jump in joint space;
+//! 3. joint velocities (central differences of the IK solution) are within
+//!    the KUKA limits;
+//! 4. joint torques — inverse dynamics (RNEA) of the sampled motion minus
+//!    the contact force mapped by Jᵀ (4.21) — are within the limits;
+//! 5. the desired contact force never exceeds the job's force limit.
+//!
+//! Why sampled, and at what rate: the trajectory is C2, so between samples
+//! joint velocities change by at most |q̈|·Δt; at Δt = 5 ms and the iiwa's
+//! accelerations (≤ 16 rad/s², robot.md §1.2) that is ≤ 0.08 rad/s, under
+//! 4 % of the smallest velocity limit. The check is therefore conservative
+//! only by the sampling, which the runtime's own guards cover at 8 kHz.
+
+mod plan;
+
+pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, check};
+
+/// Bumped whenever the check's output for the same inputs changes.
+pub const VERSION: u32 = 1;

@@ -1,0 +1,502 @@
+//! The joint-space plan and the limit checks (see the crate docs).
+
+use robodraw_path::{Sample, Trajectory};
+use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
+use robodraw_runtime::{
+    ArmPose, GlobalConfig, IkConfig, Joints, N_JOINTS, PathIkConfig, RobotModel, Transform,
+    solve_path,
+};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckConfig {
+    /// Sampling period of the trajectory, s.
+    pub period: f64,
+    /// The desired force may not exceed this, N (`force.limit_n`).
+    pub force_limit: f64,
+    /// Fraction of the velocity and torque limits a plan may use (1 = all).
+    pub limit_fraction: f64,
+}
+
+impl Default for CheckConfig {
+    /// 5 ms sampling (see the crate docs), the thesis's 10 N limit, and the
+    /// full KUKA limits (the controller adds its own margin).
+    fn default() -> Self {
+        CheckConfig {
+            period: 5e-3,
+            force_limit: 10.0,
+            limit_fraction: 1.0,
+        }
+    }
+}
+
+/// Artifact of `check`: the trajectory in joint space, sampled, and how
+/// close it comes to each limit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct JointPlan {
+    /// Sampling period, s; sample k is at `k · period` (the last one at the
+    /// trajectory's end).
+    pub period: f64,
+    /// Duration of the trajectory, s.
+    pub duration: f64,
+    /// Joint angles per sample, rad.
+    pub joints: Vec<[f64; N_JOINTS]>,
+    /// Arm angle ψ per sample, rad.
+    pub arm_angles: Vec<f64>,
+    /// The global configuration, signs of (q2, q4, q6), e.g. `(+-+)`.
+    pub config: String,
+    /// Peak use of each limit.
+    pub peaks: Peaks,
+}
+
+/// Largest values over the plan, per joint, with the limits they are held to.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Peaks {
+    /// Largest |q̇|, rad/s.
+    pub velocity: [f64; N_JOINTS],
+    /// Velocity limits, rad/s.
+    pub velocity_limit: [f64; N_JOINTS],
+    /// Largest |τ|, N m.
+    pub torque: [f64; N_JOINTS],
+    /// Torque limits, N m.
+    pub torque_limit: [f64; N_JOINTS],
+    /// Smallest distance to a position limit, rad.
+    pub position_margin: [f64; N_JOINTS],
+    /// Largest desired contact force, N.
+    pub force: f64,
+}
+
+/// Why a plan is refused. Times are seconds into the trajectory; joints are
+/// numbered 1–7 as on the robot.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CheckError {
+    /// The trajectory is empty or not finite.
+    #[error(
+        "the trajectory is empty or has non-finite values at t = {t:.3} s; rerun the transform stage"
+    )]
+    BadTrajectory {
+        /// Where.
+        t: f64,
+    },
+    /// The pen would go through the robot's mounting plane.
+    #[error(
+        "the object is behind the robot's base: at t = {t:.3} s the pen tip is at ({:.0}, {:.0}, {:.0}) mm in the base frame, \
+         {depth_mm:.0} mm past the plane of its base plate ({mount} mount; the robot works at z > 0); check the object pose (pose.fixed, or pose.t_0_m with the measured pose)",
+        point_mm[0], point_mm[1], point_mm[2]
+    )]
+    BehindBase {
+        /// Where.
+        t: f64,
+        /// The pen tip, mm.
+        point_mm: [f64; 3],
+        /// How far past the plane, mm.
+        depth_mm: f64,
+        /// `floor` or `ceiling`.
+        mount: &'static str,
+    },
+    /// No joint-space solution.
+    #[error(
+        "at t = {t:.3} s the robot cannot follow the pen: {reason}; move the object (pose.*) or the pattern (placement.*)"
+    )]
+    Unreachable {
+        /// Where.
+        t: f64,
+        /// The IK's reason (out of reach, singular, blocked by joint limits, a jump).
+        reason: String,
+    },
+    /// A joint would move faster than its limit.
+    #[error(
+        "at t = {t:.3} s joint {joint} would turn at {value:.3} rad/s, over its limit of {limit:.3} rad/s; lower path.speed_mm_s, path.travel_speed_mm_s or path.angular_speed_deg_s"
+    )]
+    Velocity {
+        /// Where.
+        t: f64,
+        /// 1-based joint.
+        joint: usize,
+        /// |q̇|, rad/s.
+        value: f64,
+        /// Limit, rad/s.
+        limit: f64,
+    },
+    /// A joint would need more torque than its limit.
+    #[error(
+        "at t = {t:.3} s joint {joint} would need {value:.1} N m, over its limit of {limit:.1} N m; lower path.accel_mm_s2 or force.target_n"
+    )]
+    Torque {
+        /// Where.
+        t: f64,
+        /// 1-based joint.
+        joint: usize,
+        /// |τ|, N m.
+        value: f64,
+        /// Limit, N m.
+        limit: f64,
+    },
+    /// The desired force exceeds the job's limit.
+    #[error(
+        "at t = {t:.3} s the desired contact force is {value:.2} N, over force.limit_n = {limit:.2} N"
+    )]
+    Force {
+        /// Where.
+        t: f64,
+        /// |f_d|, N.
+        value: f64,
+        /// Limit, N.
+        limit: f64,
+    },
+}
+
+/// Checks `traj` for `model` and returns the joint plan, or the first violation.
+pub fn check(
+    traj: &Trajectory,
+    model: &RobotModel,
+    cfg: &CheckConfig,
+) -> Result<JointPlan, CheckError> {
+    let (times, samples) = sample(traj, cfg.period)?;
+    check_mount_side(model, &times, &samples)?;
+    check_force(&times, &samples, cfg.force_limit)?;
+    let poses: Vec<Transform> = samples.iter().map(tool_pose).collect();
+    let ik = PathIkConfig {
+        // ψ may move at up to 2 rad/s, and a joint "jumps" only beyond
+        // three times its velocity limit: real speed violations are then
+        // reported by the velocity check, with their joint and value.
+        max_psi_step: 2.0 * cfg.period,
+        max_joint_step: 3.0
+            * model
+                .limits()
+                .velocity
+                .iter()
+                .copied()
+                .fold(f64::MAX, f64::min)
+            * cfg.period,
+        ..PathIkConfig::default()
+    };
+    let solution = solve_path(model, &poses, None, &ik).map_err(|e| CheckError::Unreachable {
+        t: times[e.index],
+        reason: e.reason.to_string(),
+    })?;
+    let (joints, arm_angles) = smooth_arm_angle(
+        model,
+        &poses,
+        &solution.arm_angles,
+        solution.config,
+        cfg.period,
+        &ik.ik,
+    )
+    .unwrap_or_else(|| {
+        (
+            solution
+                .joints
+                .iter()
+                .map(|q| Joints::from_column_slice(q))
+                .collect(),
+            solution.arm_angles.clone(),
+        )
+    });
+    let (qd, qdd) = differentiate(&joints, &times);
+    let mut peaks = Peaks {
+        velocity: [0.0; N_JOINTS],
+        velocity_limit: model.limits().velocity,
+        torque: [0.0; N_JOINTS],
+        torque_limit: model.limits().effort,
+        position_margin: position_margins(model, &joints),
+        force: samples.iter().map(|s| s.force.abs()).fold(0.0, f64::max),
+    };
+    for k in 0..joints.len() {
+        check_velocity(model, cfg, times[k], &qd[k], &mut peaks)?;
+        let tau = torque(model, &joints[k], &qd[k], &qdd[k], &samples[k]);
+        check_torque(model, cfg, times[k], &tau, &mut peaks)?;
+    }
+    Ok(JointPlan {
+        period: cfg.period,
+        duration: traj.duration(),
+        joints: joints
+            .iter()
+            .map(|q| std::array::from_fn(|j| q[j]))
+            .collect(),
+        arm_angles,
+        config: solution.config.to_string(),
+        peaks,
+    })
+}
+
+/// Smoothing windows tried for ψ(t), s, widest first (see [`smooth_arm_angle`]).
+const PSI_WINDOWS: [f64; 4] = [0.8, 0.4, 0.2, 0.1];
+
+/// The path IK tracks ψ greedily, in steps of up to `max_psi_step` towards
+/// the middle of the joint ranges; each step is a kink in q(t), i.e. a spike
+/// in q̈ (hundreds of rad/s² at 5 ms). The executed motion must be C2 like
+/// the Cartesian one, so ψ(t) is smoothed — three passes of a centred box
+/// filter, ≈ a Gaussian — and every pose is solved again at the smoothed ψ
+/// in the same configuration. The widest window whose solution stays within
+/// the joint limits wins; `None` if none does (the raw solution is kept and
+/// the velocity/torque checks judge it).
+fn smooth_arm_angle(
+    model: &RobotModel,
+    poses: &[Transform],
+    psi: &[f64],
+    gc: GlobalConfig,
+    period: f64,
+    ik: &IkConfig,
+) -> Option<(Vec<Joints>, Vec<f64>)> {
+    let arms: Vec<ArmPose> = poses
+        .iter()
+        .map(|p| ArmPose::new(model, p, ik).ok())
+        .collect::<Option<_>>()?;
+    let unwrapped = unwrap(psi);
+    PSI_WINDOWS.iter().find_map(|&w| {
+        let half = ((w / period) / 2.0).round() as usize;
+        let smooth = box_filter(&box_filter(&box_filter(&unwrapped, half), half), half);
+        let joints: Vec<Joints> = arms
+            .iter()
+            .zip(&smooth)
+            .map(|(a, &p)| a.solve_checked(p, gc).ok())
+            .collect::<Option<_>>()?;
+        Some((joints, smooth.iter().map(|&p| wrap_pi(p)).collect()))
+    })
+}
+
+/// ψ made continuous (no 2π wraps).
+fn unwrap(psi: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(psi.len());
+    for &p in psi {
+        let v = match out.last() {
+            Some(&prev) => prev + wrap_pi(p - prev),
+            None => p,
+        };
+        out.push(v);
+    }
+    out
+}
+
+fn wrap_pi(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// Centred moving average over `2·half + 1` samples, holding the end values
+/// (the trajectory rests at both ends, so ψ's ends stay put).
+fn box_filter(x: &[f64], half: usize) -> Vec<f64> {
+    let n = x.len();
+    if half == 0 || n == 0 {
+        return x.to_vec();
+    }
+    let at = |i: isize| x[i.clamp(0, n as isize - 1) as usize];
+    let width = (2 * half + 1) as f64;
+    let mut sum: f64 = (-(half as isize)..=half as isize).map(at).sum();
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n as isize {
+        out.push(sum / width);
+        sum += at(i + half as isize + 1) - at(i - half as isize);
+    }
+    out
+}
+
+/// Samples at `k · period` and at the end.
+fn sample(traj: &Trajectory, period: f64) -> Result<(Vec<f64>, Vec<Sample>), CheckError> {
+    let duration = traj.duration();
+    if !(duration.is_finite() && duration >= 0.0) {
+        return Err(CheckError::BadTrajectory { t: 0.0 });
+    }
+    let n = (duration / period).floor() as usize;
+    let mut times: Vec<f64> = (0..=n).map(|k| k as f64 * period).collect();
+    if duration - times[n] > 1e-9 {
+        times.push(duration);
+    }
+    let mut sampler = traj.sampler();
+    let samples: Vec<Sample> = times.iter().map(|&t| sampler.sample(t)).collect();
+    if let Some(k) = samples.iter().position(|s| !finite(s)) {
+        return Err(CheckError::BadTrajectory { t: times[k] });
+    }
+    Ok((times, samples))
+}
+
+fn finite(s: &Sample) -> bool {
+    s.position
+        .iter()
+        .chain(&s.orientation)
+        .all(|v| v.is_finite())
+        && s.force.is_finite()
+}
+
+fn tool_pose(s: &Sample) -> Transform {
+    Transform::new(rotation(s), Vector3::from(s.position))
+}
+
+fn rotation(s: &Sample) -> Matrix3<f64> {
+    let [w, x, y, z] = s.orientation;
+    UnitQuaternion::from_quaternion(robodraw_runtime::nalgebra::Quaternion::new(w, x, y, z))
+        .to_rotation_matrix()
+        .into_inner()
+}
+
+/// The robot works on the +z side of its base plate, whatever its mounting:
+/// a floor robot above it, a ceiling robot (base frame upside down, g along
+/// +z, eq. 2.34) below the ceiling — +z in both cases.
+fn check_mount_side(
+    model: &RobotModel,
+    times: &[f64],
+    samples: &[Sample],
+) -> Result<(), CheckError> {
+    let mount = if model.gravity().z <= 0.0 {
+        "floor"
+    } else {
+        "ceiling"
+    };
+    for (k, s) in samples.iter().enumerate() {
+        if s.position[2] < 0.0 {
+            return Err(CheckError::BehindBase {
+                t: times[k],
+                point_mm: s.position.map(|c| c * 1e3),
+                depth_mm: -s.position[2] * 1e3,
+                mount,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn check_force(times: &[f64], samples: &[Sample], limit: f64) -> Result<(), CheckError> {
+    match samples.iter().position(|s| s.force.abs() > limit + 1e-9) {
+        Some(k) => Err(CheckError::Force {
+            t: times[k],
+            value: samples[k].force.abs(),
+            limit,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// q̇ and q̈ by central differences on the (non-uniform at the end) grid;
+/// one-sided at the ends, where the trajectory is at rest anyway.
+fn differentiate(q: &[Joints], t: &[f64]) -> (Vec<Joints>, Vec<Joints>) {
+    let n = q.len();
+    let mut qd = vec![Joints::zeros(); n];
+    let mut qdd = vec![Joints::zeros(); n];
+    if n < 2 {
+        return (qd, qdd);
+    }
+    for (k, v) in qd.iter_mut().enumerate() {
+        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+        *v = (q[b] - q[a]) / (t[b] - t[a]);
+    }
+    for k in 1..n - 1 {
+        let (h0, h1) = (t[k] - t[k - 1], t[k + 1] - t[k]);
+        qdd[k] = ((q[k + 1] - q[k]) / h1 - (q[k] - q[k - 1]) / h0) * (2.0 / (h0 + h1));
+    }
+    (qd, qdd)
+}
+
+fn position_margins(model: &RobotModel, joints: &[Joints]) -> [f64; N_JOINTS] {
+    let l = model.limits();
+    std::array::from_fn(|j| {
+        joints
+            .iter()
+            .map(|q| (q[j] - l.lower[j]).min(l.upper[j] - q[j]))
+            .fold(f64::MAX, f64::min)
+    })
+}
+
+fn check_velocity(
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    t: f64,
+    qd: &Joints,
+    peaks: &mut Peaks,
+) -> Result<(), CheckError> {
+    for j in 0..N_JOINTS {
+        let (v, limit) = (qd[j].abs(), model.limits().velocity[j] * cfg.limit_fraction);
+        peaks.velocity[j] = peaks.velocity[j].max(v);
+        if v > limit {
+            return Err(CheckError::Velocity {
+                t,
+                joint: j + 1,
+                value: v,
+                limit,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Motor torques for the sampled motion: τ = M q̈ + C q̇ + g − Jᵀ h_c (2.36,
+/// 4.21), with h_c the contact force the surface exerts on the pen: the
+/// desired force (signed along the pen axis z_e, negative while pressing).
+fn torque(model: &RobotModel, q: &Joints, qd: &Joints, qdd: &Joints, s: &Sample) -> Joints {
+    let z = rotation(s).column(2).into_owned();
+    let f = z * s.force;
+    let h = Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
+    model.rnea(q, qd, qdd) - model.tool_jacobian(q).transpose() * h
+}
+
+fn check_torque(
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    t: f64,
+    tau: &Joints,
+    peaks: &mut Peaks,
+) -> Result<(), CheckError> {
+    for j in 0..N_JOINTS {
+        let (v, limit) = (tau[j].abs(), model.limits().effort[j] * cfg.limit_fraction);
+        peaks.torque[j] = peaks.torque[j].max(v);
+        if v > limit {
+            return Err(CheckError::Torque {
+                t,
+                joint: j + 1,
+                value: v,
+                limit,
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pressing(force: f64) -> Sample {
+        // Pen pointing straight down (tool z = −z of the base).
+        Sample {
+            orientation: [0.0, 1.0, 0.0, 0.0],
+            force,
+            mode: 1.0,
+            ..Sample::default()
+        }
+    }
+
+    #[test]
+    fn pressing_changes_the_torques_by_the_transposed_jacobian() {
+        let model = RobotModel::iiwa14();
+        let q = Joints::from_column_slice(&[0.1, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0]);
+        let z = Joints::zeros();
+        let free = torque(&model, &q, &z, &z, &pressing(0.0));
+        let pressed = torque(&model, &q, &z, &z, &pressing(-10.0));
+        // The surface pushes the pen up with 10 N (along −z_e = +z_0).
+        let h = Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0);
+        let expected = free - model.tool_jacobian(&q).transpose() * h;
+        assert!((pressed - expected).norm() < 1e-9);
+        assert!(
+            (pressed - free).norm() > 1.0,
+            "the contact force matters: {}",
+            (pressed - free).norm()
+        );
+    }
+
+    #[test]
+    fn box_filter_keeps_constants_and_ends() {
+        assert_eq!(box_filter(&[2.0; 7], 3), vec![2.0; 7]);
+        let ramp: Vec<f64> = (0..11).map(|i| i as f64).collect();
+        let f = box_filter(&ramp, 2);
+        assert_eq!(f[5], 5.0);
+        assert!(f[0] > 0.0 && f[0] < 1.0, "held ends: {}", f[0]);
+    }
+
+    #[test]
+    fn unwrap_removes_two_pi_jumps() {
+        let u = unwrap(&[3.1, -3.1, -3.0]);
+        assert!((u[1] - (2.0 * std::f64::consts::PI - 3.1)).abs() < 1e-12);
+        assert!(u.windows(2).all(|w| (w[1] - w[0]).abs() < 0.2));
+    }
+}
