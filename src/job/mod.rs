@@ -3,7 +3,7 @@
 //!
 //! Two passes over the text: serde builds the typed [`Job`] (syntax errors,
 //! unknown keys, wrong types come from here, with toml's span), then
-//! [`validate`] checks values (signs, ranges, files that must exist) and
+//! `validate` checks values (signs, ranges, files that must exist) and
 //! finds each offending key's span in a second, span-preserving parse
 //! (`toml::de::DeTable`). Keeping spans out of the typed model keeps the
 //! model plain, its JSON Schema clean, and the canonical bytes that go into

@@ -58,7 +58,7 @@ pub fn canonical(v: Value) -> Value {
     }
 }
 
-/// Canonical bytes: compact JSON of [`canonical`]`(v)`, keys in sorted order
+/// Canonical bytes: compact JSON of `canonical(v)`, keys in sorted order
 /// (written explicitly, so it holds even if a dependency turns on
 /// serde_json's `preserve_order`).
 pub fn canonical_json(v: &Value) -> Vec<u8> {

@@ -73,7 +73,7 @@ pub struct SegmentConfig {
     /// Face normals of a chart (smoothed over their vertices' one-rings, so
     /// scan noise does not count) stay within this angle of the chart's
     /// area-weighted mean normal (degrees), except for at most
-    /// [`CAP_AREA_SLACK`] of its area. Keeps LSCM distortion low: such a
+    /// 1 % of its area (`CAP_AREA_SLACK`). Keeps LSCM distortion low: such a
     /// chart flattens with an area-weighted σ1/σ2 of a few percent (≤ 1.03
     /// on the bunny, spot and fandisk), while 60° already lets footprint
     /// charts on the fandisk fold. The anchor chart's footprint disc is
