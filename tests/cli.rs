@@ -184,3 +184,22 @@ fn an_unreachable_pose_names_the_time_and_why() {
         "{err}"
     );
 }
+
+#[test]
+fn export_of_the_trajectory_samples_at_the_chosen_rate() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let out_dir = sb.path().join("out");
+    let args = ["export", job.to_str().unwrap(), "--stage", "transform", "--out", out_dir.to_str().unwrap(), "--rate", "50"];
+    assert_code(&sb.robodraw(&args), 0);
+    let csv = std::fs::read_to_string(out_dir.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,mode,force_n"));
+    let t: Vec<f64> = lines.map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert!((t[1] - t[0] - 0.02).abs() < 1e-9, "{:?}", &t[..3]);
+    for f in ["path.svg", "path.png", "transform.json"] {
+        assert!(out_dir.join(f).is_file(), "{f}");
+    }
+    let bad = sb.robodraw(&["export", job.to_str().unwrap(), "--stage", "transform", "--out", "x", "--rate", "0"]);
+    assert_code(&bad, 2);
+}

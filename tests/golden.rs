@@ -61,7 +61,7 @@ fn every_stage_of_every_example_job_matches_its_golden_artifact() {
                 report.error
             );
             let def = PIPELINE.stage(report.stage).unwrap();
-            let files = (def.export)(&outcome.artifacts, &job).unwrap();
+            let files = (def.export)(&outcome.artifacts, &job, &Default::default()).unwrap();
             let artifact = files
                 .iter()
                 .find(|f| f.name == format!("{}.json", report.stage))

@@ -6,14 +6,20 @@ use std::time::Duration;
 
 use robodraw::cache::Cache;
 use robodraw::job::JobFile;
-use robodraw::pipeline::{RunOptions, Status};
+use robodraw::pipeline::{ExportOptions, RunOptions, Status};
 use robodraw::stages::PIPELINE;
 
 use super::Failure;
 use super::output::Output;
 
 /// Exports `stage` of `job` into `out`.
-pub fn export(job: &JobFile, cache_dir: &Path, stage: &str, out: &Path) -> Result<u8, Failure> {
+pub fn export(
+    job: &JobFile,
+    cache_dir: &Path,
+    stage: &str,
+    out: &Path,
+    options: &ExportOptions,
+) -> Result<u8, Failure> {
     let def = PIPELINE.stage(stage)?;
     let cache = Cache::create(cache_dir)?;
     let printer = Output::new(false);
@@ -34,7 +40,7 @@ pub fn export(job: &JobFile, cache_dir: &Path, stage: &str, out: &Path) -> Resul
             failed.stage
         )));
     }
-    let files = (def.export)(&outcome.artifacts, job)
+    let files = (def.export)(&outcome.artifacts, job, options)
         .map_err(|e| Failure::failed(format!("error: exporting `{stage}`: {e}")))?;
     std::fs::create_dir_all(out)
         .map_err(|e| Failure::failed(format!("error: cannot create `{}`: {e}", out.display())))?;

@@ -84,6 +84,9 @@ enum Command {
         /// Output folder (created).
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+        /// Sample rate of the trajectory CSV (stage `transform`), Hz.
+        #[arg(long, default_value_t = 100.0, value_name = "HZ")]
+        rate: f64,
     },
     /// Inspect and maintain the cache.
     Cache {
@@ -209,8 +212,19 @@ fn dispatch(command: Command, cache: &std::path::Path) -> Result<u8, Failure> {
         Command::Graph { job, format } => {
             graph_cmd::graph(&JobFile::load(&job)?, matches!(format, GraphFormat::Json))
         }
-        Command::Export { job, stage, out } => {
-            export_cmd::export(&JobFile::load(&job)?, cache, &stage, &out)
+        Command::Export {
+            job,
+            stage,
+            out,
+            rate,
+        } => {
+            if !(rate > 0.0 && rate.is_finite()) {
+                return Err(Failure::usage(format!(
+                    "error: --rate must be a positive number of Hz, got {rate}"
+                )));
+            }
+            let options = robodraw::pipeline::ExportOptions { rate_hz: rate };
+            export_cmd::export(&JobFile::load(&job)?, cache, &stage, &out, &options)
         }
         Command::Cache { command } => match command {
             CacheCommand::Verify => cache_cmd::verify(cache),

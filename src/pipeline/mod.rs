@@ -78,7 +78,22 @@ pub struct StageDef {
     /// Files other tools open, made from the stage's artifact (and those of
     /// its inputs): `(file name, bytes)`. Every stage also exports its
     /// artifact as JSON.
-    pub export: fn(&Artifacts, &JobFile) -> Result<Vec<ExportFile>, StageError>,
+    pub export: fn(&Artifacts, &JobFile, &ExportOptions) -> Result<Vec<ExportFile>, StageError>,
+}
+
+/// Choices of `robodraw export` that are not job keys (they change files
+/// written for other tools, never an artifact).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportOptions {
+    /// Sample rate of sampled exports (trajectory CSV), Hz.
+    pub rate_hz: f64,
+}
+
+impl Default for ExportOptions {
+    /// 100 Hz, a rate plotting tools and spreadsheets handle comfortably.
+    fn default() -> Self {
+        ExportOptions { rate_hz: 100.0 }
+    }
 }
 
 /// A file written by `robodraw export`.

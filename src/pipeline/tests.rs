@@ -44,7 +44,11 @@ fn run_c(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     }
     Ok(StageOutput::new(b.0 as f64 + b.1))
 }
-fn no_export(_: &Artifacts, _: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+fn no_export(
+    _: &Artifacts,
+    _: &JobFile,
+    _opts: &ExportOptions,
+) -> Result<Vec<ExportFile>, StageError> {
     Ok(Vec::new())
 }
 

@@ -8,7 +8,7 @@ use robodraw_pattern::Strokes;
 
 use super::artifact_json;
 use crate::job::{self, JobFile};
-use crate::pipeline::{Artifacts, ExportFile, StageCtx, StageError, StageOutput};
+use crate::pipeline::{Artifacts, ExportFile, ExportOptions, StageCtx, StageError, StageOutput};
 
 // ---- segment ---------------------------------------------------------------
 
@@ -77,6 +77,7 @@ pub fn segment_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
 pub fn segment_export(
     artifacts: &Artifacts,
     _job: &JobFile,
+    _opts: &ExportOptions,
 ) -> Result<Vec<ExportFile>, StageError> {
     let mesh = artifacts.get::<MeshArtifact>("mesh")?;
     let charts = artifacts.get::<Charts>("segment")?;
@@ -169,6 +170,7 @@ pub fn flatten_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
 pub fn flatten_export(
     artifacts: &Artifacts,
     _job: &JobFile,
+    _opts: &ExportOptions,
 ) -> Result<Vec<ExportFile>, StageError> {
     let mesh = artifacts.get::<MeshArtifact>("mesh")?;
     let atlas = artifacts.get::<Atlas>("flatten")?;
@@ -231,7 +233,11 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     Ok(StageOutput::new(surface))
 }
 
-pub fn map_export(artifacts: &Artifacts, _job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+pub fn map_export(
+    artifacts: &Artifacts,
+    _job: &JobFile,
+    _opts: &ExportOptions,
+) -> Result<Vec<ExportFile>, StageError> {
     let atlas = artifacts.get::<Atlas>("flatten")?;
     let surface = artifacts.get::<SurfaceStrokes>("map")?;
     let chart = atlas.charts.get(surface.chart as usize).ok_or_else(|| {

@@ -10,7 +10,7 @@ use robodraw_runtime::{Mount, RobotModel, Tool};
 
 use super::artifact_json;
 use crate::job::{self, JobFile};
-use crate::pipeline::{Artifacts, ExportFile, StageCtx, StageError, StageOutput};
+use crate::pipeline::{Artifacts, ExportFile, ExportOptions, StageCtx, StageError, StageOutput};
 
 pub fn params(job: &JobFile) -> Value {
     json!({ "robot": job.job.robot, "force": { "limit_n": job.job.force.limit_n } })
@@ -63,7 +63,11 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     Ok(StageOutput::new(plan))
 }
 
-pub fn export(artifacts: &Artifacts, _job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+pub fn export(
+    artifacts: &Artifacts,
+    _job: &JobFile,
+    _opts: &ExportOptions,
+) -> Result<Vec<ExportFile>, StageError> {
     let plan = artifacts.get::<JointPlan>("check")?;
     let mut csv = String::from("t_s,q1_rad,q2_rad,q3_rad,q4_rad,q5_rad,q6_rad,q7_rad,psi_rad\n");
     for (k, (q, psi)) in plan.joints.iter().zip(&plan.arm_angles).enumerate() {

@@ -6,7 +6,9 @@ use robodraw_mesh::{LoadOptions, MeshArtifact, MeshFormat};
 
 use super::{artifact_json, at_file};
 use crate::job::{self, JobFile};
-use crate::pipeline::{Artifacts, ExportFile, SourceSpec, StageCtx, StageError, StageOutput};
+use crate::pipeline::{
+    Artifacts, ExportFile, ExportOptions, SourceSpec, StageCtx, StageError, StageOutput,
+};
 
 pub fn params(job: &JobFile) -> Value {
     json!({ "object": { "units": job.job.object.units, "format": format(job) } })
@@ -45,7 +47,11 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     Ok(StageOutput::new(artifact))
 }
 
-pub fn export(artifacts: &Artifacts, job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+pub fn export(
+    artifacts: &Artifacts,
+    job: &JobFile,
+    _opts: &ExportOptions,
+) -> Result<Vec<ExportFile>, StageError> {
     let a = artifacts.get::<MeshArtifact>("mesh")?;
     let obj = robodraw_mesh::write_obj(&a.mesh, job.job.object.units.metres());
     Ok(vec![

@@ -12,7 +12,9 @@ use robodraw_path::{
 
 use super::{artifact_json, at_file};
 use crate::job::{self, JobFile, PoseValue};
-use crate::pipeline::{Artifacts, ExportFile, SourceSpec, StageCtx, StageError, StageOutput};
+use crate::pipeline::{
+    Artifacts, ExportFile, ExportOptions, SourceSpec, StageCtx, StageError, StageOutput,
+};
 
 // ---- spline ----------------------------------------------------------------
 
@@ -56,7 +58,11 @@ pub fn spline_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     Ok(StageOutput::new(curves))
 }
 
-pub fn spline_export(artifacts: &Artifacts, _job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+pub fn spline_export(
+    artifacts: &Artifacts,
+    _job: &JobFile,
+    _opts: &ExportOptions,
+) -> Result<Vec<ExportFile>, StageError> {
     Ok(vec![artifact_json::<Curves>(artifacts, "spline")?])
 }
 
@@ -95,7 +101,11 @@ pub fn timing_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     Ok(StageOutput::new(timed))
 }
 
-pub fn timing_export(artifacts: &Artifacts, _job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+pub fn timing_export(
+    artifacts: &Artifacts,
+    _job: &JobFile,
+    _opts: &ExportOptions,
+) -> Result<Vec<ExportFile>, StageError> {
     Ok(vec![artifact_json::<TimedPath>(artifacts, "timing")?])
 }
 
@@ -236,17 +246,23 @@ pub fn transform_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> 
 
 pub fn transform_export(
     artifacts: &Artifacts,
-    _job: &JobFile,
+    job: &JobFile,
+    opts: &ExportOptions,
 ) -> Result<Vec<ExportFile>, StageError> {
     let traj = artifacts.get::<Trajectory>("transform")?;
     let timed = artifacts.get::<TimedPath>("timing")?;
     let mesh = artifacts.get::<MeshArtifact>("mesh")?;
     let err = |e: robodraw_path::PathError| StageError::new(format!("export: {e}"));
-    let view = robodraw_path::export::View::facing(&*timed);
+    // Looking along the pen; the picture's up is the pattern's up on the
+    // object when the job names one, else the object's +z.
+    let view = robodraw_path::export::View {
+        up: job.job.placement.up.unwrap_or([0.0, 0.0, 1.0]),
+        ..robodraw_path::export::View::facing(&*timed)
+    };
     Ok(vec![
         ExportFile::text(
             "trajectory.csv",
-            robodraw_path::export::csv(&traj, 100.0).map_err(err)?,
+            robodraw_path::export::csv(&traj, opts.rate_hz).map_err(err)?,
         ),
         ExportFile::text(
             "path.svg",

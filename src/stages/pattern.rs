@@ -6,7 +6,9 @@ use robodraw_pattern::{PatternFormat, PatternOptions, Strokes};
 
 use super::{artifact_json, at_file};
 use crate::job::{self, JobFile};
-use crate::pipeline::{Artifacts, ExportFile, SourceSpec, StageCtx, StageError, StageOutput};
+use crate::pipeline::{
+    Artifacts, ExportFile, ExportOptions, SourceSpec, StageCtx, StageError, StageOutput,
+};
 
 pub fn params(job: &JobFile) -> Value {
     let p = &job.job.pattern;
@@ -56,7 +58,11 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     Ok(StageOutput::new(strokes))
 }
 
-pub fn export(artifacts: &Artifacts, _job: &JobFile) -> Result<Vec<ExportFile>, StageError> {
+pub fn export(
+    artifacts: &Artifacts,
+    _job: &JobFile,
+    _opts: &ExportOptions,
+) -> Result<Vec<ExportFile>, StageError> {
     let s = artifacts.get::<Strokes>("pattern")?;
     Ok(vec![
         ExportFile::text("pattern.svg", robodraw_pattern::to_svg(&s)),
