@@ -57,7 +57,7 @@ pub enum AnchorError {
     #[error(
         "anchor ({:.2}, {:.2}, {:.2}) mm is {:.2} mm off the object surface \
          (nearest surface point ({:.2}, {:.2}, {:.2}) mm on face {face}); \
-         give a point on the surface, in the object frame and in the mesh's units",
+         give a point on the surface, in millimetres in the object's (the mesh's) frame",
         .point[0] * 1e3, .point[1] * 1e3, .point[2] * 1e3, .distance * 1e3,
         .nearest[0] * 1e3, .nearest[1] * 1e3, .nearest[2] * 1e3
     )]
