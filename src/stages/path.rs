@@ -219,15 +219,9 @@ fn object_pose(ctx: &mut StageCtx<'_>) -> Result<Isometry3<f64>, StageError> {
 
 fn motive_summary(path: &str, m: &pose::MeasuredPose) -> String {
     let spread = m.spread.map_or(String::new(), |s| {
-        format!(
-            ", spread {:.3} mm max / {:.3}° max",
-            s.position_max_mm, s.angle_max_deg
-        )
+        format!(", spread {:.3} mm / {:.3}° at most", s.position_max_mm, s.angle_max_deg)
     });
-    format!(
-        "{path}: averaged {} frames ({} dropped for missing data, {} for marker error){spread}",
-        m.frames_used, m.frames_missing, m.frames_marker_error
-    )
+    format!("{path}: T_m^r averaged over {} frames{spread}", m.frames_used)
 }
 
 pub fn transform_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
