@@ -10,8 +10,14 @@
 
 use std::f64::consts::{PI, TAU};
 
+use parry3d_f64::math::Vector;
+use parry3d_f64::query::{PointQueryWithLocation, Ray, RayCast};
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
 use robodraw_chart::{SurfacePoint, SurfaceStroke, SurfaceStrokes};
 use robodraw_mesh::Mesh;
+
+use crate::clearance::{Probe, SignedDistance};
+use crate::geom::{dist, dot};
 
 /// An analytic body the pattern is wrapped onto.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,6 +90,119 @@ impl Body {
             })
             .collect();
         SurfaceStrokes { chart: 0, strokes }
+    }
+}
+
+/// Where [`cast`] puts a pattern: the pattern's square of side 0.08 m
+/// (as [`pattern`] makes it) is scaled to `size` and centred on `centre`
+/// in the plane across object axis `axis`, then cast along `−axis`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cast {
+    /// Centre of the pattern, m (object frame).
+    pub centre: [f64; 3],
+    /// The object axis (0, 1, 2) the mesh is seen from (from `+axis`).
+    pub axis: usize,
+    /// Side of the pattern's square on the mesh, m.
+    pub size: f64,
+}
+
+/// Puts 2D strokes onto a real mesh by casting rays along `−cast.axis`: a
+/// stand-in for the `map` stage on meshes without an analytic surface.
+/// Normals are face normals (turned towards the ray's origin), so they jump
+/// at every edge as they do on real input. Points whose ray misses the mesh
+/// are dropped, then strokes with fewer than two points.
+pub fn cast(mesh: &Mesh, strokes: &[Vec<[f64; 2]>], cast: Cast) -> SurfaceStrokes {
+    let tri = TriMesh::new(
+        mesh.positions
+            .iter()
+            .map(|p| Vector::new(p[0], p[1], p[2]))
+            .collect(),
+        mesh.faces.clone(),
+    )
+    .expect("a mesh with faces");
+    let (a, b) = ((cast.axis + 1) % 3, (cast.axis + 2) % 3);
+    let mut d = [0.0; 3];
+    d[cast.axis] = -1.0;
+    let hit = |u: f64, v: f64| {
+        let mut o = cast.centre;
+        o[a] += u / 0.08 * cast.size;
+        o[b] += v / 0.08 * cast.size;
+        o[cast.axis] += 10.0;
+        let ray = Ray::new(Vector::new(o[0], o[1], o[2]), Vector::new(d[0], d[1], d[2]));
+        let hit = tri.cast_local_ray_and_get_normal(&ray, 20.0, true)?;
+        let t = hit.time_of_impact;
+        let mut n = [hit.normal.x, hit.normal.y, hit.normal.z];
+        if dot(n, d) > 0.0 {
+            n = n.map(|c| -c);
+        }
+        Some(SurfacePoint {
+            position: [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t],
+            normal: n,
+            face: 0,
+            bary: [1.0, 0.0, 0.0],
+            uv: [u, v],
+        })
+    };
+    let strokes = strokes
+        .iter()
+        .enumerate()
+        .map(|(i, s)| SurfaceStroke {
+            pattern_stroke: i as u32,
+            points: s.iter().filter_map(|&[u, v]| hit(u, v)).collect(),
+            length_ratio: 1.0,
+            max_corner_angle_error_deg: 0.0,
+        })
+        .filter(|s| s.points.len() > 1)
+        .collect();
+    SurfaceStrokes { chart: 0, strokes }
+}
+
+/// Distances from parry's `TriMesh` with pseudo-normals (a BVH over the
+/// whole mesh), as `spline` computed them before [`crate::clearance`]: the
+/// reference the tests and benchmarks compare against.
+pub struct ParryDistance {
+    tri: TriMesh,
+    diagonal: f64,
+}
+
+impl ParryDistance {
+    /// Builds the BVH and the pseudo-normals of the whole mesh.
+    pub fn new(mesh: &Mesh) -> Self {
+        let v = mesh
+            .positions
+            .iter()
+            .map(|p| Vector::new(p[0], p[1], p[2]))
+            .collect();
+        let tri = TriMesh::with_flags(v, mesh.faces.clone(), TriMeshFlags::ORIENTED)
+            .expect("a mesh with faces");
+        let (lo, hi) = mesh.bounds().expect("a mesh with vertices");
+        Self {
+            tri,
+            diagonal: dist(lo, hi),
+        }
+    }
+
+    /// The probe and the index of the face parry answered with.
+    pub fn probe_face(&self, p: [f64; 3]) -> (Probe, u32) {
+        let q = Vector::new(p[0], p[1], p[2]);
+        let (proj, (face, _)) = self.tri.project_local_point_and_get_location(q, false);
+        let closest = [proj.point.x, proj.point.y, proj.point.z];
+        let probe = Probe {
+            distance: dist(p, closest),
+            inside: proj.is_inside,
+            closest,
+        };
+        (probe, face)
+    }
+}
+
+impl SignedDistance for ParryDistance {
+    fn probe(&self, p: [f64; 3]) -> Probe {
+        self.probe_face(p).0
+    }
+
+    fn diagonal(&self) -> f64 {
+        self.diagonal
     }
 }
 

@@ -21,13 +21,18 @@
 /// whenever the same inputs and settings would give different artifact
 /// bytes (part of the engine's cache key for all three stages). 2: travel
 /// knots raised by a first guess, clearance reported as a proven bound.
-pub const VERSION: u32 = 2;
+/// 3: distances from [`clearance::Clearance`] instead of parry's `TriMesh`:
+/// the same answers except where two faces are exactly as near and parry's
+/// pick depended on its BVH (then the last bits of a closest point may
+/// differ); identical curves on every mesh the tests try.
+pub const VERSION: u32 = 3;
 
 pub mod clearance;
 pub mod cubic;
 pub mod export;
 pub mod fixtures;
 pub mod geom;
+pub mod grid;
 pub mod order;
 pub mod pose;
 pub mod spline;
@@ -37,7 +42,7 @@ pub mod transform;
 
 pub use spline::{
     CurvePiece, CurveSegment, Curves, Parameterization, SegmentKind, SplineConfig, SplineReport,
-    StrokeOrder, spline,
+    StrokeOrder, spline, spline_on,
 };
 pub use timeline::{Sample, Sampler, TimePiece, Timeline};
 pub use timing::{TimedPath, TimedSegment, TimingConfig, TimingReport, timing};
@@ -95,6 +100,19 @@ pub enum PathError {
         value: f64,
         /// What is allowed.
         requirement: &'static str,
+    },
+    /// A face refers to a vertex that does not exist.
+    #[error(
+        "the mesh is corrupt: face {face} refers to vertex {vertex}, but there are only \
+         {vertices} vertices; load the mesh through the mesh stage"
+    )]
+    BadFace {
+        /// Face index.
+        face: usize,
+        /// The vertex index it gives.
+        vertex: u32,
+        /// Number of vertices.
+        vertices: usize,
     },
     /// The mesh has no faces, so clearance cannot be checked.
     #[error("the mesh has no faces: transitions between strokes cannot be checked for clearance")]

@@ -39,6 +39,11 @@
 //!   above each stroke end must lie outside the object, which catches
 //!   inward normals before the pen is sent through the object. The
 //!   approach and retreat are not checked for clearance beyond that.
+//! - **Distances.** Every mesh query (lift points, raising, the clearance
+//!   bound) goes to a [`Clearance`] that holds only the faces near the
+//!   strokes ([`REACH`]), so a re-plan costs in proportion to the pattern,
+//!   not to the mesh; its answers are those of the whole mesh (the proof is
+//!   in [`crate::clearance`] and [`crate::grid`]).
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -47,12 +52,13 @@ use robodraw_chart::SurfaceStrokes;
 use robodraw_mesh::Mesh;
 
 use crate::PathError;
-use crate::clearance::Clearance;
+use crate::clearance::{Clearance, SignedDistance};
 use crate::cubic::{self, End, Poly3};
 use crate::geom::{
     add_scaled, cross, dist, dot, dot4, finite3, lerp, norm, quat_from_frame,
     reference_perpendicular, scale, slerp_dir, transport,
 };
+use crate::grid::Aabb;
 use crate::order::{self, Oriented};
 
 /// Order in which the strokes are drawn (`path.order`).
@@ -265,69 +271,115 @@ struct Clean {
 }
 
 /// Runs the `spline` stage. See the module documentation for the design.
+///
+/// Distances to the mesh come from a [`Clearance`] whose reach is the box
+/// of the stroke points grown by [`REACH`] lifts: every query the stage
+/// makes is answered exactly as from the whole mesh (see
+/// [`crate::clearance`]), and those whose nearest surface point lies within
+/// the reach, which are all of them on ordinary patterns, look only at the
+/// faces in it.
 pub fn spline(
     strokes: &SurfaceStrokes,
     mesh: &Mesh,
     cfg: &SplineConfig,
 ) -> Result<Curves, PathError> {
-    cfg.validate()?;
-    let (mut clean, dropped) = clean_strokes(strokes)?;
-    if cfg.pen_axis_smoothing > 0.0 {
-        for c in &mut clean {
-            c.normals = smooth_normals(&c.points, &c.normals, cfg.pen_axis_smoothing);
-        }
-    }
-    let endpoints: Vec<_> = clean
-        .iter()
-        .map(|c| (c.points[0], *c.points.last().expect("non-empty")))
-        .collect();
-    let given = order::given(clean.len());
-    let chosen = match cfg.order {
-        StrokeOrder::Given => given.clone(),
-        StrokeOrder::Shortest => order::shortest(&endpoints),
-    };
-    let clearance = Clearance::new(mesh)?;
-    check_lift_points(&clean, cfg.lift, &clearance)?;
+    let input = Input::new(strokes, cfg)?;
+    let points = input.clean.iter().flat_map(|c| c.points.iter().copied());
+    let reach = Aabb::around(points, REACH * cfg.lift).expect("strokes have points");
+    let clearance = Clearance::near(mesh, reach)?;
+    input.plan(cfg, &clearance)
+}
 
-    let mut b = Builder::new(cfg);
-    let first = oriented(&clean[chosen[0].stroke], chosen[0]);
-    b.approach(first.0[0], first.1[0]);
-    let mut prev: Option<(Oriented, [f64; 3], [f64; 3])> = None;
-    for &o in &chosen {
-        let (pts, nrm) = oriented(&clean[o.stroke], o);
-        if let Some((from, p, n)) = prev {
-            b.transition(
-                Hop {
-                    from: from.stroke,
-                    to: o.stroke,
-                    p,
-                    n,
-                    q: pts[0],
-                    m: nrm[0],
-                },
-                &clearance,
-            )?;
-        }
-        b.draw(o, &pts, &nrm);
-        prev = Some((
-            o,
-            *pts.last().expect("non-empty"),
-            *nrm.last().expect("non-empty"),
-        ));
-    }
-    let (_, p, n) = prev.expect("at least one stroke");
-    b.retreat(p, n);
+/// [`spline()`] with distances to the object from `distance` instead of a
+/// [`Clearance`] of a mesh; for comparing distance structures.
+pub fn spline_on(
+    strokes: &SurfaceStrokes,
+    distance: &dyn SignedDistance,
+    cfg: &SplineConfig,
+) -> Result<Curves, PathError> {
+    Input::new(strokes, cfg)?.plan(cfg, distance)
+}
 
-    let report = SplineReport {
-        strokes: clean.len() as u32,
-        points: clean.iter().map(|c| c.points.len() as u32).sum(),
-        repeated_points_dropped: dropped,
-        reversed_strokes: chosen.iter().filter(|o| o.reversed).count() as u32,
-        travel_given: order::travel(&given, &endpoints),
-        travel_ordered: order::travel(&chosen, &endpoints),
-        ..SplineReport::default()
-    };
-    Ok(b.finish(report))
+/// How far the reach of the distance queries extends beyond the stroke
+/// points, in lifts. The stage queries points within about two lifts of
+/// the strokes (lift points and travel knots a lift up, raised knots up to
+/// a lift more) whose nearest surface point is about a lift away; three
+/// lifts keep those inside the reach. A query beyond it is still exact,
+/// from a grid of the whole mesh.
+pub const REACH: f64 = 3.0;
+
+/// Validated strokes with their order.
+struct Input {
+    clean: Vec<Clean>,
+    dropped: u32,
+}
+
+impl Input {
+    fn new(strokes: &SurfaceStrokes, cfg: &SplineConfig) -> Result<Self, PathError> {
+        cfg.validate()?;
+        let (mut clean, dropped) = clean_strokes(strokes)?;
+        if cfg.pen_axis_smoothing > 0.0 {
+            for c in &mut clean {
+                c.normals = smooth_normals(&c.points, &c.normals, cfg.pen_axis_smoothing);
+            }
+        }
+        Ok(Self { clean, dropped })
+    }
+
+    /// Orders the strokes, checks the lift points and builds the segments.
+    fn plan(self, cfg: &SplineConfig, distance: &dyn SignedDistance) -> Result<Curves, PathError> {
+        let clean = self.clean;
+        let endpoints: Vec<_> = clean
+            .iter()
+            .map(|c| (c.points[0], *c.points.last().expect("non-empty")))
+            .collect();
+        let given = order::given(clean.len());
+        let chosen = match cfg.order {
+            StrokeOrder::Given => given.clone(),
+            StrokeOrder::Shortest => order::shortest(&endpoints),
+        };
+        check_lift_points(&clean, cfg.lift, distance)?;
+
+        let mut b = Builder::new(cfg);
+        let first = oriented(&clean[chosen[0].stroke], chosen[0]);
+        b.approach(first.0[0], first.1[0]);
+        let mut prev: Option<(Oriented, [f64; 3], [f64; 3])> = None;
+        for &o in &chosen {
+            let (pts, nrm) = oriented(&clean[o.stroke], o);
+            if let Some((from, p, n)) = prev {
+                b.transition(
+                    Hop {
+                        from: from.stroke,
+                        to: o.stroke,
+                        p,
+                        n,
+                        q: pts[0],
+                        m: nrm[0],
+                    },
+                    distance,
+                )?;
+            }
+            b.draw(o, &pts, &nrm);
+            prev = Some((
+                o,
+                *pts.last().expect("non-empty"),
+                *nrm.last().expect("non-empty"),
+            ));
+        }
+        let (_, p, n) = prev.expect("at least one stroke");
+        b.retreat(p, n);
+
+        let report = SplineReport {
+            strokes: clean.len() as u32,
+            points: clean.iter().map(|c| c.points.len() as u32).sum(),
+            repeated_points_dropped: self.dropped,
+            reversed_strokes: chosen.iter().filter(|o| o.reversed).count() as u32,
+            travel_given: order::travel(&given, &endpoints),
+            travel_ordered: order::travel(&chosen, &endpoints),
+            ..SplineReport::default()
+        };
+        Ok(b.finish(report))
+    }
 }
 
 /// The pen leaves and reaches every stroke along its normal, so the point
@@ -335,7 +387,11 @@ pub fn spline(
 /// not, the normals point inward (or the lift does not fit above the
 /// surface there), and the approach, retreat or a transition would go
 /// through the object: refuse with the place.
-fn check_lift_points(clean: &[Clean], lift: f64, clearance: &Clearance) -> Result<(), PathError> {
+fn check_lift_points(
+    clean: &[Clean],
+    lift: f64,
+    clearance: &dyn SignedDistance,
+) -> Result<(), PathError> {
     for (stroke, c) in clean.iter().enumerate() {
         let last = c.points.len() - 1;
         for (point, i) in [(c.first_index, 0), (c.last_index, last)] {
@@ -579,7 +635,7 @@ impl<'a> Builder<'a> {
 
     /// Builds a transition that keeps `lift / 2` from the mesh, retrying
     /// with denser travel knots (see the module documentation).
-    fn transition(&mut self, hop: Hop, clearance: &Clearance) -> Result<(), PathError> {
+    fn transition(&mut self, hop: Hop, clearance: &dyn SignedDistance) -> Result<(), PathError> {
         let l = self.cfg.lift;
         let (a, b) = (add_scaled(hop.p, hop.n, l), add_scaled(hop.q, hop.m, l));
         let turn = dot(hop.n, hop.m).clamp(-1.0, 1.0).acos();
@@ -630,7 +686,7 @@ impl<'a> Builder<'a> {
         hop: Hop,
         count: usize,
         via: [f64; 3],
-        clearance: &Clearance,
+        clearance: &dyn SignedDistance,
     ) -> Result<(Vec<Key>, bool), PathError> {
         let l = self.cfg.lift;
         let (zn, zm) = (scale(hop.n, -1.0), scale(hop.m, -1.0));
@@ -811,7 +867,11 @@ pub(crate) fn position_at(c: &CurvePiece, u: f64) -> [f64; 3] {
 /// least `(d0 + d1 − speed · Δu) / 2` away; an interval where that is below
 /// `required` is halved. Knot distances are shared by neighbouring pieces,
 /// and the known bound of a raised knot is used without a query.
-fn travel_clearance(built: &Built, clearance: &Clearance, required: f64) -> (f64, [f64; 3]) {
+fn travel_clearance(
+    built: &Built,
+    clearance: &dyn SignedDistance,
+    required: f64,
+) -> (f64, [f64; 3]) {
     let mut worst = (f64::INFINITY, [0.0; 3]);
     let mut note = |d: f64, p: [f64; 3]| {
         if d < worst.0 {

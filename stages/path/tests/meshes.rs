@@ -4,70 +4,82 @@
 //! a view direction (a stand-in for the `map` stage), with face normals, so
 //! the normals jump at every edge as they will on real input.
 
-use parry3d_f64::math::Vector;
-use parry3d_f64::query::{Ray, RayCast};
-use parry3d_f64::shape::TriMesh;
-use robodraw_chart::{SurfacePoint, SurfaceStroke, SurfaceStrokes};
+use robodraw_chart::SurfaceStrokes;
 use robodraw_mesh::Mesh;
-use robodraw_path::clearance::Clearance;
-use robodraw_path::fixtures;
-use robodraw_path::geom::{dist, dot, dot4, norm};
-use robodraw_path::{SegmentKind, SplineConfig, StrokeOrder, TimingConfig, spline, timing};
+use robodraw_path::clearance::{Clearance, SignedDistance};
+use robodraw_path::fixtures::{self, Cast, ParryDistance};
+use robodraw_path::geom::{dist, dot4, norm};
+use robodraw_path::grid::Aabb;
+use robodraw_path::spline::REACH;
+use robodraw_path::{
+    Curves, PathError, SegmentKind, SplineConfig, StrokeOrder, TimingConfig, spline, spline_on,
+    timing,
+};
 
 /// Casts the pattern (scaled by `size`, centred on `centre`) onto the mesh
 /// along `-axis` (an object axis index, looking from `+axis`).
 fn project(mesh: &Mesh, centre: [f64; 3], axis: usize, size: f64) -> SurfaceStrokes {
-    let tri = TriMesh::new(
-        mesh.positions
-            .iter()
-            .map(|p| Vector::new(p[0], p[1], p[2]))
-            .collect(),
-        mesh.faces.clone(),
-    )
-    .unwrap();
-    let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
-    let mut strokes = Vec::new();
-    for (i, s) in fixtures::pattern(6, 60).iter().enumerate() {
-        let mut points = Vec::new();
-        for &[u, v] in s {
-            let mut o = centre;
-            o[a] += u / 0.08 * size;
-            o[b] += v / 0.08 * size;
-            o[axis] += 10.0;
-            let mut d = [0.0; 3];
-            d[axis] = -1.0;
-            let ray = Ray::new(Vector::new(o[0], o[1], o[2]), Vector::new(d[0], d[1], d[2]));
-            let Some(hit) = tri.cast_local_ray_and_get_normal(&ray, 20.0, true) else {
-                continue;
-            };
-            let p = [
-                o[0] + d[0] * hit.time_of_impact,
-                o[1] + d[1] * hit.time_of_impact,
-                o[2] + d[2] * hit.time_of_impact,
-            ];
-            let mut n = [hit.normal.x, hit.normal.y, hit.normal.z];
-            if dot(n, d) > 0.0 {
-                n = n.map(|c| -c);
-            }
-            points.push(SurfacePoint {
-                position: p,
-                normal: n,
-                face: 0,
-                bary: [1.0, 0.0, 0.0],
-                uv: [u, v],
-            });
-        }
-        if points.len() > 1 {
-            strokes.push(SurfaceStroke {
-                pattern_stroke: i as u32,
-                points,
-                length_ratio: 1.0,
-                max_corner_angle_error_deg: 0.0,
-            });
-        }
-    }
-    assert!(!strokes.is_empty(), "the pattern missed the mesh");
-    SurfaceStrokes { chart: 0, strokes }
+    let cast = Cast { centre, axis, size };
+    let strokes = fixtures::cast(mesh, &fixtures::pattern(6, 60), cast);
+    assert!(!strokes.strokes.is_empty(), "the pattern missed the mesh");
+    strokes
+}
+
+/// The bench's pattern: 4 strokes, 252 points, 40 mm across.
+fn small_pattern(mesh: &Mesh, centre: [f64; 3], axis: usize) -> SurfaceStrokes {
+    let cast = Cast {
+        centre,
+        axis,
+        size: 0.04,
+    };
+    let strokes = fixtures::cast(mesh, &fixtures::pattern(4, 63), cast);
+    assert!(!strokes.strokes.is_empty(), "the pattern missed the mesh");
+    strokes
+}
+
+/// The stage, whose distances come from a grid of the faces near the
+/// strokes, gives the same bytes as with a grid of the whole mesh, and as
+/// with parry's `TriMesh` over the whole mesh (its distances before).
+/// Returns whether the grid of the near faces alone answered every query.
+fn same_curves_as_from_the_whole_mesh(
+    mesh: &Mesh,
+    strokes: &SurfaceStrokes,
+    lift: f64,
+    order: StrokeOrder,
+) -> bool {
+    let cfg = SplineConfig {
+        lift,
+        order,
+        ..SplineConfig::default()
+    };
+    // Errors are answers too: the same one, with the same figures.
+    let json = |c: Result<Curves, PathError>| match c {
+        Ok(c) => serde_json::to_string(&c).unwrap(),
+        Err(e) => format!("{e:?}"),
+    };
+    let fast = json(spline(strokes, mesh, &cfg));
+    let whole = Clearance::whole(mesh).unwrap();
+    assert_eq!(fast, json(spline_on(strokes, &whole, &cfg)));
+    let parry = ParryDistance::new(mesh);
+    assert_eq!(fast, json(spline_on(strokes, &parry, &cfg)));
+    // The same reach as `spline` takes, to see whether it sufficed.
+    let points = strokes
+        .strokes
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.position));
+    let near = Clearance::near(mesh, Aabb::around(points, REACH * lift).unwrap()).unwrap();
+    assert_eq!(fast, json(spline_on(strokes, &near, &cfg)));
+    !near.used_whole_mesh()
+}
+
+/// [`same_curves_as_from_the_whole_mesh`] for the bench's pattern (given
+/// order, 10 mm lift) and the tests' (shortest order, 8 mm lift).
+fn fast_path_is_exact(test: &str, mesh: &Mesh, centre: [f64; 3], axis: usize, size: f64) {
+    let small = small_pattern(mesh, centre, axis);
+    let a = same_curves_as_from_the_whole_mesh(mesh, &small, 0.010, StrokeOrder::Given);
+    let big = project(mesh, centre, axis, size);
+    let b = same_curves_as_from_the_whole_mesh(mesh, &big, 0.008, StrokeOrder::Shortest);
+    eprintln!("{test}: the faces near the strokes sufficed: {a}, {b}");
 }
 
 /// Runs the chain and checks continuity, limits, rest and clearance by
@@ -135,7 +147,7 @@ fn check(mesh: &Mesh, strokes: &SurfaceStrokes, lift: f64, smoothing: f64) -> f6
             norm(tl.sample(s.t_start).velocity) < 1e-9 && norm(tl.sample(s.t_end).velocity) < 1e-9
         );
     }
-    let c = Clearance::new(mesh).unwrap();
+    let c = Clearance::whole(mesh).unwrap();
     for s in path
         .segments
         .iter()
@@ -172,6 +184,13 @@ fn rabbit_from_the_side() {
 }
 
 #[test]
+fn rabbit_fast_path_is_exact() {
+    let mesh = robodraw_mesh::examples::rabbit();
+    // The rabbit job's anchor on the left flank, seen from +y.
+    fast_path_is_exact("rabbit", &mesh, [-0.005, 0.038, 0.040], 1, 0.05);
+}
+
+#[test]
 fn whiteboard_from_above() {
     // The thesis's planar experiment (5.2.3): a 600 × 400 × 20 mm plate.
     let mesh = robodraw_mesh::examples::whiteboard();
@@ -179,6 +198,14 @@ fn whiteboard_from_above() {
     let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2]];
     let strokes = project(&mesh, centre, 2, 0.3);
     check(&mesh, &strokes, 0.01, 0.0);
+}
+
+#[test]
+fn whiteboard_fast_path_is_exact() {
+    let mesh = robodraw_mesh::examples::whiteboard();
+    let (lo, hi) = mesh.bounds().unwrap();
+    let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), hi[2]];
+    fast_path_is_exact("whiteboard", &mesh, centre, 2, 0.3);
 }
 
 /// Reads `name` from `ROBODRAW_EXTRA_MESHES`, or says why the test is skipped.
@@ -211,6 +238,7 @@ fn spot_real_mesh() {
     };
     let strokes = project(&mesh, centre_of(&mesh), 0, 0.04);
     check(&mesh, &strokes, 0.008, 0.0);
+    fast_path_is_exact("spot", &mesh, centre_of(&mesh), 0, 0.04);
 }
 
 #[test]
@@ -228,6 +256,7 @@ fn bunny_real_mesh_with_holes() {
         "bunny drawing time: {exact:.1} s with face normals, {smoothed:.1} s smoothed over 3 mm"
     );
     assert!(smoothed < 0.5 * exact);
+    fast_path_is_exact("bunny", &mesh, centre_of(&mesh), 2, 0.04);
 }
 
 #[test]
@@ -238,4 +267,5 @@ fn fandisk_real_mesh_with_sharp_features() {
     };
     let strokes = project(&mesh, centre_of(&mesh), 2, 0.05);
     check(&mesh, &strokes, 0.008, 0.0);
+    fast_path_is_exact("fandisk", &mesh, centre_of(&mesh), 2, 0.05);
 }

@@ -4,7 +4,7 @@
 
 use robodraw_chart::SurfaceStrokes;
 use robodraw_mesh::Mesh;
-use robodraw_path::clearance::Clearance;
+use robodraw_path::clearance::{Clearance, SignedDistance};
 use robodraw_path::fixtures::{self, Body};
 use robodraw_path::geom::{dist, dot, dot4, norm, qrotate, sub};
 use robodraw_path::{
@@ -182,7 +182,7 @@ fn check_segments(path: &TimedPath, cfg: &TimingConfig) {
 /// Transition samples farther than `lift` from both ends stay `lift / 2`
 /// clear of the mesh.
 fn check_clearance(path: &TimedPath, mesh: &Mesh, lift: f64) -> f64 {
-    let c = Clearance::new(mesh).unwrap();
+    let c = Clearance::whole(mesh).unwrap();
     let tl = &path.timeline;
     let mut worst = f64::INFINITY;
     for seg in path
