@@ -32,7 +32,13 @@
 //! in that vertex's cell (otherwise the whole-mesh grid answers).
 //! Inside/outside is thus decided from the whole mesh's topology around the
 //! nearest feature, never from a cropped mesh, and a point lift above a
-//! stroke end gets the same verdict as from the whole mesh. Which grid
+//! stroke end gets the same verdict as from the whole mesh. (A ray or
+//! winding-number test would not survive cropping: the faces left out
+//! change the count. The pseudo-normal test needs only the faces at the
+//! nearest feature, which a grid that answers provably holds.) So no query
+//! of the stage needs the whole mesh as such; one whose nearest surface
+//! point may lie outside the reach — a point deep inside the object while
+//! raising, a travel line high above a hollow — is answered from it. Which grid
 //! answered leaves no trace in the result, so results do not depend on
 //! the order of queries either.
 //!

@@ -16,7 +16,7 @@
 //! (`Triangle::project_local_point_and_get_location`, the function parry's
 //! own `TriMesh` query uses) and `c_g = |π_g(x) − x|` its cost. `g` is a
 //! *candidate* if `c_g` is finite and `π_g(x)` lies within `δ(x)` of `g`'s
-//! box, where `δ(x) = 10⁻⁹ (1 + s + |x|∞)` and `s` is the largest
+//! box in every coordinate, where `δ(x) = 10⁻⁹ (1 + s + |x|∞)` and `s` is the largest
 //! coordinate magnitude of the mesh (parry's projection is a convex
 //! combination of the corners up to rounding, ~10⁻¹⁶ of `s + |x|∞`, so only
 //! a projection spoilt by cancellation on a needle of a face fails this).
@@ -26,18 +26,21 @@
 //!
 //! **Why the grid finds it.** Write `β_g` for the distance from `x` to
 //! `g`'s box. A candidate has `c_g ≥ β_g − 2δ` (its projection is within
-//! `δ` of the box, and rounding is far below `δ`). So a face with
+//! `√3 δ` of the box, and rounding is far below `δ`). So a face with
 //! `β_g > best + 2δ`, where `best` is the smallest cost seen so far, cannot
 //! be the answer nor tie with it, and is skipped; a cell farther than
 //! `best + 3δ` holds only such faces or faces also listed in a nearer
 //! cell. The cell index `⌊(t − o) / h⌋` (clamped) is computed with monotone
 //! floating-point operations, so the cells a face is listed in include the
-//! cell of every point of its box (clamped to the grid alike). After ring
-//! `k`, every face not yet seen has its box outside the searched block of
-//! cells, at least `U_k` from `x` (the distance to the block's nearest open
-//! side; a side on the grid's edge is open only towards the part of space
-//! the grid does not cover). Once `best + 3δ < U_k`, no face outside the
-//! block can be the answer, and the best face seen is it.
+//! cell of every point of its box. After ring `k`, a face listed in none of
+//! the searched cells (the block within index distance `k`) has its box
+//! outside the block, so `β_g ≥ U_k`, the distance from `x` to the block's
+//! nearest side that is not on the grid's edge (beyond the grid's edges
+//! there is no face inside the reach: the grid spans the union of the held
+//! faces' boxes, cut to the reach). Once `best + 3δ < U_k`, such a face has
+//! `c_g > best`; with the skipping rules, every face that could be the
+//! answer or tie with it has been looked at, and as `(c_g, g)` is a total
+//! order, the best face seen is the answer, whatever the visiting order.
 //!
 //! **Reach.** A grid may hold only the faces whose box meets a box `R`
 //! (the reach): then the faces it lacks lie outside `R`, at least

@@ -1,6 +1,7 @@
 //! The whole chain spline → timing → transform on analytic bodies, sampled
 //! densely: continuity, rest at segment ends, every limit, clearance,
-//! orientation continuity and the pen axis.
+//! orientation continuity and the pen axis; and the same curves whichever
+//! exact distance structure `spline` asks.
 
 use robodraw_chart::SurfaceStrokes;
 use robodraw_mesh::Mesh;
@@ -8,8 +9,8 @@ use robodraw_path::clearance::{Clearance, SignedDistance};
 use robodraw_path::fixtures::{self, Body};
 use robodraw_path::geom::{dist, dot, dot4, norm, qrotate, sub};
 use robodraw_path::{
-    Curves, SegmentKind, SplineConfig, StrokeOrder, TimedPath, Timeline, TimingConfig, spline,
-    timing,
+    Curves, PathError, SegmentKind, SplineConfig, StrokeOrder, TimedPath, Timeline, TimingConfig,
+    spline, spline_on, timing,
 };
 
 /// Tolerances for "no jump": the difference between the two sides of a
@@ -441,6 +442,39 @@ mod random {
                 let s = path.sample(seg.t_end);
                 prop_assert!(norm(s.velocity) < REST);
             }
+        }
+
+        /// Strokes anywhere on a sphere (some on opposite sides, so travel
+        /// lines pass through it and queries leave the strokes' reach) give
+        /// the same bytes, or the same error, whether the distances come
+        /// from the faces near the strokes, a grid of the whole mesh or
+        /// parry's `TriMesh`.
+        #[test]
+        fn the_fast_path_gives_the_whole_mesh_curves(
+            pattern in prop::collection::vec(
+                prop::collection::vec(
+                    (-0.1f64..0.1, -0.1f64..0.1).prop_map(|(u, v)| [u, v]),
+                    1..6,
+                ),
+                1..5,
+            ),
+            lift in 0.002f64..0.02,
+            shortest in any::<bool>(),
+        ) {
+            let body = Body::Sphere(0.04);
+            let mesh = body.mesh(0.0, 20);
+            let strokes = body.wrap(&pattern);
+            let order = if shortest { StrokeOrder::Shortest } else { StrokeOrder::Given };
+            let scfg = SplineConfig { lift, order, ..SplineConfig::default() };
+            let json = |c: Result<Curves, PathError>| match c {
+                Ok(c) => serde_json::to_string(&c).unwrap(),
+                Err(e) => format!("{e:?}"),
+            };
+            let fast = json(spline(&strokes, &mesh, &scfg));
+            let whole = Clearance::whole(&mesh).unwrap();
+            prop_assert_eq!(&fast, &json(spline_on(&strokes, &whole, &scfg)));
+            let parry = fixtures::ParryDistance::new(&mesh);
+            prop_assert_eq!(&fast, &json(spline_on(&strokes, &parry, &scfg)));
         }
     }
 }
