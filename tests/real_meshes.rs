@@ -1,10 +1,11 @@
 //! The whole pipeline on the real meshes in `ROBODRAW_EXTRA_MESHES` (the
-//! Stanford bunny, spot, fandisk): every stage runs, no chart has a flipped
-//! triangle, and the chart holding the pattern flattens with an
-//! area-weighted mean σ1/σ2 ≤ 1.05 (issue 3's quality bar).
+//! Stanford bunny, spot, fandisk): every stage runs through `check`, no
+//! chart has a flipped triangle, and the chart holding the pattern flattens
+//! with an area-weighted mean σ1/σ2 ≤ 1.05 (issue 3's quality bar).
 
 mod common;
 
+use std::f64::consts::FRAC_1_SQRT_2;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -14,12 +15,37 @@ use robodraw::pipeline::RunOptions;
 use robodraw::stages::PIPELINE;
 use robodraw_chart::{Atlas, Charts, SurfaceStrokes};
 
-/// `(file, units, anchor in mm in the object frame, pattern width in mm)`:
-/// anchors on a flank or a flat face of each object.
-const MESHES: [(&str, &str, [f64; 3], f64); 3] = [
-    ("stanford-bunny.obj", "m", [-18.8, 76.7, 55.4], 30.0),
-    ("spot.obj", "m", [385.9, -118.0, 208.0], 100.0),
-    ("fandisk.obj", "cm", [31.4, 154.5, 0.0], 12.0),
+/// `(file, units, anchor in mm in the object frame, pattern width in mm,
+/// object pose in the base frame: position mm, quaternion wxyz)`: anchors on
+/// a flank or a flat face of each object, posed so that face looks up at
+/// the pen about 550 mm in front of the robot.
+const MESHES: [(&str, &str, [f64; 3], f64, [f64; 3], [f64; 4]); 3] = [
+    // The bunny's back (its +y) turned up by Rx(90°).
+    (
+        "stanford-bunny.obj",
+        "m",
+        [-25.3, 126.2, 11.5],
+        30.0,
+        [650.0, -150.0, 24.0],
+        [FRAC_1_SQRT_2, FRAC_1_SQRT_2, 0.0, 0.0],
+    ),
+    // spot's +x flank turned up by Ry(−90°).
+    (
+        "spot.obj",
+        "m",
+        [385.9, -118.0, 208.0],
+        100.0,
+        [758.0, 118.0, -236.0],
+        [FRAC_1_SQRT_2, 0.0, -FRAC_1_SQRT_2, 0.0],
+    ),
+    (
+        "fandisk.obj",
+        "cm",
+        [31.4, 154.5, 0.0],
+        12.0,
+        [518.6, -154.5, 50.0],
+        [1.0, 0.0, 0.0, 0.0],
+    ),
 ];
 
 fn extra_meshes(test: &str) -> Option<PathBuf> {
@@ -33,23 +59,23 @@ fn extra_meshes(test: &str) -> Option<PathBuf> {
 }
 
 #[test]
-fn every_real_mesh_runs_through_map_without_folds_and_with_a_conformal_anchor_chart() {
+fn every_real_mesh_runs_through_check_without_folds_and_with_a_conformal_anchor_chart() {
     let Some(dir) = extra_meshes(
-        "every_real_mesh_runs_through_map_without_folds_and_with_a_conformal_anchor_chart",
+        "every_real_mesh_runs_through_check_without_folds_and_with_a_conformal_anchor_chart",
     ) else {
         return;
     };
-    for (file, units, [x, y, z], size) in MESHES {
+    for (file, units, [x, y, z], size, [px, py, pz], [qw, qx, qy, qz]) in MESHES {
         let sb = common::Sandbox::new();
         let text = format!(
-            "[object]\nmesh = \"{}\"\nunits = \"{units}\"\n[pattern]\nfile = \"{}\"\n[placement]\nanchor = {{ point_mm = [{x}, {y}, {z}] }}\nsize_mm = {size}\n",
+            "[object]\nmesh = \"{}\"\nunits = \"{units}\"\n[pattern]\nfile = \"{}\"\n[placement]\nanchor = {{ point_mm = [{x}, {y}, {z}] }}\nsize_mm = {size}\n[pose.fixed]\nposition_mm = [{px}, {py}, {pz}]\nquaternion = [{qw}, {qx}, {qy}, {qz}]\n",
             dir.join(file).display(),
             common::repo().join("examples/smiley.svg").display()
         );
         let job = JobFile::load(&sb.write("job.toml", &text)).unwrap_or_else(|d| panic!("{d}"));
         let cache = Cache::create(&sb.cache()).unwrap();
         let opts = RunOptions {
-            until: Some("map"),
+            until: None,
             force: &[],
             lock_timeout: Duration::from_secs(60),
         };
@@ -77,6 +103,11 @@ fn every_real_mesh_runs_through_map_without_folds_and_with_a_conformal_anchor_ch
             "{file}: area-weighted mean σ1/σ2 of the anchor chart is {:.4}",
             anchor_chart.metrics.qc_mean
         );
+        let plan = out
+            .artifacts
+            .get::<robodraw_check::JointPlan>("check")
+            .unwrap();
+        assert!(!plan.joints.is_empty(), "{file}: a joint plan");
         let points: usize = surface.strokes.iter().map(|s| s.points.len()).sum();
         assert!(points > 100, "{file}: {points} points mapped");
         eprintln!(
