@@ -5,10 +5,16 @@
 //! `ROBODRAW_EXTRA_MESHES` (default `../shared/meshes` next to the repo).
 //!
 //! * `bunny_one_chart/solve_chart`: one LSCM of the whole bunny as a single
-//!   chart — local mesh, pins, ordering + symbolic, assembly, numeric LLᴴ,
-//!   solve, normalisation and all metrics (the issue's ≤ 100 ms target;
-//!   libigl `igl::lscm` 0.47 s, plain faer normal equations 0.65 s here).
-//! * `bunny_one_chart/phase_*`: the same, phase by phase.
+//!   chart — local mesh, pins, assembly, ordering + symbolic, pinning,
+//!   numeric factorisation (real LLᵀ + dense Schur complement: the bunny
+//!   takes the real–complex split of `flatten::lscm`), solve, normalisation and
+//!   all metrics (the issue's ≤ 100 ms target; libigl `igl::lscm` 0.47 s,
+//!   plain faer normal equations 0.65 s here).
+//! * `bunny_one_chart/phase_*`: the same, phase by phase (warm caches);
+//!   the table printed first runs them in sequence with cold buffers, as
+//!   `solve_chart` does.
+//! * `bunny_one_chart/phase_6_numeric_complex_path`: the numeric phase on
+//!   the complex LLᴴ path for comparison.
 //! * `bunny_one_chart/flatten_until_valid`: the stage proper, which also
 //!   splits the chart where the single LSCM folds and re-flattens the parts.
 //! * `bunny_atlas_2_threads/segment_flatten`: `segment` with its defaults
@@ -23,7 +29,7 @@ use std::time::Instant;
 use criterion::{Criterion, criterion_group, criterion_main};
 use faer::c64;
 use robodraw_chart::flatten::chart_mesh::ChartMesh;
-use robodraw_chart::flatten::lscm::{self, LscmSymbolic};
+use robodraw_chart::flatten::lscm::{self, LscmSymbolic, SolvePath};
 use robodraw_chart::flatten::{FlattenConfig, flatten, metrics, normalise, pins, solve_chart};
 use robodraw_chart::{Charts, SegmentConfig, segment};
 use robodraw_mesh::Mesh;
@@ -59,25 +65,28 @@ fn bench_bunny(c: &mut Criterion) {
     let chart = ChartMesh::new(&mesh, &faces);
     let boundary = chart.boundary_vertices();
     let pin = pins::farthest_pair(&chart.positions, &boundary).unwrap();
-    let symbolic = LscmSymbolic::analyse(&chart).unwrap();
+    let assembled = lscm::assemble(&chart, cfg.degenerate_clamp);
+    let symbolic = LscmSymbolic::analyse(&chart, &assembled).unwrap();
     let target = {
         let [p, q] = pin.map(|v| chart.positions[v as usize]);
         let d = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
         [c64::new(0.0, 0.0), c64::new(d, 0.0)]
     };
-    let mut val = lscm::assemble(&chart, cfg.degenerate_clamp);
+    let mut val = assembled.clone();
     let rhs = lscm::pin(&chart, &mut val, pin, target);
     let factor = symbolic.factorize(&chart, &val).unwrap();
     let x = factor.solve(&chart, rhs.clone()).unwrap();
     let uv: Vec<[f64; 2]> = x.iter().map(|z| [z.re, z.im]).collect();
     eprintln!(
-        "bunny: {} vertices, {} faces, {} boundary vertices, nnz(C lower) {}, nnz(L) {}, supernodal {}",
+        "bunny: {} vertices, {} faces, {} boundary vertices, nnz(C lower) {}, nnz(L) {}, supernodal {}, \
+         real-complex split: {:?} coupled vertices",
         chart.vertex_count(),
         chart.faces.len(),
         boundary.len(),
         chart.row_idx.len(),
         symbolic.factor_nnz(),
-        symbolic.is_supernodal()
+        symbolic.is_supernodal(),
+        symbolic.coupled_count()
     );
 
     print_phase_table(&mesh, &faces, &cfg);
@@ -93,22 +102,29 @@ fn bench_bunny(c: &mut Criterion) {
     g.bench_function("phase_2_pins", |b| {
         b.iter(|| pins::farthest_pair(&chart.positions, &chart.boundary_vertices()))
     });
-    g.bench_function("phase_3_ordering_symbolic", |b| {
-        b.iter(|| LscmSymbolic::analyse(&chart))
+    g.bench_function("phase_3_assemble", |b| {
+        b.iter(|| lscm::assemble(&chart, cfg.degenerate_clamp))
     });
-    g.bench_function("phase_4_assemble_pin", |b| {
+    g.bench_function("phase_4_ordering_symbolic", |b| {
+        b.iter(|| LscmSymbolic::analyse(&chart, &assembled))
+    });
+    g.bench_function("phase_5_pin", |b| {
         b.iter(|| {
-            let mut val = lscm::assemble(&chart, cfg.degenerate_clamp);
+            let mut val = assembled.clone();
             lscm::pin(&chart, &mut val, pin, target)
         })
     });
-    g.bench_function("phase_5_numeric", |b| {
+    g.bench_function("phase_6_numeric", |b| {
         b.iter(|| symbolic.factorize(&chart, &val).unwrap())
     });
-    g.bench_function("phase_6_solve", |b| {
+    let complex = LscmSymbolic::analyse_with(&chart, &assembled, SolvePath::Complex).unwrap();
+    g.bench_function("phase_6_numeric_complex_path", |b| {
+        b.iter(|| complex.factorize(&chart, &val).unwrap())
+    });
+    g.bench_function("phase_7_solve", |b| {
         b.iter(|| factor.solve(&chart, rhs.clone()).unwrap())
     });
-    g.bench_function("phase_7_normalise_metrics", |b| {
+    g.bench_function("phase_8_normalise_metrics", |b| {
         b.iter(|| {
             let mut uv = uv.clone();
             normalise(&chart, &mut uv);
@@ -159,9 +175,10 @@ fn print_phase_table(mesh: &Mesh, faces: &[u32], cfg: &FlattenConfig) {
     let names = [
         "chart mesh",
         "pins",
+        "assemble",
         "ordering + symbolic",
-        "assemble + pin",
-        "numeric LLᴴ",
+        "pin",
+        "numeric",
         "solve",
         "normalise + metrics",
     ];
@@ -176,9 +193,10 @@ fn print_phase_table(mesh: &Mesh, faces: &[u32], cfg: &FlattenConfig) {
         lap(0);
         let pin = pins::farthest_pair(&chart.positions, &chart.boundary_vertices()).unwrap();
         lap(1);
-        let symbolic = LscmSymbolic::analyse(&chart).unwrap();
-        lap(2);
         let mut val = lscm::assemble(&chart, cfg.degenerate_clamp);
+        lap(2);
+        let symbolic = LscmSymbolic::analyse(&chart, &val).unwrap();
+        lap(3);
         let [p, q] = pin.map(|v| chart.positions[v as usize]);
         let d = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
         let rhs = lscm::pin(
@@ -187,15 +205,15 @@ fn print_phase_table(mesh: &Mesh, faces: &[u32], cfg: &FlattenConfig) {
             pin,
             [c64::new(0.0, 0.0), c64::new(d, 0.0)],
         );
-        lap(3);
-        let factor = symbolic.factorize(&chart, &val).unwrap();
         lap(4);
-        let x = factor.solve(&chart, rhs).unwrap();
+        let factor = symbolic.factorize(&chart, &val).unwrap();
         lap(5);
+        let x = factor.solve(&chart, rhs).unwrap();
+        lap(6);
         let mut uv: Vec<[f64; 2]> = x.iter().map(|z| [z.re, z.im]).collect();
         normalise(&chart, &mut uv);
         black_box(metrics::chart_metrics(&chart, &uv));
-        lap(6);
+        lap(7);
     }
     let mut total = 0.0;
     for (name, mut ts) in names.iter().zip(times) {

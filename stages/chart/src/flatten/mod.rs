@@ -9,7 +9,10 @@
 //! 2. Pin the farthest pair of boundary vertices ([`pins`]); a closed chart
 //!    is an error.
 //! 3. Assemble C = N*N (3.14–3.16) straight into a lower-triangular CSC and
-//!    solve it by sparse LLᴴ in c64 ([`lscm`]).
+//!    solve it by sparse LLᴴ in c64 — or, when the chart's boundary is
+//!    short against its size (the bunny as one chart), by a real sparse
+//!    LLᵀ of Re C and a dense complex Schur complement on the boundary
+//!    vertices, which is the same elimination ([`lscm`]).
 //! 4. Normalise: reflect if the total signed UV area is negative (a mirror
 //!    is as conformal as the original, see notes/mesh.md §1.9), scale so the
 //!    UV area equals the 3D area — millimetres in the pattern are
@@ -379,8 +382,9 @@ pub fn solve_chart(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<ChartUv, Fl
     }
     let pins = pins::farthest_pair(&chart.positions, &boundary)
         .ok_or(FlattenError::DegeneratePins { faces, first_face })?;
-    let symbolic = lscm::LscmSymbolic::analyse(chart)?;
-    let uv = solve_pinned(chart, &symbolic, pins, cfg.degenerate_clamp)?;
+    let val = lscm::assemble(chart, cfg.degenerate_clamp);
+    let symbolic = lscm::LscmSymbolic::analyse(chart, &val)?;
+    let uv = solve_pinned(chart, &symbolic, val, pins)?;
     let metrics = metrics::chart_metrics(chart, &uv);
     Ok(ChartUv {
         id: 0,
@@ -394,14 +398,14 @@ pub fn solve_chart(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<ChartUv, Fl
     })
 }
 
-/// Assemble, pin, factorise, solve and normalise, on an analysed pattern.
+/// Pin, factorise, solve and normalise the assembled values `val`
+/// ([`lscm::assemble`]) on their analysed pattern.
 pub fn solve_pinned(
     chart: &ChartMesh,
     symbolic: &lscm::LscmSymbolic,
+    mut val: Vec<c64>,
     pins: [u32; 2],
-    clamp: f64,
 ) -> Result<Vec<[f64; 2]>, FlattenError> {
-    let mut val = lscm::assemble(chart, clamp);
     let [p, q] = pins.map(|v| chart.positions[v as usize]);
     let dist = robodraw_mesh::mesh::norm(robodraw_mesh::mesh::sub(q, p));
     let rhs = lscm::pin(

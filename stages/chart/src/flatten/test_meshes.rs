@@ -72,6 +72,71 @@ pub fn disk(rings: u32, height: impl Fn(f64, f64) -> f64) -> Mesh {
     Mesh { positions, faces }
 }
 
+/// The unit sphere as an octahedron subdivided `levels` times (each
+/// triangle into four, new vertices pushed onto the sphere by `sqrt` only),
+/// outward-oriented, with four small holes: the faces touching the vertex
+/// nearest to each of four directions are removed.
+pub fn holed_sphere(levels: u32) -> Mesh {
+    let mut positions: Vec<[f64; 3]> = vec![
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    let mut faces: Vec<[u32; 3]> = vec![
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    for _ in 0..levels {
+        let mut mid = std::collections::BTreeMap::new();
+        let mut midpoint = |a: u32, b: u32, positions: &mut Vec<[f64; 3]>| {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                let (p, q) = (positions[a as usize], positions[b as usize]);
+                let m = [p[0] + q[0], p[1] + q[1], p[2] + q[2]];
+                let r = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+                positions.push(m.map(|c| c / r));
+                positions.len() as u32 - 1
+            })
+        };
+        let mut next = Vec::with_capacity(4 * faces.len());
+        for [a, b, c] in faces {
+            let ab = midpoint(a, b, &mut positions);
+            let bc = midpoint(b, c, &mut positions);
+            let ca = midpoint(c, a, &mut positions);
+            next.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+        }
+        faces = next;
+    }
+    let centres = [
+        [0.6, 0.0, 0.8],
+        [-0.6, 0.0, 0.8],
+        [0.0, 0.8, -0.6],
+        [0.0, -0.8, -0.6],
+    ];
+    let holes: Vec<u32> = centres
+        .iter()
+        .map(|c| {
+            let d2 = |p: &[f64; 3]| (0..3).map(|i| (p[i] - c[i]).powi(2)).sum::<f64>();
+            (0..positions.len() as u32)
+                .min_by(|&a, &b| d2(&positions[a as usize]).total_cmp(&d2(&positions[b as usize])))
+                .expect("vertices")
+        })
+        .collect();
+    let faces = faces
+        .into_iter()
+        .filter(|t| !t.iter().any(|v| holes.contains(v)))
+        .collect();
+    compact(&positions, faces)
+}
+
 /// Keeps the faces `keep` selects and drops vertices left unreferenced.
 pub fn keep_faces(mesh: &Mesh, keep: impl Fn(usize, [[f64; 3]; 3]) -> bool) -> Mesh {
     let faces: Vec<[u32; 3]> = mesh
