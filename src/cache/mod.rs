@@ -21,6 +21,12 @@
 //! blob makes the entry a miss, is reported, and its manifest is dropped so
 //! the stage is rebuilt.
 //!
+//! No `fsync`: a killed process loses nothing the kernel already has, and
+//! after a power loss a torn blob or manifest fails its digest or its parse
+//! on the next read and is rebuilt like any corrupt entry. Syncing would buy
+//! only fewer rebuilds after a crash, at ~4 ms per file on this kind of disk
+//! — most of a rotation-only re-plan.
+//!
 //! Concurrency: writers take an exclusive lock on `lock` for a whole run,
 //! readers (`plan`, `status`) a shared one; a second `robodraw run` waits,
 //! saying who holds the lock, up to a timeout. Two runs therefore never
@@ -300,7 +306,6 @@ impl Cache {
         let tmp = self.root.join("tmp").join(temp_name(dest));
         let mut f = fs::File::create(&tmp).map_err(io_err(&tmp))?;
         f.write_all(bytes).map_err(io_err(&tmp))?;
-        f.sync_all().map_err(io_err(&tmp))?;
         drop(f);
         fs::rename(&tmp, dest).map_err(|e| {
             let _ = fs::remove_file(&tmp);
