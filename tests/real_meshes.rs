@@ -15,37 +15,47 @@ use robodraw::pipeline::RunOptions;
 use robodraw::stages::PIPELINE;
 use robodraw_chart::{Atlas, Charts, SurfaceStrokes};
 
-/// `(file, units, anchor in mm in the object frame, pattern width in mm,
-/// object pose in the base frame: position mm, quaternion wxyz)`: anchors on
-/// a flank or a flat face of each object, posed so that face looks up at
-/// the pen about 550 mm in front of the robot.
-const MESHES: [(&str, &str, [f64; 3], f64, [f64; 3], [f64; 4]); 3] = [
+/// One real mesh and where the smiley goes on it.
+struct Case {
+    file: &'static str,
+    units: &'static str,
+    /// Anchor in the object frame, mm: a flank or flat face.
+    anchor: [f64; 3],
+    /// Pattern width, mm.
+    size: f64,
+    /// Object pose in the base frame (position mm, quaternion wxyz), chosen
+    /// so the drawn face looks up at the pen about 550–650 mm in front.
+    position: [f64; 3],
+    quaternion: [f64; 4],
+}
+
+const MESHES: [Case; 3] = [
     // The bunny's back (its +y) turned up by Rx(90°).
-    (
-        "stanford-bunny.obj",
-        "m",
-        [-25.3, 126.2, 11.5],
-        30.0,
-        [650.0, -150.0, 24.0],
-        [FRAC_1_SQRT_2, FRAC_1_SQRT_2, 0.0, 0.0],
-    ),
+    Case {
+        file: "stanford-bunny.obj",
+        units: "m",
+        anchor: [-25.3, 126.2, 11.5],
+        size: 30.0,
+        position: [650.0, -150.0, 24.0],
+        quaternion: [FRAC_1_SQRT_2, FRAC_1_SQRT_2, 0.0, 0.0],
+    },
     // spot's +x flank turned up by Ry(−90°).
-    (
-        "spot.obj",
-        "m",
-        [385.9, -118.0, 208.0],
-        100.0,
-        [758.0, 118.0, -236.0],
-        [FRAC_1_SQRT_2, 0.0, -FRAC_1_SQRT_2, 0.0],
-    ),
-    (
-        "fandisk.obj",
-        "cm",
-        [31.4, 154.5, 0.0],
-        12.0,
-        [518.6, -154.5, 50.0],
-        [1.0, 0.0, 0.0, 0.0],
-    ),
+    Case {
+        file: "spot.obj",
+        units: "m",
+        anchor: [385.9, -118.0, 208.0],
+        size: 100.0,
+        position: [758.0, 118.0, -236.0],
+        quaternion: [FRAC_1_SQRT_2, 0.0, -FRAC_1_SQRT_2, 0.0],
+    },
+    Case {
+        file: "fandisk.obj",
+        units: "cm",
+        anchor: [31.4, 154.5, 0.0],
+        size: 12.0,
+        position: [518.6, -154.5, 50.0],
+        quaternion: [1.0, 0.0, 0.0, 0.0],
+    },
 ];
 
 fn extra_meshes(test: &str) -> Option<PathBuf> {
@@ -65,7 +75,12 @@ fn every_real_mesh_runs_through_check_without_folds_and_with_a_conformal_anchor_
     ) else {
         return;
     };
-    for (file, units, [x, y, z], size, [px, py, pz], [qw, qx, qy, qz]) in MESHES {
+    for case in MESHES {
+        let Case {
+            file, units, size, ..
+        } = case;
+        let ([x, y, z], [px, py, pz], [qw, qx, qy, qz]) =
+            (case.anchor, case.position, case.quaternion);
         let sb = common::Sandbox::new();
         let text = format!(
             "[object]\nmesh = \"{}\"\nunits = \"{units}\"\n[pattern]\nfile = \"{}\"\n[placement]\nanchor = {{ point_mm = [{x}, {y}, {z}] }}\nsize_mm = {size}\n[pose.fixed]\nposition_mm = [{px}, {py}, {pz}]\nquaternion = [{qw}, {qx}, {qy}, {qz}]\n",
