@@ -190,16 +190,59 @@ fn export_of_the_trajectory_samples_at_the_chosen_rate() {
     let sb = Sandbox::new();
     let job = sb.rabbit_job("");
     let out_dir = sb.path().join("out");
-    let args = ["export", job.to_str().unwrap(), "--stage", "transform", "--out", out_dir.to_str().unwrap(), "--rate", "50"];
+    let args = [
+        "export",
+        job.to_str().unwrap(),
+        "--stage",
+        "transform",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--rate",
+        "50",
+    ];
     assert_code(&sb.robodraw(&args), 0);
     let csv = std::fs::read_to_string(out_dir.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,mode,force_n"));
-    let t: Vec<f64> = lines.map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(
+        lines.next(),
+        Some("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,mode,force_n")
+    );
+    let t: Vec<f64> = lines
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
     assert!((t[1] - t[0] - 0.02).abs() < 1e-9, "{:?}", &t[..3]);
     for f in ["path.svg", "path.png", "transform.json"] {
         assert!(out_dir.join(f).is_file(), "{f}");
     }
-    let bad = sb.robodraw(&["export", job.to_str().unwrap(), "--stage", "transform", "--out", "x", "--rate", "0"]);
+    let bad = sb.robodraw(&[
+        "export",
+        job.to_str().unwrap(),
+        "--stage",
+        "transform",
+        "--out",
+        "x",
+        "--rate",
+        "0",
+    ]);
     assert_code(&bad, 2);
+}
+
+#[test]
+fn a_job_can_name_its_own_urdf() {
+    let sb = Sandbox::new();
+    let urdf = robodraw_cmd(&sb.cache())
+        .args(["robot", "urdf"])
+        .output()
+        .unwrap();
+    assert_code(&urdf, 0);
+    std::fs::write(sb.path().join("arm.urdf"), &urdf.stdout).unwrap();
+    let job = sb.rabbit_job("[robot]\nurdf = \"arm.urdf\"\n");
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let broken = String::from_utf8(urdf.stdout)
+        .unwrap()
+        .replace("</robot>", "");
+    std::fs::write(sb.path().join("arm.urdf"), broken).unwrap();
+    let out = sb.robodraw(&["run", job.to_str().unwrap()]);
+    assert_code(&out, 1);
+    assert!(stderr(&out).contains("arm.urdf: URDF"), "{}", stderr(&out));
 }

@@ -24,7 +24,11 @@ fn artifacts_are_identical_for_one_and_four_threads() {
     let mut caches = Vec::new();
     for threads in ["1", "4"] {
         let cache = sb.path().join(format!("cache-{threads}"));
-        let out = robodraw_cmd(&cache).env("RAYON_NUM_THREADS", threads).args(["run", job.to_str().unwrap()]).output().unwrap();
+        let out = robodraw_cmd(&cache)
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["run", job.to_str().unwrap()])
+            .output()
+            .unwrap();
         assert_code(&out, 0);
         caches.push(blob_names(&cache));
     }

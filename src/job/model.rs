@@ -486,6 +486,12 @@ fn default_max_marker_error_mm() -> f64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Robot {
+    /// A URDF of the arm (a serial chain of 7 revolute joints with the
+    /// iiwa's S-R-S geometry), relative to the job file; default the built-in
+    /// KUKA LBR iiwa 14 R820 with Drake's inertial parameters
+    /// (`robodraw robot urdf` prints it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<String>,
     /// Pen tip distance past the flange along z7 (d_e, Table A.1), mm.
     #[serde(default = "default_tool_length_mm")]
     pub tool_length_mm: f64,
@@ -501,6 +507,7 @@ fn default_tool_length_mm() -> f64 {
 impl Default for Robot {
     fn default() -> Self {
         Robot {
+            urdf: None,
             tool_length_mm: default_tool_length_mm(),
             mount: Mount::default(),
         }

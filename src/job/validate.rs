@@ -92,6 +92,9 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
     }
 
     validate_pose(file)?;
+    if let Some(urdf) = &j.robot.urdf {
+        existing_file(file, &["robot", "urdf"], urdf)?;
+    }
     positive(file, &["robot", "tool_length_mm"], j.robot.tool_length_mm)
 }
 

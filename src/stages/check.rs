@@ -10,16 +10,45 @@ use robodraw_runtime::{Mount, RobotModel, Tool};
 
 use super::artifact_json;
 use crate::job::{self, JobFile};
-use crate::pipeline::{Artifacts, ExportFile, ExportOptions, StageCtx, StageError, StageOutput};
+use crate::pipeline::{
+    Artifacts, ExportFile, ExportOptions, SourceSpec, StageCtx, StageError, StageOutput,
+};
 
+/// The robot keys; a URDF's path is a source (its bytes are hashed), not a
+/// parameter.
 pub fn params(job: &JobFile) -> Value {
-    json!({ "robot": job.job.robot, "force": { "limit_n": job.job.force.limit_n } })
+    let mut robot = serde_json::to_value(&job.job.robot).expect("robot section serialises");
+    if let Some(o) = robot.as_object_mut() {
+        o.remove("urdf");
+    }
+    json!({ "robot": robot, "force": { "limit_n": job.job.force.limit_n } })
 }
 
-/// The robot model the job names: the built-in iiwa 14 with the job's pen
-/// and mounting.
-pub fn robot_model(job: &JobFile) -> Result<RobotModel, StageError> {
-    let r = &job.job.robot;
+pub fn sources(job: &JobFile) -> Vec<SourceSpec> {
+    job.job
+        .robot
+        .urdf
+        .iter()
+        .map(|p| SourceSpec {
+            key: "robot.urdf",
+            path: p.clone(),
+        })
+        .collect()
+}
+
+/// The robot model the job names (the built-in iiwa 14, or `robot.urdf`)
+/// with the job's pen and mounting.
+pub fn robot_model(ctx: &StageCtx<'_>) -> Result<RobotModel, StageError> {
+    let r = &ctx.job.job.robot;
+    let base = match &r.urdf {
+        None => RobotModel::iiwa14(),
+        Some(_) => {
+            let (path, bytes) = ctx.source("robot.urdf")?;
+            let text = std::str::from_utf8(bytes)
+                .map_err(|e| StageError::new(format!("{path}: not UTF-8 text ({e})")))?;
+            RobotModel::from_urdf(text).map_err(|e| StageError::new(format!("{path}: {e}")))?
+        }
+    };
     let tool = Tool {
         length: r.tool_length_mm * 1e-3,
         ..Tool::default()
@@ -28,15 +57,14 @@ pub fn robot_model(job: &JobFile) -> Result<RobotModel, StageError> {
         job::Mount::Floor => Mount::Floor,
         job::Mount::Ceiling => Mount::Ceiling,
     };
-    RobotModel::iiwa14()
-        .with_tool(tool)
+    base.with_tool(tool)
         .and_then(|m| m.with_mount(mount))
         .map_err(|e| StageError::new(format!("robot model: {e}")))
 }
 
 pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     let traj = ctx.input::<Trajectory>("transform")?;
-    let model = robot_model(ctx.job)?;
+    let model = robot_model(ctx)?;
     let cfg = CheckConfig {
         force_limit: ctx.job.job.force.limit_n,
         ..CheckConfig::default()

@@ -128,7 +128,7 @@ static STAGES: [StageDef; 9] = [
         summary: "joint-space plan by arm-angle IK; refused if it breaks a limit (2.1.2)",
         artifact: "JointPlan",
         params: check::params,
-        sources: no_sources,
+        sources: check::sources,
         run: check::run,
         cache: CachePolicy::Cached,
         export: check::export,

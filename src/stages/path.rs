@@ -219,9 +219,15 @@ fn object_pose(ctx: &mut StageCtx<'_>) -> Result<Isometry3<f64>, StageError> {
 
 fn motive_summary(path: &str, m: &pose::MeasuredPose) -> String {
     let spread = m.spread.map_or(String::new(), |s| {
-        format!(", spread {:.3} mm / {:.3}° at most", s.position_max_mm, s.angle_max_deg)
+        format!(
+            ", spread {:.3} mm / {:.3}° at most",
+            s.position_max_mm, s.angle_max_deg
+        )
     });
-    format!("{path}: T_m^r averaged over {} frames{spread}", m.frames_used)
+    format!(
+        "{path}: T_m^r averaged over {} frames{spread}",
+        m.frames_used
+    )
 }
 
 pub fn transform_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
