@@ -200,8 +200,9 @@ fn localise(mesh: &Mesh, faces: &[u32]) -> (Vec<u32>, Vec<[u32; 3]>) {
 /// the slot of every triangle edge and how many triangles use each slot.
 ///
 /// Every triangle edge is bucketed under its smaller vertex (counting
-/// sort), each bucket is sorted by the larger vertex, and runs of equal
-/// entries become one slot: no search, no global sort.
+/// sort); per bucket the distinct larger vertices are collected with a
+/// marker array, sorted (a handful of `u32`), and each edge then finds its
+/// slot through `slot_of`: no search, no global sort.
 fn pattern(n: usize, triangles: &[[u32; 3]]) -> Pattern {
     let mut start = vec![0u32; n + 2];
     for t in triangles {
@@ -224,24 +225,35 @@ fn pattern(n: usize, triangles: &[[u32; 3]]) -> Pattern {
     }
     let mut col_ptr = Vec::with_capacity(n + 1);
     let mut row_idx = Vec::with_capacity(n + 3 * triangles.len() / 2 + 8);
-    let mut slot_faces = Vec::with_capacity(row_idx.capacity());
     let mut edge_slot = vec![[0u32; 3]; triangles.len()];
+    // seen[w] == v: w is already a row of column v; slot_of[w]: its slot.
+    let mut seen = vec![u32::MAX; n];
+    let mut slot_of = vec![0u32; n];
     col_ptr.push(0);
     for v in 0..n {
         row_idx.push(v as u32);
-        slot_faces.push(0u8);
-        let edges = &mut bucket[start[v] as usize..start[v + 1] as usize];
-        edges.sort_unstable();
-        for (i, &(w, code)) in edges.iter().enumerate() {
-            if i == 0 || edges[i - 1].0 != w {
+        let first = row_idx.len();
+        let edges = &bucket[start[v] as usize..start[v + 1] as usize];
+        for &(w, _) in edges {
+            if seen[w as usize] != v as u32 {
+                seen[w as usize] = v as u32;
                 row_idx.push(w);
-                slot_faces.push(0);
             }
-            let last = slot_faces.len() - 1;
-            slot_faces[last] = slot_faces[last].saturating_add(1);
-            edge_slot[(code / 3) as usize][(code % 3) as usize] = last as u32;
+        }
+        row_idx[first..].sort_unstable();
+        for (s, &w) in (first..).zip(&row_idx[first..]) {
+            slot_of[w as usize] = s as u32;
+        }
+        for &(w, code) in edges {
+            edge_slot[(code / 3) as usize][(code % 3) as usize] = slot_of[w as usize];
         }
         col_ptr.push(row_idx.len() as u32);
+    }
+    let mut slot_faces = vec![0u8; row_idx.len()];
+    for slots in &edge_slot {
+        for &s in slots {
+            slot_faces[s as usize] = slot_faces[s as usize].saturating_add(1);
+        }
     }
     Pattern {
         col_ptr,

@@ -542,10 +542,15 @@ impl LscmFactor<'_> {
     }
 }
 
-/// z ← L⁻¹ z for the real supernodal factor, column by column.
+/// z ← L⁻¹ z for the real supernodal factor. Per supernode: the dense
+/// triangular solve on its own columns, then the update of the rows below
+/// accumulated in `tmp` and scattered once (not once per column).
 fn forward_sweep(sym: &SymbolicSupernodalCholesky<u32>, l_val: &[f64], z: &mut [c64]) {
+    let mut tmp = Vec::new();
     for_each_supernode(sym, l_val, |c0, w, pattern, block| {
         let rows = w + pattern.len();
+        tmp.clear();
+        tmp.resize(pattern.len(), c64::new(0.0, 0.0));
         for j in 0..w {
             let col = &block[j * rows..][..rows];
             let zj = z[c0 + j] / col[j];
@@ -553,31 +558,38 @@ fn forward_sweep(sym: &SymbolicSupernodalCholesky<u32>, l_val: &[f64], z: &mut [
             for (zi, &l) in z[c0 + j + 1..c0 + w].iter_mut().zip(&col[j + 1..w]) {
                 *zi -= zj * l;
             }
-            for (&r, &l) in pattern.iter().zip(&col[w..]) {
-                z[r as usize] -= zj * l;
+            for (t, &l) in tmp.iter_mut().zip(&col[w..]) {
+                *t += zj * l;
             }
+        }
+        for (&r, &t) in pattern.iter().zip(&tmp) {
+            z[r as usize] -= t;
         }
     });
 }
 
-/// z ← L⁻ᵀ z for the real supernodal factor, supernodes in reverse.
+/// z ← L⁻ᵀ z for the real supernodal factor, supernodes in reverse: the
+/// rows below a supernode are gathered once into `tmp`.
 fn backward_sweep(sym: &SymbolicSupernodalCholesky<u32>, l_val: &[f64], z: &mut [c64]) {
     let begin = sym.supernode_begin();
     let end = sym.supernode_end();
     let val_ptr = sym.col_ptr_for_val();
+    let mut tmp = Vec::new();
     for s in (0..sym.n_supernodes()).rev() {
         let (c0, w) = (begin[s] as usize, (end[s] - begin[s]) as usize);
         let pattern = sym.supernode(s).pattern();
         let block = &l_val[val_ptr[s] as usize..val_ptr[s + 1] as usize];
         let rows = w + pattern.len();
+        tmp.clear();
+        tmp.extend(pattern.iter().map(|&r| z[r as usize]));
         for j in (0..w).rev() {
             let col = &block[j * rows..][..rows];
             let mut acc = z[c0 + j];
             for (&zi, &l) in z[c0 + j + 1..c0 + w].iter().zip(&col[j + 1..w]) {
                 acc -= zi * l;
             }
-            for (&r, &l) in pattern.iter().zip(&col[w..]) {
-                acc -= z[r as usize] * l;
+            for (&t, &l) in tmp.iter().zip(&col[w..]) {
+                acc -= t * l;
             }
             z[c0 + j] = acc / col[j];
         }

@@ -19,21 +19,32 @@ use crate::atlas::ChartMetrics;
 /// σ1 ≥ σ2 and the signed area scale det J of one triangle's map, or
 /// `None` for a triangle without 3D area.
 pub fn singular_values(p: [[f64; 3]; 3], uv: [[f64; 2]; 3]) -> Option<(f64, f64, f64)> {
+    let twice_area = norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+    singular_values_with_area(p, uv, twice_area)
+}
+
+/// [`singular_values`] with the triangle's doubled 3D area given, so the
+/// metrics loop computes it once. Two divisions: a·d is the doubled area.
+fn singular_values_with_area(
+    p: [[f64; 3]; 3],
+    uv: [[f64; 2]; 3],
+    twice_area: f64,
+) -> Option<(f64, f64, f64)> {
     let e1 = sub(p[1], p[0]);
     let e2 = sub(p[2], p[0]);
     let a = norm(e1);
-    let twice_area = norm(cross(e1, e2));
     if a == 0.0 || twice_area == 0.0 {
         return None;
     }
-    let c = dot(e2, e1) / a;
-    let d = twice_area / a;
+    let inv_a = 1.0 / a;
+    let inv_ad = 1.0 / twice_area;
+    let c = dot(e2, e1) * inv_a;
     let q1 = [uv[1][0] - uv[0][0], uv[1][1] - uv[0][1]];
     let q2 = [uv[2][0] - uv[0][0], uv[2][1] - uv[0][1]];
-    let j00 = q1[0] / a;
-    let j10 = q1[1] / a;
-    let j01 = (a * q2[0] - c * q1[0]) / (a * d);
-    let j11 = (a * q2[1] - c * q1[1]) / (a * d);
+    let j00 = q1[0] * inv_a;
+    let j10 = q1[1] * inv_a;
+    let j01 = (a * q2[0] - c * q1[0]) * inv_ad;
+    let j11 = (a * q2[1] - c * q1[1]) * inv_ad;
     let (e, f) = (0.5 * (j00 + j11), 0.5 * (j00 - j11));
     let (g, h) = (0.5 * (j10 + j01), 0.5 * (j10 - j01));
     let q = (e * e + h * h).sqrt();
@@ -100,18 +111,22 @@ pub fn chart_metrics(chart: &ChartMesh, uv: &[[f64; 2]]) -> ChartMetrics {
             Orientation::Collapsed => m.collapsed += 1,
         }
         let p = t.map(|v| chart.positions[v as usize]);
-        let w = 0.5 * norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+        let twice_area = norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+        let w = 0.5 * twice_area;
         area3_total += w;
         area_uv_total += uv_area(uv, t);
-        let Some((s1, s2, det)) = singular_values(p, t.map(|v| uv[v as usize])) else {
+        let Some((s1, s2, det)) =
+            singular_values_with_area(p, t.map(|v| uv[v as usize]), twice_area)
+        else {
             continue;
         };
-        let k = if s2 > 0.0 { s1 / s2 } else { f64::INFINITY };
-        // Sander's stretch is of the inverse map: singular values 1/σ2, 1/σ1.
-        let l2 = if s2 > 0.0 {
-            0.5 * (1.0 / (s1 * s1) + 1.0 / (s2 * s2))
+        // σ1/σ2 and Sander's stretch of the inverse map (singular values
+        // 1/σ2, 1/σ1): ½(1/σ1² + 1/σ2²) = ½(σ1² + σ2²)/(σ1σ2)², one division.
+        let (k, l2) = if s2 > 0.0 {
+            let inv = 1.0 / (s1 * s2);
+            (s1 * s1 * inv, 0.5 * (s1 * s1 + s2 * s2) * inv * inv)
         } else {
-            f64::INFINITY
+            (f64::INFINITY, f64::INFINITY)
         };
         qc_sum += w * k;
         l2_sum += w * l2;
