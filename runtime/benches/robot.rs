@@ -24,7 +24,10 @@ fn algorithms(c: &mut Criterion) {
 }
 
 /// The `check` stage's load: IK along 10,000 poses (a 0.15 m circle drawn
-/// pen-down in front of the robot, 0.09 mm apart).
+/// pen-down in front of the robot, 0.09 mm apart), with the default
+/// settings (`path_ik_10k`) and with the `check` stage's (`path_ik_10k_check`:
+/// the poses 5 ms apart, i.e. the circle drawn at 19 mm/s, ψ̇ ≤ 2 rad/s, a
+/// jump beyond three times the smallest velocity limit).
 fn path_ik(c: &mut Criterion) {
     let model = RobotModel::iiwa14();
     let poses: Vec<Transform> = (0..10_000)
@@ -34,12 +37,22 @@ fn path_ik(c: &mut Criterion) {
             Transform::new(rot_x(std::f64::consts::PI), p)
         })
         .collect();
-    let cfg = PathIkConfig::default();
+    let period = 5e-3;
+    let check = PathIkConfig {
+        max_psi_step: 2.0 * period,
+        max_joint_step: 3.0 * 1.309 * period,
+        ..PathIkConfig::default()
+    };
     let mut g = c.benchmark_group("path");
     g.sample_size(10);
-    g.bench_function("path_ik_10k", |b| {
-        b.iter(|| black_box(solve_path(&model, black_box(&poses), None, &cfg).unwrap()))
-    });
+    for (name, cfg) in [
+        ("path_ik_10k", PathIkConfig::default()),
+        ("path_ik_10k_check", check),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(solve_path(&model, black_box(&poses), None, &cfg).unwrap()))
+        });
+    }
     g.finish();
 }
 

@@ -1,0 +1,160 @@
+//! Tracking ψ pose by pose (module doc of [`super`]): towards the plan when
+//! there is one, otherwise (or where the plan's ψ is not valid) greedily
+//! down the cost of eq. C1.
+
+use super::cost::ArmAngleCost;
+use super::{PathIkConfig, PathIkError, PathIkReason, PathIkSolution};
+use crate::ik::{ArmPose, GlobalConfig, wrap};
+use crate::model::{Joints, RobotModel};
+use crate::spatial::Transform;
+use crate::urdf::N_JOINTS;
+
+/// Relative cost decrease needed for a greedy step to leave ψ.
+const HYSTERESIS: f64 = 1e-4;
+
+/// Where tracking starts and what it follows.
+pub(super) struct Course<'a> {
+    /// The configuration of the whole path.
+    pub gc: GlobalConfig,
+    /// ψ before the first pose (rad).
+    pub psi0: f64,
+    /// The robot's joints before the first pose, if known.
+    pub start: Option<Joints>,
+    /// The planned ψ per pose (continuous), if there is a plan.
+    pub target: Option<&'a [f64]>,
+}
+
+/// Solves every pose of `poses` along `course`.
+pub(super) fn track(
+    model: &RobotModel,
+    poses: &[Transform],
+    course: &Course<'_>,
+    cost: &ArmAngleCost,
+    cfg: &PathIkConfig,
+) -> Result<PathIkSolution, PathIkError> {
+    let gc = course.gc;
+    let mut joints = Vec::with_capacity(poses.len());
+    let mut arm_angles = Vec::with_capacity(poses.len());
+    let mut psi = course.psi0;
+    let mut prev = course.start;
+    for (index, pose) in poses.iter().enumerate() {
+        let fail = |reason: PathIkReason| PathIkError { index, reason };
+        let arm = ArmPose::new(model, pose, &cfg.ik).map_err(|e| fail(e.into()))?;
+        let towards = course.target.map(|t| t[index]);
+        let chosen = towards
+            .and_then(|t| follow(&arm, gc, psi, t, prev.as_ref(), cfg))
+            .or_else(|| descend(&arm, gc, cost, psi, prev.as_ref(), cfg));
+        let (next_psi, q) = match chosen {
+            Some(c) => c,
+            None => relocate(&arm, gc, psi, prev.as_ref(), cfg).map_err(fail)?,
+        };
+        psi = next_psi;
+        prev = Some(q);
+        joints.push(q.into());
+        arm_angles.push(psi);
+    }
+    Ok(PathIkSolution {
+        joints,
+        arm_angles,
+        config: gc,
+    })
+}
+
+/// The largest joint step from `prev` to `q`: (1-based joint, step).
+fn largest_step(prev: &Joints, q: &Joints) -> (usize, f64) {
+    (0..N_JOINTS)
+        .map(|i| (i + 1, (q[i] - prev[i]).abs()))
+        .fold((1, 0.0), |a, b| if b.1 > a.1 { b } else { a })
+}
+
+fn continuous(prev: Option<&Joints>, q: &Joints, cfg: &PathIkConfig) -> bool {
+    prev.is_none_or(|p| largest_step(p, q).1 <= cfg.max_joint_step)
+}
+
+/// One step of at most δ from ψ towards the planned `target`, if its
+/// solution is valid and continuous.
+fn follow(
+    arm: &ArmPose,
+    gc: GlobalConfig,
+    psi: f64,
+    target: f64,
+    prev: Option<&Joints>,
+    cfg: &PathIkConfig,
+) -> Option<(f64, Joints)> {
+    let d = cfg.max_psi_step;
+    let c = wrap(psi + wrap(target - psi).clamp(-d, d));
+    let q = arm.solve_checked(c, gc).ok()?;
+    continuous(prev, &q, cfg).then_some((c, q))
+}
+
+/// The best of `ψ, ψ ± δ/2, ψ ± δ` that is valid and continuous with
+/// `prev`, staying at ψ unless a move lowers the cost clearly (hysteresis,
+/// so ψ does not chatter by ±δ/2 around the optimum, which would be
+/// joint-velocity noise). `None` if no candidate is valid.
+fn descend(
+    arm: &ArmPose,
+    gc: GlobalConfig,
+    cost: &ArmAngleCost,
+    psi: f64,
+    prev: Option<&Joints>,
+    cfg: &PathIkConfig,
+) -> Option<(f64, Joints)> {
+    let d = cfg.max_psi_step;
+    let mut stay: Option<(f64, f64, Joints)> = None;
+    let mut moved: Option<(f64, f64, Joints)> = None;
+    for (n, c) in [psi, psi - 0.5 * d, psi + 0.5 * d, psi - d, psi + d]
+        .into_iter()
+        .enumerate()
+    {
+        let c = wrap(c);
+        let Ok(q) = arm.solve_checked(c, gc) else {
+            continue;
+        };
+        if !continuous(prev, &q, cfg) {
+            continue;
+        }
+        let k = cost.of(&q);
+        if n == 0 {
+            stay = Some((k, c, q));
+        } else if moved.as_ref().is_none_or(|b| k < b.0) {
+            moved = Some((k, c, q));
+        }
+    }
+    let best = match (stay, moved) {
+        (Some(s), Some(m)) if m.0 < s.0 * (1.0 - HYSTERESIS) => m,
+        (Some(s), _) => s,
+        (None, m) => m?,
+    };
+    Some((best.1, best.2))
+}
+
+/// No candidate near ψ is valid (a limit sweeps over ψ faster than δ): move
+/// to the nearest feasible ψ, `limit_inset` inside its interval, unless that
+/// is a jump in joint space.
+fn relocate(
+    arm: &ArmPose,
+    gc: GlobalConfig,
+    psi: f64,
+    prev: Option<&Joints>,
+    cfg: &PathIkConfig,
+) -> Result<(f64, Joints), PathIkReason> {
+    let f = arm.feasible_arm_angles(gc);
+    let blocked = || PathIkReason::Blocked {
+        config: gc,
+        joints: f.blocking_joints.clone(),
+    };
+    let p = f.nearest(psi, cfg.limit_inset).ok_or_else(blocked)?;
+    let q = arm.solve_checked(p, gc).map_err(|_| blocked())?;
+    if let Some(pq) = prev {
+        let (joint, step) = largest_step(pq, &q);
+        if step > cfg.max_joint_step {
+            return Err(PathIkReason::Jump {
+                config: gc,
+                joint,
+                step,
+                max: cfg.max_joint_step,
+            });
+        }
+    }
+    Ok((p, q))
+}
