@@ -1,14 +1,15 @@
 //! IK along a path that passes through the wrist singularity at a fixed arm
 //! angle: the arm angle must take the wrist around it (path_ik eqs. C1, C2).
 //!
-//! The path: the arm in one vertical plane (q3 = q5 = q7 = 0, so ψ = 0 all
-//! along), q1 sweeping 0.3 rad while the wrist bends from q6 = +0.25 rad
-//! through 0 to −0.25 rad. The pen tip moves 0.23 m in front of the robot
-//! with the pen tilted 40–50° from the vertical and its orientation turning
-//! slowly; sampled every 5 ms at 20 mm/s and solved with the `check` stage's
-//! settings (ψ̇ ≤ 2 rad/s, a jump is more than three times the smallest
-//! velocity limit). At ψ = 0 the wrist passes exactly through q6 = 0
-//! halfway; at other arm angles the pen axis and the forearm stay apart.
+//! The path: q3 = q5 = q7 = 0, so the arm stays in a vertical plane and
+//! ψ = 0 all along, while q1 sweeps 0.3 rad and the wrist bends from
+//! q6 = +0.25 rad through 0 to −0.25 rad. The pen tip moves 0.23 m across
+//! the front of the robot (x ≈ 0.75 m, z ≈ 0.15 m) while the pen's tilt
+//! from the vertical turns slowly from 51° to 34°; sampled every 5 ms at
+//! 20 mm/s (11.6 s) and solved with the `check` stage's settings
+//! (ψ̇ ≤ 2 rad/s, a jump is more than three times the smallest velocity
+//! limit). At ψ = 0 the wrist passes exactly through q6 = 0 halfway; at
+//! other arm angles the pen axis and the forearm stay apart.
 
 use robodraw_runtime::{
     ArmPose, GlobalConfig, IkConfig, Joints, PathIkConfig, PathIkReason, PathIkSolution,

@@ -20,7 +20,7 @@ use crate::urdf::N_JOINTS;
 use std::f64::consts::{PI, TAU};
 
 /// Arm angles on the grid: 5° apart.
-pub(super) const GRID: usize = 72;
+const GRID: usize = 72;
 
 /// Grid spacing `h` (rad).
 const CELL: f64 = TAU / GRID as f64;
@@ -134,11 +134,9 @@ pub(super) fn plan(
     start: Option<(f64, &Joints)>,
     w: &PlanWeights,
 ) -> Vec<Option<Plan>> {
-    let first = start_nodes(stages, gcs, start, w);
-    let mut searches: Vec<Search> = gcs
-        .iter()
-        .zip(first)
-        .map(|(_, prev)| Search {
+    let mut searches: Vec<Search> = start_nodes(stages, gcs, start, w)
+        .into_iter()
+        .map(|prev| Search {
             prev,
             cur: Vec::with_capacity(GRID),
             back: Vec::with_capacity(stages.index.len()),
@@ -146,41 +144,54 @@ pub(super) fn plan(
         })
         .collect();
     for s in 1..stages.index.len() {
+        if !searches.iter().any(|x| x.alive) {
+            break;
+        }
         let Some(arm) = stages.arms[s].as_ref() else {
             return gcs.iter().map(|_| None).collect();
         };
         let poses = (stages.index[s] - stages.index[s - 1]) as f64;
         let solutions = GridSolutions::new(arm, gcs, &w.cost);
         for (n, search) in searches.iter_mut().enumerate().filter(|(_, x)| x.alive) {
-            let mut cur = std::mem::take(&mut search.cur);
-            cur.clear();
-            let mut from = [u16::MAX; GRID];
-            for (g, from_g) in from.iter_mut().enumerate() {
-                let psi = cell_psi(g);
-                let Some((q, c)) = solutions.at(g, n) else {
-                    cur.push((psi, None));
-                    continue;
-                };
-                let here = w.period * poses * c;
-                let best = best_predecessor(&search.prev, psi, &q, stages.reach[s], poses, w);
-                let node = best.map(|(total, a)| {
-                    *from_g = a as u16;
-                    Node {
-                        q,
-                        total: total + here,
-                    }
-                });
-                cur.push((psi, node));
-            }
-            search.alive = cur.iter().any(|(_, n)| n.is_some());
-            search.back.push(from);
-            search.cur = std::mem::replace(&mut search.prev, cur);
+            search.advance(&solutions, n, stages.reach[s], poses, w);
         }
     }
     searches
         .iter()
         .map(|x| x.alive.then(|| finish(x, stages, start, n_poses)).flatten())
         .collect()
+}
+
+impl Search {
+    /// Adds the next stage: the solutions of configuration `n`, reached from
+    /// the current stage's nodes within `reach`, `poses` poses later.
+    fn advance(
+        &mut self,
+        solutions: &GridSolutions,
+        n: usize,
+        reach: f64,
+        poses: f64,
+        w: &PlanWeights,
+    ) {
+        let mut cur = std::mem::take(&mut self.cur);
+        cur.clear();
+        let mut from = [u16::MAX; GRID];
+        for (g, from_g) in from.iter_mut().enumerate() {
+            let psi = cell_psi(g);
+            let node = solutions.at(g, n).and_then(|(q, c)| {
+                let (total, a) = best_predecessor(&self.prev, psi, &q, reach, poses, w)?;
+                *from_g = a as u16;
+                Some(Node {
+                    q,
+                    total: total + w.period * poses * c,
+                })
+            });
+            cur.push((psi, node));
+        }
+        self.alive = cur.iter().any(|(_, node)| node.is_some());
+        self.back.push(from);
+        self.cur = std::mem::replace(&mut self.prev, cur);
+    }
 }
 
 /// The first stage's nodes of each configuration: the start, or every valid
