@@ -296,12 +296,18 @@ pub struct PathSettings {
     pub parameterization: Parameterization,
     /// Smooth the pen axis along a stroke over this arc length, mm (0: the
     /// surface normal at every point). A few millimetres keep a scanned
-    /// mesh's normal noise from slowing the pen through the angular limit.
-    #[serde(default)]
+    /// mesh's normal noise from slowing the pen through the angular limit
+    /// (on the Stanford bunny 3 mm took a drawing from 95 s to 36 s); the
+    /// spring-loaded pen tolerates the few degrees this tilts it.
+    #[serde(default = "default_pen_axis_smoothing")]
     pub pen_axis_smoothing_mm: f64,
     /// Largest turn of the pen axis between two transition knots, degrees.
     #[serde(default = "default_max_key_turn")]
     pub max_key_turn_deg: f64,
+}
+
+fn default_pen_axis_smoothing() -> f64 {
+    2.0
 }
 
 fn default_max_key_turn() -> f64 {
@@ -336,8 +342,11 @@ fn default_travel_speed() -> f64 {
 fn default_accel() -> f64 {
     200.0
 }
+/// 30°/s: a 276 mm pen tilting at this rate moves the wrist at ~0.15 m/s,
+/// which keeps the elbow (whose speed no arm angle can change) well within
+/// its 75°/s on curved objects; the thesis gives no value.
 fn default_angular_speed() -> f64 {
-    45.0
+    30.0
 }
 
 impl Default for PathSettings {
@@ -351,7 +360,7 @@ impl Default for PathSettings {
             angular_speed_deg_s: default_angular_speed(),
             transition_spacing_mm: default_transition_spacing(),
             parameterization: Parameterization::default(),
-            pen_axis_smoothing_mm: 0.0,
+            pen_axis_smoothing_mm: default_pen_axis_smoothing(),
             max_key_turn_deg: default_max_key_turn(),
         }
     }

@@ -29,4 +29,4 @@ mod plan;
 pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, check};
 
 /// Bumped whenever the check's output for the same inputs changes.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
