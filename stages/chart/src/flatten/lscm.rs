@@ -61,7 +61,16 @@
 //!     9,339: per-update overhead ate the halved flops). Options tried:
 //!     nseps 2, ccorder, no compression, niter 1, other seeds — all ≥ 188 ms.
 //!   - Looser supernode relaxation (faer's `relax` up to (16, 1.0)): more
-//!     fill, no faster numeric, for AMD and METIS alike.
+//!     fill, no faster numeric, for AMD and METIS alike; none at all makes
+//!     the real numeric 60–65 ms instead of ≈ 35.
+//!   - AMD on a matching-coarsened graph (greedy pairs, 17 k nodes, each
+//!     pair expanded in place): ordering ≈ 4 ms faster but nnz(L) 2.49 M
+//!     (+21 %) and `solve_chart` no faster in interleaved runs (79–85 ms
+//!     against 73–83 ms).
+//!   - AMD without aggressive absorption: nnz(L) 1.97 M (−4 %), timing
+//!     within the noise of the shared machine.
+//!   - For the split path, AMD on the interior graph alone instead of the
+//!     stable partition: nnz(L) 2.02 M against 2.05 M, same time.
 //! * **Complex, not real 2n×2n.** The complex form has 3.5× less fill than
 //!   the real 2n×2n form (3.19) (notes/mesh.md §1.9) and gives the same
 //!   minimiser; the split above keeps that advantage and makes the sparse
@@ -545,9 +554,18 @@ impl LscmFactor<'_> {
 /// z ← L⁻¹ z for the real supernodal factor. Per supernode: the dense
 /// triangular solve on its own columns, then the update of the rows below
 /// accumulated in `tmp` and scattered once (not once per column).
+///
+/// A supernode whose entries of z are all zero when it is reached changes
+/// nothing (the factor is finite), so it is skipped: the pinned right-hand
+/// side is nonzero only next to the pins, and only their elimination-tree
+/// paths to the root are ever nonzero.
 fn forward_sweep(sym: &SymbolicSupernodalCholesky<u32>, l_val: &[f64], z: &mut [c64]) {
+    let zero = c64::new(0.0, 0.0);
     let mut tmp = Vec::new();
     for_each_supernode(sym, l_val, |c0, w, pattern, block| {
+        if z[c0..c0 + w].iter().all(|&zi| zi == zero) {
+            return;
+        }
         let rows = w + pattern.len();
         tmp.clear();
         tmp.resize(pattern.len(), c64::new(0.0, 0.0));

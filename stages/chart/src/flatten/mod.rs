@@ -26,6 +26,30 @@
 //! Charts run in parallel on rayon; each solve is sequential and results
 //! are gathered in chart order, so the [`Atlas`] bytes do not depend on the
 //! thread count.
+//!
+//! Cost of one [`solve_chart`] on the Stanford bunny as one chart (34,834
+//! vertices, 69,451 faces, 5 holes), single thread, 2-core x86_64 VM: the
+//! medians of 15 cold runs that `cargo bench -p robodraw-chart --bench
+//! flatten` prints first (with `ROBODRAW_EXTRA_MESHES`), before and after
+//! the real–complex split, the two builds run back to back (load average
+//! ≈ 2, where the "lightly loaded" 97.7 ms was measured):
+//!
+//! | phase | complex LLᴴ | real–complex split |
+//! |---|---|---|
+//! | chart mesh | 3.8 ms | 3.5 ms |
+//! | pins | 0.4 ms | 0.3 ms |
+//! | assemble (+ pin, before) | 1.8 ms | 1.5 + 0.3 ms |
+//! | ordering (AMD) + symbolic | 23.2 ms | 22.9 ms |
+//! | numeric | 53.2 ms (c64, nnz(L) 1.79 M) | 37.9 ms (f64, nnz(L) 2.06 M, + dense 223² Schur) |
+//! | solve | 9.6 ms | 5.0 ms |
+//! | normalise + metrics | 7.2 ms | 4.1 ms |
+//! | sum | 99.1 ms | 75.5 ms |
+//!
+//! The solve was never doing extra work (one right-hand side, supernodal,
+//! one scratch allocation): it reads the factor twice and is bound by
+//! memory, so the f64 factor halves it. Metrics went from nine divisions
+//! per triangle to two. What was tried and did not help is listed in
+//! [`lscm`].
 
 pub mod chart_mesh;
 pub mod lscm;
