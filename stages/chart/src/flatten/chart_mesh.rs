@@ -13,6 +13,7 @@
 use std::cell::RefCell;
 
 use robodraw_mesh::Mesh;
+use robodraw_mesh::mesh::{cross, norm, sub};
 
 thread_local! {
     /// Global → local vertex map, all `u32::MAX` between uses. Kept per
@@ -41,15 +42,25 @@ pub struct ChartMesh {
     /// Number of chart triangles on the edge stored in each slot (0 on the
     /// diagonal): 1 is a boundary edge, 2 interior, more non-manifold.
     pub slot_faces: Vec<u8>,
+    /// Twice the 3D area of each triangle, |(p1 − p0) × (p2 − p0)| (the d_T
+    /// of 3.16): assembly, normalisation and metrics all need it.
+    pub twice_area: Vec<f64>,
 }
 
 impl ChartMesh {
     /// Builds the local mesh of `faces` (ascending, in range, no repeats).
     pub fn new(mesh: &Mesh, faces: &[u32]) -> ChartMesh {
         let (vertices, triangles) = localise(mesh, faces);
-        let positions = vertices
+        let positions: Vec<[f64; 3]> = vertices
             .iter()
             .map(|&v| mesh.positions[v as usize])
+            .collect();
+        let twice_area = triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| positions[v as usize]);
+                norm(cross(sub(b, a), sub(c, a)))
+            })
             .collect();
         let Pattern {
             col_ptr,
@@ -66,6 +77,7 @@ impl ChartMesh {
             row_idx,
             edge_slot,
             slot_faces,
+            twice_area,
         }
     }
 

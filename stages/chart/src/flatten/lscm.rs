@@ -96,7 +96,7 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky,
 };
 use faer::{Accum, Conj, Mat, MatMut, Par, Side, Spec};
-use robodraw_mesh::mesh::{cross, dot, norm, sub};
+use robodraw_mesh::mesh::{dot, sub};
 
 use super::FlattenError;
 use super::chart_mesh::ChartMesh;
@@ -128,7 +128,7 @@ pub fn assemble(chart: &ChartMesh, clamp: f64) -> Vec<c64> {
         let p = tri.map(|v| chart.positions[v as usize]);
         // (3.11): W_k is the edge opposite corner k, in cyclic order.
         let w = [sub(p[2], p[1]), sub(p[0], p[2]), sub(p[1], p[0])];
-        let d = norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
+        let d = chart.twice_area[t];
         let ww = [dot(w[0], w[0]), dot(w[1], w[1]), dot(w[2], w[2])];
         let s = ww[0] + ww[1] + ww[2];
         if s == 0.0 {
@@ -653,6 +653,7 @@ mod tests {
     use super::*;
     use crate::flatten::test_meshes::{disk, holed_sphere};
     use robodraw_mesh::Mesh;
+    use robodraw_mesh::mesh::cross;
 
     /// Pinned system of `chart` (pins: first and last boundary vertex) and
     /// its solution on `path`.

@@ -104,14 +104,13 @@ pub fn chart_metrics(chart: &ChartMesh, uv: &[[f64; 2]]) -> ChartMetrics {
     let mut qc = Vec::with_capacity(nt);
     // (det J, 3D area); det J becomes r_T once ΣA_uv is known.
     let mut ad = Vec::with_capacity(nt);
-    for &t in &chart.triangles {
+    for (&t, &twice_area) in chart.triangles.iter().zip(&chart.twice_area) {
         match orientation(uv, t, radius) {
             Orientation::Positive => {}
             Orientation::Flipped => m.flipped += 1,
             Orientation::Collapsed => m.collapsed += 1,
         }
         let p = t.map(|v| chart.positions[v as usize]);
-        let twice_area = norm(cross(sub(p[1], p[0]), sub(p[2], p[0])));
         let w = 0.5 * twice_area;
         area3_total += w;
         area_uv_total += uv_area(uv, t);

@@ -455,14 +455,9 @@ pub fn solve_pinned(
 pub fn normalise(chart: &ChartMesh, uv: &mut [[f64; 2]]) {
     let mut signed = 0.0;
     let mut area3 = 0.0;
-    for &t in &chart.triangles {
+    for (&t, &twice_area) in chart.triangles.iter().zip(&chart.twice_area) {
         signed += metrics::uv_area(uv, t);
-        let [a, b, c] = t.map(|v| chart.positions[v as usize]);
-        area3 += 0.5
-            * robodraw_mesh::mesh::norm(robodraw_mesh::mesh::cross(
-                robodraw_mesh::mesh::sub(b, a),
-                robodraw_mesh::mesh::sub(c, a),
-            ));
+        area3 += 0.5 * twice_area;
     }
     let flip = if signed < 0.0 { -1.0 } else { 1.0 };
     let scale = if signed != 0.0 && area3 > 0.0 {
