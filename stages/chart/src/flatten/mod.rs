@@ -28,28 +28,29 @@
 //! thread count.
 //!
 //! Cost of one [`solve_chart`] on the Stanford bunny as one chart (34,834
-//! vertices, 69,451 faces, 5 holes), single thread, 2-core x86_64 VM: the
-//! medians of 15 cold runs that `cargo bench -p robodraw-chart --bench
-//! flatten` prints first (with `ROBODRAW_EXTRA_MESHES`), before and after
-//! the real–complex split, the two builds run back to back (load average
-//! ≈ 2, where the "lightly loaded" 97.7 ms was measured):
+//! vertices, 69,451 faces, 5 holes), single thread, 2-core x86_64 VM:
+//! `ROBODRAW_EXTRA_MESHES=… cargo bench -p robodraw-chart --bench
+//! flatten`, the two builds run back to back at load average ≈ 1. Phases
+//! are the medians of 15 cold runs the bench prints first:
 //!
-//! | phase | complex LLᴴ | real–complex split |
+//! | phase | before (complex LLᴴ, commit d542292) | now (real–complex split) |
 //! |---|---|---|
-//! | chart mesh | 3.8 ms | 3.5 ms |
+//! | chart mesh | 3.7 ms | 3.7 ms |
 //! | pins | 0.4 ms | 0.3 ms |
-//! | assemble (+ pin, before) | 1.8 ms | 1.5 + 0.3 ms |
-//! | ordering (AMD) + symbolic | 23.2 ms | 22.9 ms |
-//! | numeric | 53.2 ms (c64, nnz(L) 1.79 M) | 37.9 ms (f64, nnz(L) 2.06 M, + dense 223² Schur) |
-//! | solve | 9.6 ms | 5.0 ms |
-//! | normalise + metrics | 7.2 ms | 4.1 ms |
-//! | sum | 99.1 ms | 75.5 ms |
+//! | assemble (+ pin, before) | 1.9 ms | 1.5 + 0.3 ms |
+//! | ordering (AMD) + symbolic | 22.3 ms | 22.4 ms |
+//! | numeric | 51.9 ms (c64, nnz(L) 1.79 M) | 36.8 ms (f64, nnz(L) 2.06 M, + dense 223² Schur) |
+//! | solve | 9.7 ms | 3.9 ms |
+//! | normalise + metrics | 7.1 ms | 3.8 ms |
+//! | sum | 97.0 ms | 72.8 ms |
+//! | criterion `solve_chart` | 98.5 ms | 69.1 ms |
 //!
 //! The solve was never doing extra work (one right-hand side, supernodal,
 //! one scratch allocation): it reads the factor twice and is bound by
-//! memory, so the f64 factor halves it. Metrics went from nine divisions
-//! per triangle to two. What was tried and did not help is listed in
-//! [`lscm`].
+//! memory, so the f64 factor halves it, and the forward sweep now skips
+//! the supernodes the pinned right-hand side never reaches. Metrics went
+//! from nine divisions per triangle to two. What was tried and did not
+//! help is listed in [`lscm`].
 
 pub mod chart_mesh;
 pub mod lscm;
