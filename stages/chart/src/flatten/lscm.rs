@@ -227,66 +227,42 @@ impl LscmSymbolic {
         path: SolvePath,
     ) -> Result<LscmSymbolic, FlattenError> {
         let n = chart.vertex_count();
-        let solver_error = |detail: String| FlattenError::Solver {
-            faces: chart.faces.len(),
-            detail,
-        };
         let pattern =
             SymbolicSparseColMatRef::new_checked(n, n, &chart.col_ptr, None, &chart.row_idx);
-        let mut fwd = vec![0u32; n];
-        let mut inv = vec![0u32; n];
-        let flops = {
-            let mut mem = scratch(amd::order_scratch::<u32>(n, chart.row_idx.len()), chart)?;
-            amd::order(
-                &mut fwd,
-                &mut inv,
-                pattern,
-                amd::Control::default(),
-                MemStack::new(&mut mem),
-            )
-            .map_err(|e| solver_error(format!("{e:?}")))?
-        };
+        let (mut fwd, mut inv, flops) = amd_order(chart, pattern)?;
         let coupled = coupled_vertices(chart, val);
         let k = coupled.iter().filter(|&&c| c).count();
         let split = match path {
             SolvePath::Complex => false,
             SolvePath::Split => true,
-            // Dense complex LLᴴ of S costs ≈ (1/3 + 4/3)·k³ real
-            // multiply-adds; the complex sparse factor 4 per complex one.
-            SolvePath::Auto => {
-                n >= SPLIT_MIN_VERTICES
-                    && k <= SPLIT_MAX_COUPLED
-                    && (k as f64).powi(3) <= flops.n_mult_subs_ldl
-            }
+            SolvePath::Auto => split_pays(n, k, flops.n_mult_subs_ldl),
         };
         let mut params = CholeskySymbolicParams::default();
-        let coupled_count = if split {
+        if split {
             // Stable partition of the AMD order: interior first, K last.
-            let mut order: Vec<u32> = Vec::with_capacity(n);
-            order.extend(fwd.iter().copied().filter(|&v| !coupled[v as usize]));
-            order.extend(fwd.iter().copied().filter(|&v| coupled[v as usize]));
+            let order: Vec<u32> = (fwd.iter().copied().filter(|&v| !coupled[v as usize]))
+                .chain(fwd.iter().copied().filter(|&v| coupled[v as usize]))
+                .collect();
             fwd = order;
             for (i, &v) in fwd.iter().enumerate() {
                 inv[v as usize] = i as u32;
             }
             // The sweeps below are written for the supernodal layout.
             params.supernodal_flop_ratio_threshold = SupernodalThreshold::FORCE_SUPERNODAL;
-            Some(k)
-        } else {
-            None
-        };
+        }
         let inner = factorize_symbolic_cholesky(
             pattern,
             Side::Lower,
             SymmetricOrdering::Custom(PermRef::new_checked(&fwd, &inv, n)),
             params,
         )
-        .map_err(|e| solver_error(format!("{e:?}")))?;
+        .map_err(|e| solver_error(chart, e))?;
         Ok(LscmSymbolic {
             inner,
-            coupled: coupled_count,
+            coupled: split.then_some(k),
         })
     }
+
     /// Stored entries of the factor L.
     pub fn factor_nnz(&self) -> usize {
         self.inner.len_val()
@@ -422,31 +398,7 @@ impl LscmSymbolic {
             Par::Seq,
         );
         let mut s = Mat::<c64>::from_fn(k, k, |i, j| c64::new(real[(i, j)], 0.0));
-        let inv = self.inner.perm().expect("custom ordering").arrays().1;
-        for col in 0..n {
-            for slot in chart.col_range(col).skip(1) {
-                let im = val[slot].im;
-                if im.abs() <= IMAG_RESIDUE {
-                    continue;
-                }
-                let (pr, pc) = (
-                    inv[chart.row_idx[slot] as usize] as usize,
-                    inv[col] as usize,
-                );
-                if pr < k0 || pc < k0 {
-                    return Err(FlattenError::Solver {
-                        faces: chart.faces.len(),
-                        detail: format!(
-                            "entry ({}, {col}) is complex but was not complex when the chart was analysed",
-                            chart.row_idx[slot]
-                        ),
-                    });
-                }
-                // C_{row,col} = re + i·im and C_{col,row} = re − i·im.
-                s[(pr - k0, pc - k0)].im += im;
-                s[(pc - k0, pr - k0)].im -= im;
-            }
-        }
+        self.add_imaginary_part(chart, val, k0, &mut s)?;
         let params = Spec::<LltParams, c64>::default();
         let mut mem = scratch(cholesky_in_place_scratch::<c64>(k, Par::Seq, params), chart)?;
         cholesky_in_place(
@@ -462,6 +414,79 @@ impl LscmSymbolic {
             detail: format!("Schur complement on the coupled vertices: {e:?}"),
         })?;
         Ok(s)
+    }
+
+    /// Adds i·Im C_KK to `s` (K = permuted columns from `k0` on), and
+    /// refuses values that are complex outside K.
+    fn add_imaginary_part(
+        &self,
+        chart: &ChartMesh,
+        val: &[c64],
+        k0: usize,
+        s: &mut Mat<c64>,
+    ) -> Result<(), FlattenError> {
+        let inv = self.inner.perm().expect("custom ordering").arrays().1;
+        for col in 0..chart.vertex_count() {
+            for slot in chart.col_range(col).skip(1) {
+                let im = val[slot].im;
+                if im.abs() <= IMAG_RESIDUE {
+                    continue;
+                }
+                let row = chart.row_idx[slot] as usize;
+                let (pr, pc) = (inv[row] as usize, inv[col] as usize);
+                if pr < k0 || pc < k0 {
+                    return Err(FlattenError::Solver {
+                        faces: chart.faces.len(),
+                        detail: format!(
+                            "entry ({row}, {col}) is complex but was not complex when the chart was analysed"
+                        ),
+                    });
+                }
+                // C_{row,col} = re + i·im and C_{col,row} = re − i·im.
+                s[(pr - k0, pc - k0)].im += im;
+                s[(pc - k0, pr - k0)].im -= im;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// faer's AMD order of the chart's pattern (the same permutation faer's
+/// own `SymmetricOrdering::Amd` computes) and its flop count.
+fn amd_order(
+    chart: &ChartMesh,
+    pattern: SymbolicSparseColMatRef<'_, u32>,
+) -> Result<(Vec<u32>, Vec<u32>, amd::FlopCount), FlattenError> {
+    let n = chart.vertex_count();
+    let mut fwd = vec![0u32; n];
+    let mut inv = vec![0u32; n];
+    let mut mem = scratch(amd::order_scratch::<u32>(n, chart.row_idx.len()), chart)?;
+    let flops = amd::order(
+        &mut fwd,
+        &mut inv,
+        pattern,
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .map_err(|e| solver_error(chart, e))?;
+    Ok((fwd, inv, flops))
+}
+
+/// Whether the real–complex split beats the complex factor. With F =
+/// `complex_mult_adds` (AMD's count for the complex factor), that factor
+/// costs 4F real multiply-adds (one complex multiply-add is four real
+/// ones); the real factor on the K-last order about 1.5F (bunny: Σc² 304 M
+/// against 203 M); the dense part, L_KK L_KKᵀ and the complex LLᴴ of the
+/// k×k Schur complement, about (1/3 + 4/3)·k³. So the split saves about
+/// 2.5F − 1.7k³, and it is taken when k³ ≤ F.
+fn split_pays(n: usize, k: usize, complex_mult_adds: f64) -> bool {
+    n >= SPLIT_MIN_VERTICES && k <= SPLIT_MAX_COUPLED && (k as f64).powi(3) <= complex_mult_adds
+}
+
+fn solver_error(chart: &ChartMesh, e: impl std::fmt::Debug) -> FlattenError {
+    FlattenError::Solver {
+        faces: chart.faces.len(),
+        detail: format!("{e:?}"),
     }
 }
 
@@ -701,6 +726,34 @@ mod tests {
             .map(|(a, b)| (a - b).norm())
             .fold(0.0, f64::max);
         assert!(diff <= 1e-10 * scale, "max |Δ| = {diff:e}, |U| ≤ {scale:e}");
+    }
+
+    /// Values that are complex where the analysis saw real ones are refused
+    /// on the split path, not silently dropped.
+    #[test]
+    fn split_refuses_values_it_was_not_analysed_for() {
+        let mesh = holed_sphere(4);
+        let faces: Vec<u32> = (0..mesh.faces.len() as u32).collect();
+        let chart = ChartMesh::new(&mesh, &faces);
+        let mut val = assemble(&chart, DEGENERATE_CLAMP);
+        let symbolic = LscmSymbolic::analyse_with(&chart, &val, SolvePath::Split).unwrap();
+        // Pinned, so that the real factor succeeds and the check is reached.
+        let boundary = chart.boundary_vertices();
+        let pins = [boundary[0], *boundary.last().unwrap()];
+        pin(&chart, &mut val, pins, [c64::new(0.0, 0.0), c64::new(1.0, 0.0)]);
+        let interior = (0..chart.row_idx.len())
+            .find(|&s| chart.slot_faces[s] == 2)
+            .unwrap();
+        val[interior].im = 0.5;
+        match symbolic.factorize(&chart, &val) {
+            Err(FlattenError::Solver { detail, .. }) => {
+                assert!(
+                    detail.contains("not complex when the chart was analysed"),
+                    "{detail}"
+                )
+            }
+            other => panic!("expected a solver error, got {:?}", other.err()),
+        }
     }
 
     /// Auto takes the split for a closed surface with small holes and the
