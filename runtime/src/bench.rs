@@ -188,6 +188,12 @@ pub fn sample_states(model: &RobotModel, n: usize) -> Vec<BenchState> {
 /// Times every workload; best of `rounds`, ns per call.
 pub fn measure(model: &RobotModel, cfg: &BenchConfig) -> Vec<BenchResult> {
     let states = sample_states(model, cfg.states.max(1));
+    // One untimed pass over every workload first: the first one timed
+    // otherwise pays for the CPU clocking up and for cold caches.
+    for w in Workload::ALL {
+        let acc: f64 = states.iter().map(|s| w.run(model, black_box(s))).sum();
+        black_box(acc);
+    }
     Workload::ALL
         .iter()
         .map(|w| {

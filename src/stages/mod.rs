@@ -51,7 +51,8 @@ static STAGES: [StageDef; 9] = [
     },
     StageDef {
         name: "segment",
-        version: 1,
+        // 2: slivers left by the footprint merge and the splits join a neighbour.
+        version: 2,
         inputs: &["mesh", "pattern"],
         summary: "cut the surface into charts along features (3.2)",
         artifact: "Charts",
@@ -63,7 +64,8 @@ static STAGES: [StageDef; 9] = [
     },
     StageDef {
         name: "flatten",
-        version: 1,
+        // 2: real–complex split of the solve (same charts, last-bit differences).
+        version: 2,
         inputs: &["mesh", "segment"],
         summary: "flatten every chart by least-squares conformal maps (3.1)",
         artifact: "Atlas",

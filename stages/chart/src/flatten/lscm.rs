@@ -740,7 +740,12 @@ mod tests {
         // Pinned, so that the real factor succeeds and the check is reached.
         let boundary = chart.boundary_vertices();
         let pins = [boundary[0], *boundary.last().unwrap()];
-        pin(&chart, &mut val, pins, [c64::new(0.0, 0.0), c64::new(1.0, 0.0)]);
+        pin(
+            &chart,
+            &mut val,
+            pins,
+            [c64::new(0.0, 0.0), c64::new(1.0, 0.0)],
+        );
         let interior = (0..chart.row_idx.len())
             .find(|&s| chart.slot_faces[s] == 2)
             .unwrap();

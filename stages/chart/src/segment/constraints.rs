@@ -87,6 +87,59 @@ pub(crate) fn enforce(
     done
 }
 
+/// Charts smaller than `min_faces` (slivers the caps left between charts,
+/// fragments the footprint merge cut off) join the neighbour they share the
+/// most edges with, if the union passes every rule above (see
+/// `Checker::may_absorb` for the cap).
+/// Smallest first, ties by position; returns the charts ordered by their
+/// smallest face, as [`enforce`] does.
+pub(crate) fn absorb_small(
+    ctx: &Context,
+    charts: Vec<Vec<u32>>,
+    min_faces: usize,
+) -> Vec<Vec<u32>> {
+    let mut label = vec![NONE; ctx.mesh.faces.len()];
+    for (c, faces) in charts.iter().enumerate() {
+        for &f in faces {
+            label[f as usize] = c as u32;
+        }
+    }
+    let mut order: Vec<usize> = (0..charts.len())
+        .filter(|&c| charts[c].len() < min_faces)
+        .collect();
+    order.sort_by_key(|&c| (charts[c].len(), c));
+    let mut members = charts;
+    let mut checker = Checker {
+        ctx,
+        mark: vec![NONE; ctx.mesh.faces.len()],
+        stamp: 0,
+    };
+    for c in order {
+        if members[c].len() >= min_faces {
+            continue; // grew by absorbing a smaller one
+        }
+        for d in ctx.neighbours_by_shared_edges(&label, &members[c], c as u32) {
+            let mut union: Vec<u32> = members[d as usize]
+                .iter()
+                .chain(&members[c])
+                .copied()
+                .collect();
+            union.sort_unstable();
+            if checker.may_absorb(&union, &members[d as usize]) {
+                for &f in &members[c] {
+                    label[f as usize] = d;
+                }
+                members[c].clear();
+                members[d as usize] = union;
+                break;
+            }
+        }
+    }
+    members.retain(|faces| !faces.is_empty());
+    members.sort_by_key(|faces| faces[0]);
+    members
+}
+
 struct Checker<'c, 'a> {
     ctx: &'c Context<'a>,
     /// `mark[f] == stamp` while `f` belongs to the chart being checked.
@@ -131,6 +184,27 @@ impl Checker<'_, '_> {
             Some((a, b)) => Verdict::Split(a, b),
             None => Verdict::Keep,
         }
+    }
+
+    /// Whether `target` may take in a smaller neighbour, giving `union`
+    /// (connected, as two charts sharing an edge are): the union breaks
+    /// none of the rules of [`enforce`]. For the anchor chart, exempt from
+    /// the cap, the union's off-cap area fraction may be as large as the
+    /// anchor chart's own already is, so it takes the slivers the footprint
+    /// merge cut off but nothing that makes it fold more easily.
+    ///
+    /// A sliver whose faces are off-cap for every neighbour stays a chart:
+    /// the splits leave most charts close to the cap, and letting slivers
+    /// bring their own off-cap area (tried: 109 instead of 163 charts on
+    /// the bunny) breaks the cap by up to a third on small meshes.
+    fn may_absorb(&mut self, union: &[u32], target: &[u32]) -> bool {
+        let ctx = self.ctx;
+        let off = |faces: &[u32]| ctx.off_cap_fraction(faces, ctx.mean_normal(faces));
+        self.select(union);
+        union.len() <= ctx.max_faces
+            && self.non_manifold_pair(union).is_none()
+            && self.has_boundary(union)
+            && off(union) <= off(target).max(CAP_AREA_SLACK)
     }
 
     /// Connected components (across manifold edges) of the selected faces,

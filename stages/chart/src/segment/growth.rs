@@ -402,25 +402,7 @@ pub(crate) fn absorb_small(ctx: &Context, labels: &mut [u32], min_faces: usize) 
         if faces.is_empty() || faces.len() >= min_faces {
             continue;
         }
-        // Shared edge count per neighbouring chart, most shared first.
-        let mut shared: Vec<u32> = Vec::new();
-        for &f in faces {
-            for k in 0..3 {
-                let g = ctx.topo.face_neighbors[f as usize][k];
-                // Feature edges may be crossed here: a pocket between
-                // feature curves is as useless as any other sliver.
-                if g != NONE && labels[g as usize] != c {
-                    shared.push(labels[g as usize]);
-                }
-            }
-        }
-        shared.sort_unstable();
-        let mut runs: Vec<(usize, u32)> = shared
-            .chunk_by(|a, b| a == b)
-            .map(|r| (r.len(), r[0]))
-            .collect();
-        runs.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
-        for (_, d) in runs {
+        for d in ctx.neighbours_by_shared_edges(labels, faces, c) {
             let union: Vec<u32> = members[d as usize].iter().chain(faces).copied().collect();
             if union.len() <= ctx.max_faces && ctx.within_cap(&union) {
                 for &f in faces {

@@ -11,7 +11,9 @@
 //! 3. `footprint`: the charts the pattern's footprint overlaps are merged
 //!    into one (3.2.2, last paragraph).
 //! 4. `constraints`: every chart is made connected, manifold, open and
-//!    within the caps, by splitting.
+//!    within the caps, by splitting; then the slivers left by the footprint
+//!    merge and the splits join a neighbour where the union keeps the
+//!    rules.
 //!
 //! Everything is sequential and ordered by indices, so the artifact is the
 //! same on every run.
@@ -199,6 +201,25 @@ impl Context<'_> {
         if total > 0.0 { off / total } else { 0.0 }
     }
 
+    /// Charts sharing an edge with `faces` (chart `c` of `labels`), most
+    /// shared edges first, ties by label. Feature edges count: a pocket
+    /// between feature curves is as useless as any other sliver.
+    fn neighbours_by_shared_edges(&self, labels: &[u32], faces: &[u32], c: u32) -> Vec<u32> {
+        let mut shared: Vec<u32> = faces
+            .iter()
+            .flat_map(|&f| self.topo.face_neighbors[f as usize])
+            .filter(|&g| g != NONE && labels[g as usize] != c)
+            .map(|g| labels[g as usize])
+            .collect();
+        shared.sort_unstable();
+        let mut runs: Vec<(usize, u32)> = shared
+            .chunk_by(|a, b| a == b)
+            .map(|r| (r.len(), r[0]))
+            .collect();
+        runs.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        runs.into_iter().map(|(_, d)| d).collect()
+    }
+
     /// Whether `faces` respect the normal cap (see [`CAP_AREA_SLACK`]).
     fn within_cap(&self, faces: &[u32]) -> bool {
         self.off_cap_fraction(faces, self.mean_normal(faces)) <= CAP_AREA_SLACK
@@ -274,6 +295,7 @@ pub fn segment(mesh: &Mesh, cfg: &SegmentConfig) -> Result<Charts, SegmentError>
         None => None,
     };
     let charts = constraints::enforce(&ctx, &labels, anchor_face, &mut geo);
+    let charts = constraints::absorb_small(&ctx, charts, cfg.min_chart_faces as usize);
 
     let mut face_chart = vec![0u32; nf];
     for (c, faces) in charts.iter().enumerate() {

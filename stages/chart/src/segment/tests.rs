@@ -286,3 +286,69 @@ fn the_footprint_does_not_wrap_far_around_a_plate() {
         }
     }
 }
+
+/// Runs `f` on a [`Context`] of `mesh` with no feature edges.
+fn with_context<R>(mesh: &Mesh, cfg: &SegmentConfig, f: impl FnOnce(&Context) -> R) -> R {
+    let topo = Topology::new(mesh);
+    let nf = mesh.faces.len();
+    let areas: Vec<f64> = (0..nf).map(|f| mesh.face_area(f)).collect();
+    let centroids: Vec<[f64; 3]> = (0..nf)
+        .map(|f| {
+            let [a, b, c] = mesh.corners(f);
+            std::array::from_fn(|k| (a[k] + b[k] + c[k]) / 3.0)
+        })
+        .collect();
+    let normals = smoothed_normals(mesh);
+    let feature = vec![false; topo.edges.len()];
+    let ctx = Context {
+        mesh,
+        topo: &topo,
+        graph: FaceGraph {
+            neighbors: &topo.face_neighbors,
+            centroids: &centroids,
+        },
+        normals: &normals,
+        areas: &areas,
+        feature: &feature,
+        cos_cap: cfg.max_normal_deviation_deg.to_radians().cos(),
+        max_faces: cfg.max_chart_faces as usize,
+        merge_ratio: cfg.merge_distance_ratio,
+    };
+    f(&ctx)
+}
+
+#[test]
+fn a_sliver_left_after_the_splits_joins_its_neighbour() {
+    let m = testmesh::grid(10, 8, 1.0, 0.8);
+    let cfg = SegmentConfig::default();
+    let sliver = vec![0, 1];
+    let rest: Vec<u32> = (2..m.faces.len() as u32).collect();
+    with_context(&m, &cfg, |ctx| {
+        let all = constraints::absorb_small(ctx, vec![sliver.clone(), rest.clone()], 50);
+        assert_eq!(all, vec![(0..m.faces.len() as u32).collect::<Vec<_>>()]);
+        // At the size limit it stays.
+        let kept = constraints::absorb_small(ctx, vec![sliver.clone(), rest.clone()], 2);
+        assert_eq!(kept.len(), 2);
+    });
+}
+
+#[test]
+fn slivers_beyond_the_normal_cap_stay_charts() {
+    // Each side of a cube is 90° off its neighbours: none may join another,
+    // however small the sides are counted.
+    let m = testmesh::cube(4);
+    let cfg = SegmentConfig::default();
+    let mut sides: Vec<Vec<u32>> = vec![Vec::new(); 6];
+    for f in 0..m.faces.len() {
+        let n = m.face_normal(f);
+        let axis = (0..3)
+            .max_by(|&a, &b| n[a].abs().total_cmp(&n[b].abs()))
+            .unwrap();
+        sides[2 * axis + (n[axis] > 0.0) as usize].push(f as u32);
+    }
+    sides.sort_by_key(|s| s[0]);
+    with_context(&m, &cfg, |ctx| {
+        let out = constraints::absorb_small(ctx, sides.clone(), 10_000);
+        assert_eq!(out, sides);
+    });
+}
