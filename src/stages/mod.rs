@@ -77,7 +77,8 @@ static STAGES: [StageDef; 9] = [
     },
     StageDef {
         name: "map",
-        version: 1,
+        // 2: the artifact records the UV placement (scale, angle, mirror).
+        version: 2,
         inputs: &["mesh", "flatten", "pattern"],
         summary: "place the pattern on a chart and lift it onto the surface (3.3)",
         artifact: "SurfaceStrokes",

@@ -20,4 +20,4 @@ pub use charts::Charts;
 pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
 pub use map::{MapError, NormalMode, Placement, map};
 pub use segment::{Footprint, SegmentConfig, SegmentError, segment};
-pub use surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes};
+pub use surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};

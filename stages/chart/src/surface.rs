@@ -8,6 +8,8 @@ use serde::{Deserialize, Serialize};
 pub struct SurfaceStrokes {
     /// The atlas chart the pattern was placed on.
     pub chart: u32,
+    /// How the pattern was placed on that chart's UV plane.
+    pub placement: UvPlacement,
     /// Strokes on the surface, in drawing order. With `placement.clip`, one
     /// pattern stroke may become several.
     pub strokes: Vec<SurfaceStroke>,
@@ -40,4 +42,50 @@ pub struct SurfacePoint {
     pub bary: [f64; 3],
     /// The point in the chart's UV plane, metres.
     pub uv: [f64; 2],
+}
+
+/// The similarity that put the pattern on the chart's UV plane (3.27):
+/// uv = F·s·R(θ)·(p − `pattern_centre`) + `uv_centre`, F = diag(1, −1)
+/// when `mirrored`. Recorded so that a user can see which scale and angle
+/// `placement.size_mm` and `placement.up` produced, and so that pictures
+/// can show the chart turned with the pattern upright.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct UvPlacement {
+    /// s: UV metres per pattern metre.
+    pub scale: f64,
+    /// Surface metres per pattern metre at the pattern centre (s times the
+    /// chart's local length scale there).
+    pub surface_scale: f64,
+    /// θ (3.26): `placement.rotation_deg` plus the angle that turns the
+    /// pattern's +y onto `placement.up`, degrees.
+    pub rotation_deg: f64,
+    /// Whether the chart's UV is mirrored (its triangles clockwise), so that
+    /// F flips the pattern back and it reads right from outside the object.
+    pub mirrored: bool,
+    /// p_cent (3.23): the pattern's bounding-box centre, pattern metres.
+    pub pattern_centre: [f64; 2],
+    /// c (3.22) or the anchor's UV point, metres.
+    pub uv_centre: [f64; 2],
+}
+
+impl UvPlacement {
+    /// The identity: pattern coordinates are UV coordinates (for strokes
+    /// made without `map`, e.g. test fixtures).
+    pub const IDENTITY: UvPlacement = UvPlacement {
+        scale: 1.0,
+        surface_scale: 1.0,
+        rotation_deg: 0.0,
+        mirrored: false,
+        pattern_centre: [0.0; 2],
+        uv_centre: [0.0; 2],
+    };
+
+    /// R(−θ)·F: turns a UV point so that the placed pattern reads upright
+    /// and unmirrored (the inverse of the placement's rotation and
+    /// reflection, without its scale).
+    pub fn upright(&self, uv: [f64; 2]) -> [f64; 2] {
+        let v = if self.mirrored { -uv[1] } else { uv[1] };
+        let (s, c) = self.rotation_deg.to_radians().sin_cos();
+        [c * uv[0] + s * v, -s * uv[0] + c * v]
+    }
 }

@@ -13,7 +13,7 @@ use std::f64::consts::{PI, TAU};
 use parry3d_f64::math::Vector;
 use parry3d_f64::query::{PointQueryWithLocation, Ray, RayCast};
 use parry3d_f64::shape::{TriMesh, TriMeshFlags};
-use robodraw_chart::{SurfacePoint, SurfaceStroke, SurfaceStrokes};
+use robodraw_chart::{SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};
 use robodraw_mesh::Mesh;
 
 use crate::clearance::{Probe, SignedDistance};
@@ -89,7 +89,11 @@ impl Body {
                 max_corner_angle_error_deg: 0.0,
             })
             .collect();
-        SurfaceStrokes { chart: 0, strokes }
+        SurfaceStrokes {
+            chart: 0,
+            placement: UvPlacement::IDENTITY,
+            strokes,
+        }
     }
 }
 
@@ -154,7 +158,11 @@ pub fn cast(mesh: &Mesh, strokes: &[Vec<[f64; 2]>], cast: Cast) -> SurfaceStroke
         })
         .filter(|s| s.points.len() > 1)
         .collect();
-    SurfaceStrokes { chart: 0, strokes }
+    SurfaceStrokes {
+        chart: 0,
+        placement: UvPlacement::IDENTITY,
+        strokes,
+    }
 }
 
 /// Distances from parry's `TriMesh` with pseudo-normals (a BVH over the

@@ -12,7 +12,7 @@ use std::fmt::Write;
 use robodraw_mesh::Mesh;
 
 use crate::atlas::ChartUv;
-use crate::surface::SurfaceStrokes;
+use crate::surface::{SurfaceStrokes, UvPlacement};
 
 /// The chart as an OBJ: its vertices (`v`), their UV (`vt`, metres) and its
 /// triangles as `f v/vt` (one local vertex = one `v` and one `vt`).
@@ -58,11 +58,20 @@ pub fn strokes_obj(strokes: &SurfaceStrokes) -> String {
     s
 }
 
-/// UV bounding box with a 2 % margin: (min, size), metres.
-fn frame(chart: &ChartUv) -> ([f64; 2], [f64; 2]) {
+/// The chart's UV as a picture shows it: turned (and unmirrored) so that
+/// the placed pattern reads upright when there are strokes, else as LSCM
+/// left it.
+fn view_uv(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> (Vec<[f64; 2]>, UvPlacement) {
+    let placement = strokes.map_or(UvPlacement::IDENTITY, |s| s.placement);
+    let uv = chart.uv.iter().map(|&p| placement.upright(p)).collect();
+    (uv, placement)
+}
+
+/// Bounding box of `uv` with a 2 % margin: (min, size), metres.
+fn frame(uv: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
-    for p in &chart.uv {
+    for p in uv {
         for k in 0..2 {
             lo[k] = lo[k].min(p[k]);
             hi[k] = hi[k].max(p[k]);
@@ -76,9 +85,11 @@ fn frame(chart: &ChartUv) -> ([f64; 2], [f64; 2]) {
 }
 
 /// The chart's UV triangles (grey) with the placed strokes (blue), as SVG
-/// in millimetres with +v up.
+/// in millimetres with +v up; with strokes, turned so that the pattern's +y
+/// is up (see [`UvPlacement::upright`]).
 pub fn chart_svg(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {
-    let (lo, size) = frame(chart);
+    let (uv, placement) = view_uv(chart, strokes);
+    let (lo, size) = frame(&uv);
     let (w, h) = (size[0] * 1e3, size[1] * 1e3);
     let x = |u: f64| (u - lo[0]) * 1e3;
     let y = |v: f64| h - (v - lo[1]) * 1e3;
@@ -99,7 +110,7 @@ pub fn chart_svg(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {
         line * 0.5
     );
     for t in &chart.triangles {
-        let [a, b, c] = t.map(|i| chart.uv[i as usize]);
+        let [a, b, c] = t.map(|i| uv[i as usize]);
         let _ = write!(
             s,
             "M{:.4} {:.4}L{:.4} {:.4}L{:.4} {:.4}Z",
@@ -116,7 +127,8 @@ pub fn chart_svg(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {
         let pts: Vec<String> = st
             .points
             .iter()
-            .map(|p| format!("{:.4},{:.4}", x(p.uv[0]), y(p.uv[1])))
+            .map(|p| placement.upright(p.uv))
+            .map(|p| format!("{:.4},{:.4}", x(p[0]), y(p[1])))
             .collect();
         let _ = writeln!(
             s,
@@ -135,7 +147,8 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
     use tiny_skia::{
         Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Stroke, Transform,
     };
-    let (lo, size) = frame(chart);
+    let (uv, placement) = view_uv(chart, strokes);
+    let (lo, size) = frame(&uv);
     let px = px.max(16);
     let k = px as f64 / size[0].max(size[1]);
     let (w, h) = (
@@ -152,7 +165,7 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
     };
     let mut tris = PathBuilder::new();
     for t in &chart.triangles {
-        let [a, b, c] = t.map(|i| to(chart.uv[i as usize]));
+        let [a, b, c] = t.map(|i| to(uv[i as usize]));
         tris.move_to(a.0, a.1);
         tris.line_to(b.0, b.1);
         tris.line_to(c.0, c.1);
@@ -188,7 +201,7 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
     for st in strokes.map(|s| s.strokes.as_slice()).unwrap_or(&[]) {
         let mut pb = PathBuilder::new();
         for (i, p) in st.points.iter().enumerate() {
-            let (u, v) = to(p.uv);
+            let (u, v) = to(placement.upright(p.uv));
             if i == 0 {
                 pb.move_to(u, v)
             } else {
@@ -196,7 +209,7 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
             }
         }
         if st.points.len() == 1 {
-            let (u, v) = to(st.points[0].uv);
+            let (u, v) = to(placement.upright(st.points[0].uv));
             pb.line_to(u + 0.01, v);
         }
         if let Some(path) = pb.finish() {
@@ -243,6 +256,7 @@ mod tests {
         };
         let strokes = SurfaceStrokes {
             chart: 0,
+            placement: UvPlacement::IDENTITY,
             strokes: vec![SurfaceStroke {
                 pattern_stroke: 0,
                 points: vec![pt(0.02, 0.02), pt(0.08, 0.05)],

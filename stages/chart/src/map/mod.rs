@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::anchor::{Anchor, AnchorError, snap};
 use crate::atlas::Atlas;
-use crate::surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes};
+use crate::surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};
 use lift::ChartView;
 use locate::{Hit, bbox};
 use placement::{Similarity, fit_scale, rotated_extent};
@@ -291,6 +291,14 @@ pub fn map(
     }
     Ok(SurfaceStrokes {
         chart: chart.id,
+        placement: UvPlacement {
+            scale,
+            surface_scale,
+            rotation_deg: theta.to_degrees(),
+            mirrored: mirror < 0.0,
+            pattern_centre,
+            uv_centre: centre,
+        },
         strokes: out,
     })
 }

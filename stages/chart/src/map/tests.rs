@@ -223,6 +223,17 @@ fn up_aligns_the_pattern_and_a_mirrored_chart_is_not_mirrored() {
             "{name}: {:?}",
             dir(1)
         );
+        // The recorded placement turns UV back so that the pattern reads
+        // upright: pattern +y up, +x right, at the recorded scale.
+        let pl = out.placement;
+        assert_eq!(pl.mirrored, name == "mirrored", "{name}");
+        let upright = |s: usize| {
+            let p = &out.strokes[s].points;
+            let (a, b) = (pl.upright(p[0].uv), pl.upright(p[1].uv));
+            [(b[0] - a[0]) / pl.scale, (b[1] - a[1]) / pl.scale, 0.0]
+        };
+        assert!(close(upright(0), [0.0, 0.01, 0.0], 1e-12), "{name}");
+        assert!(close(upright(1), [0.01, 0.0, 0.0], 1e-12), "{name}");
     }
 }
 
