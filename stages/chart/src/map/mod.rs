@@ -282,6 +282,7 @@ pub fn map(
         sim,
         surface_scale,
         clip: p.clip,
+        anchored: p.anchor.is_some(),
         atlas,
         chart_index,
     };
@@ -445,6 +446,8 @@ struct Lifter<'v, 'a> {
     sim: Similarity,
     surface_scale: f64,
     clip: bool,
+    /// Whether the job named an anchor (else the thesis's bounding-box fit).
+    anchored: bool,
     atlas: &'a Atlas,
     chart_index: usize,
 }
@@ -575,6 +578,13 @@ impl Lifter<'_, '_> {
                  so the pattern straddles a chart boundary: make the pattern smaller, move the anchor to a \
                  flatter area, or set placement.clip = true",
                 chart.source_chart
+            )
+        } else if !self.anchored {
+            format!(
+                "without placement.anchor the pattern is fitted into the bounding box of chart {} \
+                 (thesis 3.25), which this chart does not fill: set placement.anchor (a point on the \
+                 object) and placement.size_mm, or set placement.clip = true",
+                chart.id
             )
         } else {
             "make the pattern smaller (placement.size_mm), move the anchor, or set placement.clip = true".into()

@@ -283,6 +283,21 @@ fn l_shape() -> (Mesh, Atlas) {
 }
 
 #[test]
+fn the_default_fit_on_a_non_convex_chart_says_to_set_an_anchor() {
+    // The bounding-box fit (3.25) puts a square pattern over the L's
+    // missing quarter.
+    let (mesh, atlas) = l_shape();
+    let square = strokes(vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]);
+    let err = map(&mesh, &atlas, &square, &Placement::default()).unwrap_err();
+    assert!(matches!(err, MapError::PointOutside { .. }), "{err}");
+    assert!(
+        err.to_string().contains("without placement.anchor")
+            && err.to_string().contains("set placement.anchor"),
+        "{err}"
+    );
+}
+
+#[test]
 fn points_outside_the_chart_are_named_or_clipped() {
     // The vertices inside the hole stay in the chart with an empty one-ring,
     // which exercises the locator's fallback.
