@@ -138,6 +138,11 @@ pub fn run(cmd: &RobotCommand) -> Result<()> {
         } => {
             let m = model.build()?;
             let pose = parse_pose(pose)?;
+            if let Some(p) = psi
+                && !p.is_finite()
+            {
+                bail!("--psi: {p} is not a finite arm angle");
+            }
             let psi = psi.map(|p| if *deg { p.to_radians() } else { p });
             print_json(&ik_json(&m, &pose, psi, *deg))
         }

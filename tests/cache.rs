@@ -153,9 +153,23 @@ fn a_run_killed_at_any_moment_leaves_a_cache_the_next_run_accepts() {
         }
         let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
         assert_code(&out, 0);
+        // Whatever the killed run was writing is gone after the next run.
+        let stray = std::fs::read_dir(sb.cache().join("tmp")).unwrap().count();
+        assert_eq!(stray, 0, "files left in tmp/ after a kill at {delay_ms} ms");
     }
     let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
     assert!(stage_statuses(&out).iter().all(|(_, s)| s == "cached"));
+}
+
+#[test]
+fn a_temporary_file_of_a_killed_writer_is_removed_by_the_next_run() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let stray = sb.cache().join("tmp").join("0123abcd.4242.7.tmp");
+    std::fs::write(&stray, vec![0u8; 1 << 20]).unwrap();
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    assert!(!stray.exists());
 }
 
 #[test]

@@ -246,3 +246,82 @@ fn a_job_can_name_its_own_urdf() {
     assert_code(&out, 1);
     assert!(stderr(&out).contains("arm.urdf: URDF"), "{}", stderr(&out));
 }
+
+/// Values no drawing needs (they would make a stage run out of memory or
+/// never finish) are refused with the job file's line and column, exit 2,
+/// before any stage runs. Each case: extra TOML, expected message text.
+#[test]
+fn impractical_values_are_refused_at_their_place_before_any_stage_runs() {
+    let cases = [
+        (
+            "[path]\nspeed_mm_s = 1e-6\n",
+            "`path.speed_mm_s` is 0.000001; it must be from 0.1 to 5000",
+        ),
+        ("[path]\naccel_mm_s2 = 1e-9\n", "`path.accel_mm_s2`"),
+        ("[path]\nlift_mm = 1e6\n", "`path.lift_mm` is 1000000"),
+        (
+            "[path]\nmax_key_turn_deg = 0\n",
+            "`path.max_key_turn_deg` is 0",
+        ),
+        (
+            "[path]\ntransition_spacing_mm = 1e-9\n",
+            "`path.transition_spacing_mm`",
+        ),
+        (
+            "[path]\npen_axis_smoothing_mm = -1\n",
+            "`path.pen_axis_smoothing_mm` is -1",
+        ),
+        ("[force]\nramp_s = 1e6\n", "`force.ramp_s` is 1000000"),
+        (
+            "[segment]\nsearch_depth = 4000000000\n",
+            "it must be from 1 to 12",
+        ),
+        (
+            "[segment]\nmin_chart_faces = 100000\n",
+            "below `min_chart_faces` (100000)",
+        ),
+        (
+            "[pose]\nt_0_m = { position_mm = [0, 0, 0], quaternion = [1, 0, 0, 0] }\n",
+            "pose.t_0_m is set but no measured pose",
+        ),
+    ];
+    for (extra, expected) in cases {
+        let sb = Sandbox::new();
+        let job = sb.rabbit_job(extra);
+        let key_line = extra.lines().nth(1).unwrap();
+        let line = 1 + std::fs::read_to_string(&job)
+            .unwrap()
+            .lines()
+            .position(|l| l == key_line)
+            .unwrap();
+        let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+        assert_code(&out, 2);
+        let err = stderr(&out);
+        assert!(err.contains(expected), "{extra}: {err}");
+        assert!(err.contains(&format!("job.toml:{line}:")), "{extra}: {err}");
+        assert!(!sb.cache().join("blobs").exists(), "{extra}: a stage ran");
+        // --json consumers get the reason too.
+        let done = json_lines(&out).pop().expect("a done record");
+        assert_eq!(
+            (done["type"].as_str(), done["ok"].as_bool()),
+            (Some("done"), Some(false))
+        );
+        assert_eq!(done["exit"], 2);
+        assert!(done["error"].as_str().unwrap().contains(expected), "{done}");
+    }
+}
+
+#[test]
+fn a_folder_named_as_the_mesh_is_called_a_folder() {
+    let sb = Sandbox::new();
+    std::fs::create_dir(sb.path().join("part.obj")).unwrap();
+    let job = sb.write(
+        "job.toml",
+        "[object]\nmesh = \"part.obj\"\n[pattern]\nfile = \"p.svg\"\n",
+    );
+    let out = sb.robodraw(&["plan", job.to_str().unwrap()]);
+    assert_code(&out, 2);
+    let err = stderr(&out);
+    assert!(err.contains("`part.obj` is a folder, not a file"), "{err}");
+    assert!(err.contains("job.toml:2:8"), "{err}");
+}

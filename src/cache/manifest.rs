@@ -94,4 +94,8 @@ pub struct StageRecord {
     pub key: Digest,
     /// What it was computed from.
     pub components: KeyComponents,
+    /// Whether it failed (so no entry was written); absent in records of
+    /// older versions, which recorded only stages that did not fail.
+    #[serde(default)]
+    pub failed: bool,
 }

@@ -17,7 +17,7 @@
 //! `tmp/`, rename into `manifests/`. Renames within one file system are
 //! atomic, so a run killed at any instant (even by SIGKILL) leaves either a
 //! complete entry or none; stray files in `tmp/` are ignored and removed by
-//! `cache gc`. Every read verifies the blob's digest; a corrupt or missing
+//! the next run (once it holds the lock) and by `cache gc`. Every read verifies the blob's digest; a corrupt or missing
 //! blob makes the entry a miss, is reported, and its manifest is dropped so
 //! the stage is rebuilt.
 //!
@@ -178,6 +178,24 @@ impl Cache {
     /// The cache folder.
     pub fn root(&self) -> &Path {
         &self.root
+    }
+
+    /// Removes what is left in `tmp/` by writers that were killed (SIGINT,
+    /// SIGKILL, power loss); returns the bytes freed. Call it only while
+    /// holding the exclusive lock: every writer holds it while writing, so
+    /// then no file in `tmp/` belongs to a live writer.
+    pub fn remove_stray_temporaries(&self) -> u64 {
+        let Ok(tmp) = fs::read_dir(self.root.join("tmp")) else {
+            return 0;
+        };
+        let mut freed = 0;
+        for f in tmp.flatten() {
+            let len = f.metadata().map(|m| m.len()).unwrap_or(0);
+            if fs::remove_file(f.path()).is_ok() {
+                freed += len;
+            }
+        }
+        freed
     }
 
     /// Takes the cache lock, waiting up to `timeout`; `on_wait` is called

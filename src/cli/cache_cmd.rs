@@ -86,11 +86,7 @@ pub fn gc(dir: &Path) -> Result<u8, Failure> {
             let _ = std::fs::remove_file(&path);
         }
     }
-    if let Ok(tmp) = std::fs::read_dir(cache.root().join("tmp")) {
-        for f in tmp.flatten() {
-            let _ = std::fs::remove_file(f.path());
-        }
-    }
+    freed += cache.remove_stray_temporaries();
     eprintln!(
         "kept {kept} entries, removed {removed}, freed {:.1} MB",
         freed as f64 / 1e6

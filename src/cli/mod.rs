@@ -183,10 +183,23 @@ pub fn main() -> ExitCode {
         .clone()
         .or_else(|| std::env::var_os("ROBODRAW_CACHE").map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("cache"));
+    let json = matches!(
+        cli.command,
+        Command::Run { json: true, .. }
+            | Command::Plan { json: true, .. }
+            | Command::Status { json: true, .. }
+    );
     match dispatch(cli.command, &cache) {
         Ok(code) => ExitCode::from(code),
         Err(f) => {
             eprintln!("{}", f.message);
+            if json {
+                // A JSON consumer learns why nothing ran, not only the exit code.
+                println!(
+                    "{}",
+                    serde_json::json!({"type": "done", "ok": false, "exit": f.code, "error": f.message})
+                );
+            }
             ExitCode::from(f.code)
         }
     }

@@ -76,6 +76,12 @@ impl JobFile {
         }
     }
 
+    /// Whether the job file itself sets the key `key_path` (rather than
+    /// leaving it to its default).
+    pub fn has_key(&self, key_path: &[&str]) -> bool {
+        span_of(&self.text, key_path).is_some()
+    }
+
     /// A diagnostic pointing at the value of the key `path` (e.g.
     /// `["placement", "size_mm"]`), or at the file when the key is absent.
     pub fn error_at(&self, key_path: &[&str], message: impl Into<String>) -> Diagnostic {

@@ -22,8 +22,20 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
             )
             .with_hint("use an .svg file or a .json stroke list"));
     }
-    positive(file, &["pattern", "spacing_mm"], j.pattern.spacing_mm)?;
-    positive(file, &["pattern", "tolerance_mm"], j.pattern.tolerance_mm)?;
+    bounded(
+        file,
+        &["pattern", "spacing_mm"],
+        j.pattern.spacing_mm,
+        0.01,
+        100.0,
+    )?;
+    bounded(
+        file,
+        &["pattern", "tolerance_mm"],
+        j.pattern.tolerance_mm,
+        1e-4,
+        10.0,
+    )?;
     if let Some(ppi) = j.pattern.px_per_inch {
         positive(file, &["pattern", "px_per_inch"], ppi)?;
     }
@@ -59,25 +71,52 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
 
     validate_placement(file)?;
 
+    // Bounds beyond the physically sensible: a pen that crawls at 10⁻⁶ mm/s
+    // or lifts a kilometre would make billions of knots or samples, and
+    // the stage would run out of memory instead of saying what is wrong.
     let p = &j.path;
-    positive(file, &["path", "lift_mm"], p.lift_mm)?;
-    positive(file, &["path", "speed_mm_s"], p.speed_mm_s)?;
-    positive(file, &["path", "travel_speed_mm_s"], p.travel_speed_mm_s)?;
-    positive(file, &["path", "accel_mm_s2"], p.accel_mm_s2)?;
-    positive(
+    bounded(file, &["path", "lift_mm"], p.lift_mm, 0.01, 1000.0)?;
+    bounded(file, &["path", "speed_mm_s"], p.speed_mm_s, 0.1, 5000.0)?;
+    bounded(
+        file,
+        &["path", "travel_speed_mm_s"],
+        p.travel_speed_mm_s,
+        0.1,
+        5000.0,
+    )?;
+    bounded(file, &["path", "accel_mm_s2"], p.accel_mm_s2, 1.0, 1e6)?;
+    bounded(
         file,
         &["path", "angular_speed_deg_s"],
         p.angular_speed_deg_s,
+        0.1,
+        3600.0,
     )?;
-    positive(
+    bounded(
         file,
         &["path", "transition_spacing_mm"],
         p.transition_spacing_mm,
+        0.1,
+        1000.0,
+    )?;
+    bounded(
+        file,
+        &["path", "pen_axis_smoothing_mm"],
+        p.pen_axis_smoothing_mm,
+        0.0,
+        1000.0,
+    )?;
+    bounded(
+        file,
+        &["path", "max_key_turn_deg"],
+        p.max_key_turn_deg,
+        0.1,
+        90.0,
     )?;
 
     let f = &j.force;
     non_negative(file, &["force", "target_n"], f.target_n)?;
-    non_negative(file, &["force", "ramp_s"], f.ramp_s)?;
+    bounded(file, &["force", "ramp_s"], f.ramp_s, 0.0, 60.0)?;
     positive(file, &["force", "limit_n"], f.limit_n)?;
     if f.target_n > f.limit_n {
         return Err(file
@@ -95,7 +134,13 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
     if let Some(urdf) = &j.robot.urdf {
         existing_file(file, &["robot", "urdf"], urdf)?;
     }
-    positive(file, &["robot", "tool_length_mm"], j.robot.tool_length_mm)
+    bounded(
+        file,
+        &["robot", "tool_length_mm"],
+        j.robot.tool_length_mm,
+        1.0,
+        2000.0,
+    )
 }
 
 fn validate_segment(file: &JobFile) -> Result<(), Diagnostic> {
@@ -135,22 +180,30 @@ fn validate_segment(file: &JobFile) -> Result<(), Diagnostic> {
         -1e-12,
         1.0 + 1e-12,
     )?;
-    if s.search_depth == 0 {
-        return Err(file.error_at(
-            &["segment", "search_depth"],
-            "`segment.search_depth` must be at least 1",
-        ));
-    }
+    bounded(
+        file,
+        &["segment", "search_depth"],
+        s.search_depth as f64,
+        1.0,
+        12.0,
+    )?;
     if s.max_chart_faces < s.min_chart_faces.max(1) {
+        let key = if file.has_key(&["segment", "min_chart_faces"]) {
+            "min_chart_faces"
+        } else {
+            "max_chart_faces"
+        };
         return Err(file
             .error_at(
-                &["segment", "max_chart_faces"],
+                &["segment", key],
                 format!(
                     "`segment.max_chart_faces` ({}) is below `min_chart_faces` ({})",
                     s.max_chart_faces, s.min_chart_faces
                 ),
             )
-            .with_hint("raise max_chart_faces (default 30000)"));
+            .with_hint(
+                "raise max_chart_faces (default 30000) or lower min_chart_faces (default 50)",
+            ));
     }
     Ok(())
 }
@@ -227,6 +280,16 @@ fn validate_pose(file: &JobFile) -> Result<(), Diagnostic> {
             )
             .with_hint("keep one of pose.fixed, pose.inline, pose.json, pose.motive"));
     }
+    if sources.is_empty() && (pose.t_r_j.is_some() || pose.t_0_m.is_some()) {
+        let key = if pose.t_r_j.is_some() {
+            "t_r_j"
+        } else {
+            "t_0_m"
+        };
+        return Err(file
+            .error_at(&["pose", key], format!("pose.{key} is set but no measured pose: without pose.inline, pose.json or pose.motive the object stands at the default pose and pose.{key} would be ignored"))
+            .with_hint("add the measured pose (pose.inline / pose.json / pose.motive), or remove this key"));
+    }
     if pose.fixed.is_some() && (pose.t_r_j.is_some() || pose.t_0_m.is_some()) {
         let key = if pose.t_r_j.is_some() {
             "t_r_j"
@@ -299,7 +362,19 @@ fn existing_file(file: &JobFile, key: &[&str], relative: &str) -> Result<(), Dia
     if resolved.is_file() {
         return Ok(());
     }
+    let is_dir = resolved.is_dir();
     let shown = std::path::absolute(&resolved).unwrap_or(resolved);
+    if is_dir {
+        return Err(file
+            .error_at(
+                key,
+                format!(
+                    "`{relative}` is a folder, not a file (resolved to {})",
+                    shown.display()
+                ),
+            )
+            .with_hint("name a file inside it"));
+    }
     Err(file
         .error_at(
             key,
@@ -342,6 +417,23 @@ fn non_negative(file: &JobFile, key: &[&str], v: f64) -> Result<(), Diagnostic> 
             format!("`{}` must be 0 or more, got {v}", key.join(".")),
         ))
     }
+}
+
+/// `lo ≤ v ≤ hi`, the range robodraw accepts for a physical setting.
+fn bounded(file: &JobFile, key: &[&str], v: f64, lo: f64, hi: f64) -> Result<(), Diagnostic> {
+    if v >= lo && v <= hi {
+        return Ok(());
+    }
+    Err(file
+        .error_at(
+            key,
+            format!("`{}` is {v}; it must be from {lo} to {hi}", key.join(".")),
+        )
+        .with_hint(if v.is_finite() && v > hi {
+            "values this large make the plan impractically long or large"
+        } else {
+            "values this small make the plan impractically long or large"
+        }))
 }
 
 fn in_range(file: &JobFile, key: &[&str], v: f64, lo: f64, hi: f64) -> Result<(), Diagnostic> {

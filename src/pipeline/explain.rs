@@ -27,6 +27,8 @@ pub enum Reason {
     NoEntry,
     /// Same inputs as the last run, but the entry is gone.
     EntryMissing,
+    /// Same inputs as the last run, in which it failed.
+    FailedLastTime,
     /// The entry was corrupt and has been dropped.
     EntryDropped(String),
     /// The stage's code version changed.
@@ -59,6 +61,7 @@ impl std::fmt::Display for Reason {
             Reason::NotCacheable => f.write_str("this stage always runs"),
             Reason::NoEntry => f.write_str("no cache entry"),
             Reason::EntryMissing => f.write_str("its cache entry is gone (cleaned or collected)"),
+            Reason::FailedLastTime => f.write_str("it failed in the last run (nothing was cached)"),
             Reason::EntryDropped(why) => write!(f, "its cache entry was dropped: {why}"),
             Reason::VersionBumped { old, new } => {
                 write!(f, "stage version bumped from {old} to {new}")
@@ -121,6 +124,9 @@ pub fn why(previous: Option<&StageRecord>, now: &KeyComponents) -> Reason {
             return Reason::InputChanged(stage.clone());
         }
     }
+    if previous.is_some_and(|p| p.failed) {
+        return Reason::FailedLastTime;
+    }
     Reason::EntryMissing
 }
 
@@ -168,6 +174,7 @@ mod tests {
         let prev = StageRecord {
             key: Digest::of(b""),
             components: comps(json!({"placement": {"rotation_deg": 0.0, "gamma": 0.8}})),
+            failed: false,
         };
         let now = comps(json!({"placement": {"rotation_deg": 30.0, "gamma": 0.8}}));
         let r = why(Some(&prev), &now);
@@ -182,11 +189,33 @@ mod tests {
         let prev = StageRecord {
             key: Digest::of(b""),
             components: comps(json!({"placement": {}})),
+            failed: false,
         };
         let now = comps(json!({"placement": {"size_mm": 50.0}}));
         assert_eq!(
             why(Some(&prev), &now).to_string(),
             "job key `placement.size_mm` changed from (unset) to 50.0"
+        );
+    }
+
+    #[test]
+    fn same_inputs_as_a_failed_run_say_it_failed() {
+        let prev = StageRecord {
+            key: Digest::of(b""),
+            components: comps(json!({"a": 1})),
+            failed: true,
+        };
+        assert_eq!(
+            why(Some(&prev), &comps(json!({"a": 1}))),
+            Reason::FailedLastTime
+        );
+        let prev = StageRecord {
+            failed: false,
+            ..prev
+        };
+        assert_eq!(
+            why(Some(&prev), &comps(json!({"a": 1}))),
+            Reason::EntryMissing
         );
     }
 

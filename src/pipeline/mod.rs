@@ -426,6 +426,7 @@ impl Pipeline {
         let _lock = cache.lock(LockMode::Exclusive, &who, opts.lock_timeout, &mut |h| {
             on_event(Event::Waiting(h))
         })?;
+        cache.remove_stray_temporaries();
         let job_id = job_id(job);
         let previous = cache.read_run(&job_id).unwrap_or_default();
         let mut record = RunRecord {
@@ -452,6 +453,7 @@ impl Pipeline {
                 StageRecord {
                     key: report.key,
                     components,
+                    failed,
                 },
             );
             reports.push(report);

@@ -80,6 +80,16 @@ pub enum CheckError {
         /// Where.
         t: f64,
     },
+    /// The plan is too long to check (and to run).
+    #[error(
+        "the plan lasts {duration_s:.0} s ({:.1} h), longer than the {:.0} h robodraw checks; \
+         draw faster (path.speed_mm_s, path.accel_mm_s2), shorten force.ramp_s, or split the pattern",
+        duration_s / 3600.0, MAX_DURATION_S / 3600.0
+    )]
+    TooLong {
+        /// Duration of the plan, s.
+        duration_s: f64,
+    },
     /// The pen would go through the robot's mounting plane.
     #[error(
         "the object is behind the robot's base: at t = {t:.3} s the pen tip is at ({:.0}, {:.0}, {:.0}) mm in the base frame, \
@@ -293,11 +303,21 @@ fn box_filter(x: &[f64], half: usize) -> Vec<f64> {
     out
 }
 
+/// Longest plan checked: 12 h, 8.6 M samples at the default 5 ms. A
+/// plan that long is a mistake in the job (a crawling pen), and checking it
+/// would need gigabytes.
+pub const MAX_DURATION_S: f64 = 12.0 * 3600.0;
+
 /// Samples at `k · period` and at the end.
 fn sample(traj: &Trajectory, period: f64) -> Result<(Vec<f64>, Vec<Sample>), CheckError> {
     let duration = traj.duration();
     if !(duration.is_finite() && duration >= 0.0) {
         return Err(CheckError::BadTrajectory { t: 0.0 });
+    }
+    if duration > MAX_DURATION_S {
+        return Err(CheckError::TooLong {
+            duration_s: duration,
+        });
     }
     let n = (duration / period).floor() as usize;
     let mut times: Vec<f64> = (0..=n).map(|k| k as f64 * period).collect();

@@ -20,6 +20,9 @@ use crate::timeline::Timeline;
 use crate::timing::{TimedPath, TimedSegment};
 use crate::transform::Trajectory;
 
+/// Most rows of a trajectory CSV (about 3 GB of text).
+pub const MAX_CSV_ROWS: u64 = 20_000_000;
+
 /// CSV of the trajectory sampled at `rate_hz` from `t = 0` to the end (the
 /// last instant is always included). Columns, all SI: `t` (s), `x,y,z` (m),
 /// `qw,qx,qy,qz` (unit quaternion), `vx,vy,vz` (m/s), `mode` (0…1),
@@ -34,6 +37,13 @@ pub fn csv(traj: &Trajectory, rate_hz: f64) -> Result<String, PathError> {
     }
     let duration = traj.duration();
     let steps = (duration * rate_hz).floor() as u64;
+    if steps > MAX_CSV_ROWS {
+        return Err(PathError::BadConfig {
+            key: "export --rate",
+            value: rate_hz,
+            requirement: "few enough Hz that the CSV has at most 20 million rows (lower --rate)",
+        });
+    }
     let mut out = String::from("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,mode,force_n\n");
     let mut sampler = traj.sampler();
     let mut row = |t: f64| {

@@ -92,7 +92,7 @@ pub enum PoseError {
     #[error(
         "Motive CSV: rigid body {name:?} has no usable frame in the window ({in_window} frames in \
          the window: {missing} with missing data, {marker_error} with mean marker error above \
-         {max_marker_error_mm} mm); widen pose.window or raise pose.max_marker_error_mm"
+         {max_marker_error_mm} mm); widen pose.motive.window_s or raise pose.motive.max_marker_error_mm"
     )]
     NoValidFrames {
         /// Rigid body.

@@ -38,6 +38,23 @@ pub enum PatternError {
         /// What to do about it.
         hint: String,
     },
+    /// A point lies absurdly far from the origin (a unit or transform
+    /// mistake).
+    #[error(
+        "{stroke} point {point} is at ({:.3e}, {:.3e}) mm, farther than {:.0} km from the origin; \
+         check the drawing's units and transforms",
+        at_mm[0], at_mm[1], limit_m / 1e3
+    )]
+    FarPoint {
+        /// The stroke's source (SVG element or `strokes[i]`).
+        stroke: String,
+        /// Index of the point in the flattened stroke.
+        point: usize,
+        /// Where it is, mm.
+        at_mm: [f64; 2],
+        /// The limit, metres.
+        limit_m: f64,
+    },
     /// The SVG parsed but has nothing a pen can draw.
     #[error("the SVG has no drawable element: {found}")]
     NoDrawable {

@@ -147,6 +147,7 @@ pub fn load(
         }
         PatternFormat::Json => from_json(bytes, opts.px_per_inch())?,
     };
+    far_point(&polylines)?;
     let length: f64 = polylines
         .iter()
         .map(|l| polyline_length(&l.points, l.closed))
@@ -180,6 +181,28 @@ pub fn load(
     }
     info.bounds = bounds(&strokes);
     Ok(Strokes { strokes, info })
+}
+
+/// Largest pattern coordinate accepted, metres. The arm reaches 0.8 m; a
+/// coordinate of kilometres is a unit mistake, and at 10²⁶ m the smoothing
+/// spline's rounding noise alone would ask for billions of points.
+pub const MAX_COORDINATE: f64 = 1e3;
+
+/// Refuses a point farther than [`MAX_COORDINATE`] from the origin.
+fn far_point(polylines: &[svg::Polyline]) -> Result<(), PatternError> {
+    for l in polylines {
+        if let Some((j, p)) =
+            (l.points.iter().enumerate()).find(|(_, p)| p.iter().any(|c| c.abs() > MAX_COORDINATE))
+        {
+            return Err(PatternError::FarPoint {
+                stroke: l.source.clone(),
+                point: j,
+                at_mm: [p[0] * 1e3, p[1] * 1e3],
+                limit_m: MAX_COORDINATE,
+            });
+        }
+    }
+    Ok(())
 }
 
 fn from_json(bytes: &[u8], ppi: f64) -> Result<(Vec<svg::Polyline>, PatternInfo), PatternError> {

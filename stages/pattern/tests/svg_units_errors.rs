@@ -355,3 +355,26 @@ fn svgz_is_read() {
     let s = load(&gz, PatternFormat::Svg, &Default::default()).unwrap();
     assert_eq!(s, svg(&text));
 }
+
+/// A point light-years away (a unit or transform mistake) is named, not
+/// smoothed: the spline's rounding noise at 10²⁶ m would ask for billions
+/// of points.
+#[test]
+fn a_point_kilometres_away_is_named() {
+    let text = r#"<svg xmlns="http://www.w3.org/2000/svg"><path id="far" d="M 1e30 0 L 1e30 10 L 1e30 20" stroke="black"/></svg>"#;
+    match load_svg(text, &Default::default()) {
+        Err(e @ PatternError::FarPoint { point: 0, .. }) => {
+            let m = e.to_string();
+            assert!(
+                m.contains("path#far") && m.contains("farther than 1 km"),
+                "{m}"
+            );
+        }
+        other => panic!("expected FarPoint, got {other:?}"),
+    }
+    let json = br#"[[[0, 0], [1e30, 5]]]"#;
+    assert!(matches!(
+        load(json, PatternFormat::Json, &Default::default()),
+        Err(PatternError::FarPoint { point: 1, .. })
+    ));
+}

@@ -242,11 +242,11 @@ pub fn map(
     // `surface_scale`: pattern metres → surface metres; `scale`: → UV metres.
     let (scale, surface_scale) = match p.size {
         Some(w) => {
-            let width = if phi[0] > plo[0] {
-                phi[0] - plo[0]
-            } else {
-                phi[1] - plo[1]
-            };
+            // A vertical line's width is rounding noise (1e-17 m for a line
+            // at x = 100 mm): widths below 1e-9 of the height count as 0,
+            // and the height is sized instead.
+            let (w0, h0) = (phi[0] - plo[0], phi[1] - plo[1]);
+            let width = if w0 > 1e-9 * h0 { w0 } else { h0 };
             let s = if width > 0.0 { w / width } else { 1.0 };
             (
                 s / view.local_length_scale(centre, s * half_diagonal, centre_tri),

@@ -627,3 +627,22 @@ fn a_face_anchor_places_like_the_point_it_names() {
         }
     }
 }
+
+#[test]
+fn a_vertical_line_off_the_origin_is_sized_by_its_height() {
+    // At x = 0.1 m the line's width after unit conversion is rounding
+    // noise (~1e-17 m), not a width to scale to size_mm.
+    let mesh = testmesh::grid(10, 10, 0.1, 0.1);
+    let atlas = atlas_with(&mesh, |p| [p[0], p[1]]);
+    let x = 0.1 * (1.0 / 3.0);
+    let line = strokes(vec![vec![[x, 0.0], [x + 1e-17, 0.01]]]);
+    let placement = Placement {
+        anchor: Some(Anchor::Point([0.05, 0.05, 0.0])),
+        size: Some(0.04),
+        ..Default::default()
+    };
+    let out = map(&mesh, &atlas, &line, &placement).unwrap();
+    let p = &out.strokes[0].points;
+    let length = norm(sub(p[p.len() - 1].position, p[0].position));
+    assert!((length - 0.04).abs() < 1e-9, "{length}");
+}
