@@ -80,7 +80,7 @@ pub fn flatten(
     };
     let doc = roxmltree::Document::parse_with_options(text, xml_opts).map_err(xml_error)?;
     let root = doc.root_element();
-    let root_ref = source::element_ref(&doc, root);
+    let root_ref = source::element_ref(&source::LineIndex::new(doc.input_text()), root);
     if root.tag_name().name() != "svg" {
         return Err(PatternError::Element {
             element: root_ref,

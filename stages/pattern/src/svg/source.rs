@@ -66,6 +66,7 @@ const NON_RENDERED: [&str; 7] = [
 /// Scans the document; `synthetic_prefix` must not start any id in it.
 pub fn scan(doc: &roxmltree::Document) -> Source {
     let prefix = synthetic_prefix(doc);
+    let lines = LineIndex::new(doc.input_text());
     let mut source = Source {
         shapes: BTreeMap::new(),
         uses: BTreeMap::new(),
@@ -97,7 +98,7 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
                     source
                         .uses
                         .entry(id)
-                        .or_insert_with(|| element_ref(doc, node));
+                        .or_insert_with(|| element_ref(&lines, node));
                 }
                 continue;
             }
@@ -108,7 +109,7 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
                     } else {
                         &mut source.images
                     };
-                    list.push(element_ref(doc, node));
+                    list.push(element_ref(&lines, node));
                 }
                 continue;
             }
@@ -120,7 +121,7 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
         {
             source.shapes_in_defs += 1;
         }
-        let element = element_ref(doc, node);
+        let element = element_ref(&lines, node);
         let Some(key) = traced_id(doc, node, &prefix, n, &mut source.edits) else {
             continue;
         };
@@ -186,17 +187,43 @@ fn style_has(style: &str, property: &str, value: &str) -> bool {
     })
 }
 
+/// Line starts of a text, for line:column of many offsets. roxmltree's
+/// `text_pos_at` scans from the start of the document on every call, which
+/// made a 20,000-path SVG take 8 s.
+pub struct LineIndex<'t> {
+    text: &'t str,
+    starts: Vec<usize>,
+}
+
+impl<'t> LineIndex<'t> {
+    /// Indexes `text`.
+    pub fn new(text: &'t str) -> LineIndex<'t> {
+        let starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
+        LineIndex { text, starts }
+    }
+
+    /// 1-based (line, column in characters) of byte `offset`, as
+    /// roxmltree's `text_pos_at` counts them.
+    pub fn pos(&self, offset: usize) -> (u32, u32) {
+        let line = self.starts.partition_point(|&s| s <= offset) - 1;
+        let col = self.text[self.starts[line]..offset].chars().count();
+        (line as u32 + 1, col as u32 + 1)
+    }
+}
+
 /// The element's tag, id and start position.
-pub fn element_ref(doc: &roxmltree::Document, node: roxmltree::Node) -> ElementRef {
-    let pos = doc.text_pos_at(node.range().start);
+pub fn element_ref(lines: &LineIndex, node: roxmltree::Node) -> ElementRef {
+    let (line, column) = lines.pos(node.range().start);
     ElementRef {
         tag: node.tag_name().name().to_string(),
         id: node
             .attribute("id")
             .filter(|s| !s.is_empty())
             .map(str::to_string),
-        line: pos.row,
-        column: pos.col,
+        line,
+        column,
     }
 }
 
@@ -289,5 +316,18 @@ mod tests {
         let src = scan(&doc);
         assert_eq!(src.texts.len(), 1);
         assert_eq!(src.images.len(), 1);
+    }
+
+    /// Same line:column as roxmltree's own (slow) `text_pos_at`, multi-byte
+    /// characters and CRLF included.
+    #[test]
+    fn positions_match_roxmltree() {
+        let text = "<svg xmlns=\"http://www.w3.org/2000/svg\">\r\n  <!-- ü → ✓ -->\n<path d=\"M0 0L1 1\"/>\n\n  <circle r=\"1\"/></svg>";
+        let doc = roxmltree::Document::parse(text).unwrap();
+        let lines = LineIndex::new(text);
+        for (offset, _) in text.char_indices() {
+            let p = doc.text_pos_at(offset);
+            assert_eq!(lines.pos(offset), (p.row, p.col), "offset {offset}");
+        }
     }
 }
