@@ -325,3 +325,41 @@ fn a_folder_named_as_the_mesh_is_called_a_folder() {
     assert!(err.contains("`part.obj` is a folder, not a file"), "{err}");
     assert!(err.contains("job.toml:2:8"), "{err}");
 }
+
+#[test]
+fn an_object_too_big_for_the_arm_suggests_its_units_are_wrong() {
+    let sb = Sandbox::new();
+    // The rabbit is ~120 mm across; read as metres it is 120 m.
+    let job = sb.rabbit_job("");
+    let text = std::fs::read_to_string(&job)
+        .unwrap()
+        .replace("[pattern]", "units = \"m\"\n\n[pattern]");
+    std::fs::write(&job, text).unwrap();
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "mesh"]);
+    assert_code(&out, 0);
+    let err = stderr(&out);
+    assert!(
+        err.contains("m across with object.units = \"m\"")
+            && err.contains("set object.units = \"mm\""),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_spacing_that_turns_circles_into_triangles_is_warned_about() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let text = std::fs::read_to_string(&job).unwrap().replacen(
+        "smiley.svg\"\n",
+        "smiley.svg\"\nspacing_mm = 20\n",
+        1,
+    );
+    std::fs::write(&job, text).unwrap();
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "pattern"]);
+    assert_code(&out, 0);
+    let err = stderr(&out);
+    assert!(
+        err.contains("closed strokes (e.g. ellipse#left-eye") && err.contains("lose their shape"),
+        "{err}"
+    );
+}

@@ -85,6 +85,16 @@ impl LengthUnit {
             LengthUnit::In => 0.0254,
         }
     }
+
+    /// The name as written in a job file.
+    pub fn name(self) -> &'static str {
+        match self {
+            LengthUnit::Mm => "mm",
+            LengthUnit::Cm => "cm",
+            LengthUnit::M => "m",
+            LengthUnit::In => "in",
+        }
+    }
 }
 
 /// Mesh file formats.

@@ -159,26 +159,26 @@ fn validate_segment(file: &JobFile) -> Result<(), Diagnostic> {
         0.0,
         180.0,
     )?;
-    in_range(
+    ratio(
         file,
         &["segment", "continuation_ratio"],
         s.continuation_ratio,
-        0.0,
-        1.0 + 1e-12,
+        0.01,
+        1.0,
     )?;
-    in_range(
+    ratio(
         file,
         &["segment", "min_feature_length_ratio"],
         s.min_feature_length_ratio,
-        -1e-12,
-        1.0,
+        0.0,
+        0.99,
     )?;
-    in_range(
+    ratio(
         file,
         &["segment", "merge_distance_ratio"],
         s.merge_distance_ratio,
-        -1e-12,
-        1.0 + 1e-12,
+        0.0,
+        1.0,
     )?;
     bounded(
         file,
@@ -417,6 +417,17 @@ fn non_negative(file: &JobFile, key: &[&str], v: f64) -> Result<(), Diagnostic> 
             format!("`{}` must be 0 or more, got {v}", key.join(".")),
         ))
     }
+}
+
+/// `lo ≤ v ≤ hi` for a dimensionless setting.
+fn ratio(file: &JobFile, key: &[&str], v: f64, lo: f64, hi: f64) -> Result<(), Diagnostic> {
+    if v >= lo && v <= hi {
+        return Ok(());
+    }
+    Err(file.error_at(
+        key,
+        format!("`{}` is {v}; it must be from {lo} to {hi}", key.join(".")),
+    ))
 }
 
 /// `lo ≤ v ≤ hi`, the range robodraw accepts for a physical setting.

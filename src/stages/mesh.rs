@@ -44,7 +44,33 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     for line in artifact.report.summary_lines() {
         ctx.note(line);
     }
+    ctx.note_opt(units_warning(&artifact.report.output, ctx.job));
     Ok(StageOutput::new(artifact))
+}
+
+/// A warning when the object's size suggests `object.units` is wrong: the
+/// iiwa reaches 820 mm, so an object under 10 mm or over 3 m across is
+/// almost always a mesh in metres read as millimetres, or the reverse.
+fn units_warning(out: &robodraw_mesh::OutputSummary, job: &JobFile) -> Option<String> {
+    let diagonal = (0..3)
+        .map(|k| (out.bounds_max[k] - out.bounds_min[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let units = job.job.object.units.name();
+    if diagonal < 0.01 {
+        Some(format!(
+            "warning: the object is only {:.2} mm across with object.units = \"{units}\"; \
+             if the file is in metres, set object.units = \"m\"",
+            diagonal * 1e3
+        ))
+    } else if diagonal > 3.0 {
+        Some(format!(
+            "warning: the object is {diagonal:.1} m across with object.units = \"{units}\", \
+             far beyond the arm's 0.82 m reach; if the file is in millimetres, set object.units = \"mm\""
+        ))
+    } else {
+        None
+    }
 }
 
 pub fn export(

@@ -55,7 +55,29 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         "{} strokes, {points} points",
         strokes.strokes.len()
     ));
+    ctx.note_opt(coarse_spacing_warning(&strokes, p.spacing_mm));
     Ok(StageOutput::new(strokes))
+}
+
+/// Fewest points a closed stroke keeps its shape with (an octagon).
+const CLOSED_MIN_POINTS: usize = 9;
+
+/// A warning when the spacing turns closed strokes (a circle, an eye) into
+/// triangles or dots: the drawing then silently loses its shape.
+fn coarse_spacing_warning(strokes: &Strokes, spacing_mm: f64) -> Option<String> {
+    let coarse: Vec<&robodraw_pattern::Stroke> = strokes
+        .strokes
+        .iter()
+        .filter(|s| s.closed && s.points.len() < CLOSED_MIN_POINTS)
+        .collect();
+    let first = coarse.first()?;
+    Some(format!(
+        "warning: {} closed strokes (e.g. {}) have fewer than {} points at pattern.spacing_mm = {spacing_mm} \
+         and lose their shape; lower pattern.spacing_mm (default 1)",
+        coarse.len(),
+        first.source,
+        CLOSED_MIN_POINTS - 1,
+    ))
 }
 
 pub fn export(
