@@ -99,6 +99,7 @@ pub(crate) fn clean_raw(raw: RawMesh, metres_per_unit: f64) -> Result<MeshArtifa
     } = raw;
     input.metres_per_unit = metres_per_unit;
     scale(&mut positions, metres_per_unit)?;
+    far_vertex(&positions)?;
 
     let mut dropped = Dropped::default();
     let rep = weld(&positions, &mut dropped.welded);
@@ -126,6 +127,25 @@ pub(crate) fn clean_raw(raw: RawMesh, metres_per_unit: f64) -> Result<MeshArtifa
         output,
     };
     Ok(MeshArtifact { mesh, report })
+}
+
+/// Largest coordinate accepted, metres: far beyond any object the arm can
+/// reach, small enough that areas and normals cannot overflow (a vertex at
+/// 10³⁰⁸ made every face "zero area").
+pub const MAX_COORDINATE_M: f64 = 1e3;
+
+fn far_vertex(positions: &[[f64; 3]]) -> Result<(), MeshError> {
+    for (vertex, p) in positions.iter().enumerate() {
+        if let Some(k) = p.iter().position(|c| c.abs() > MAX_COORDINATE_M) {
+            return Err(MeshError::FarVertex {
+                vertex,
+                axis: ['x', 'y', 'z'][k],
+                value_m: p[k],
+                limit_m: MAX_COORDINATE_M,
+            });
+        }
+    }
+    Ok(())
 }
 
 fn scale(positions: &mut [[f64; 3]], metres_per_unit: f64) -> Result<(), MeshError> {

@@ -60,6 +60,21 @@ pub enum MeshError {
         /// What to do about it.
         hint: &'static str,
     },
+    /// A vertex absurdly far from the origin (wrong units, or garbage).
+    #[error(
+        "vertex {vertex}: coordinate {axis} is {value_m:.3e} m, farther than {limit_m:.0} m from the \
+         origin; an object the arm can reach is within a few metres: check the mesh's units"
+    )]
+    FarVertex {
+        /// 0-based vertex index as read (for STL: 3 × triangle + corner).
+        vertex: usize,
+        /// `x`, `y` or `z`.
+        axis: char,
+        /// The coordinate, metres.
+        value_m: f64,
+        /// The limit, metres.
+        limit_m: f64,
+    },
     /// A vertex coordinate that is NaN or infinite.
     #[error(
         "vertex {vertex}{place}: coordinate {axis} is {value}; every coordinate must be a finite \

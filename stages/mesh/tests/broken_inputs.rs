@@ -276,3 +276,21 @@ fn bad_units_are_an_error() {
     .unwrap_err();
     assert_eq!(e, MeshError::InvalidUnits(0.0));
 }
+
+#[test]
+fn a_vertex_kilometres_away_is_named_instead_of_overflowing_the_areas() {
+    let obj = TETRA_OBJ.replace("v 10 0 0", "v 1e308 0 0");
+    let e = fail(obj.as_bytes(), MeshFormat::Obj);
+    assert!(
+        matches!(
+            e,
+            MeshError::FarVertex {
+                vertex: 1,
+                axis: 'x',
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("check the mesh's units"), "{e}");
+}
