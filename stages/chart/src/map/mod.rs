@@ -155,10 +155,9 @@ pub enum MapError {
     /// The placed pattern does not fit the chart.
     #[error(
         "the pattern ({:.1} × {:.1} mm as placed) is larger than chart {chart} ({:.1} × {:.1} mm); \
-         the largest chart, {largest}, is {:.1} × {:.1} mm: make the pattern smaller (placement.size_mm), \
-         move the anchor, or set placement.clip = true",
+         {}make the pattern smaller (placement.size_mm), move the anchor, or set placement.clip = true",
         .pattern[0] * 1e3, .pattern[1] * 1e3, .chart_size[0] * 1e3, .chart_size[1] * 1e3,
-        .largest_size[0] * 1e3, .largest_size[1] * 1e3
+        largest_elsewhere(*.chart, *.largest, *.largest_size)
     )]
     PatternLargerThanChart {
         /// The chart chosen.
@@ -302,6 +301,18 @@ pub fn map(
         },
         strokes: out,
     })
+}
+
+/// The clause naming the largest chart, when it is not the one chosen.
+fn largest_elsewhere(chart: u32, largest: u32, size: [f64; 2]) -> String {
+    if chart == largest {
+        return String::new();
+    }
+    format!(
+        "the largest chart, {largest}, is {:.1} × {:.1} mm: ",
+        size[0] * 1e3,
+        size[1] * 1e3
+    )
 }
 
 fn validate(p: &Placement) -> Result<(), MapError> {

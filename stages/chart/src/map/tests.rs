@@ -383,6 +383,8 @@ fn bad_placements_get_clear_messages() {
         msg.contains("(300.0 × 150.0 mm as placed) is larger than chart 0 (100.0 × 100.0 mm)"),
         "{msg}"
     );
+    // The only chart is the largest: it is not named twice.
+    assert!(!msg.contains("the largest chart"), "{msg}");
     let up = Placement {
         up: Some([0.0, 0.0, 1.0]),
         ..Default::default()
