@@ -230,6 +230,17 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         surface.chart,
         100.0 * worst_len
     ));
+    let pl = &surface.placement;
+    ctx.note(format!(
+        "placed at {:.4} surface mm per pattern mm, turned {:.1}° in the chart{}",
+        pl.surface_scale,
+        pl.rotation_deg,
+        if pl.mirrored {
+            " (chart mirrored, pattern flipped back)"
+        } else {
+            ""
+        }
+    ));
     Ok(StageOutput::new(surface))
 }
 
