@@ -242,6 +242,57 @@ pub(crate) fn add_scaled(acc: &mut [f64; 3], a: f64, v: [f64; 3]) {
     }
 }
 
+/// What [`Context`] borrows: per-face data and the feature edges.
+pub(crate) struct Surface {
+    topo: Topology,
+    centroids: Vec<[f64; 3]>,
+    /// Smoothed normals, for the cap ([`smoothed_normals`]).
+    cap_normals: Vec<[f64; 3]>,
+    areas: Vec<f64>,
+    feature: Vec<bool>,
+}
+
+impl Surface {
+    /// Topology, centroids, areas, cap normals and feature edges (3.21).
+    pub(crate) fn new(mesh: &Mesh, cfg: &SegmentConfig) -> Surface {
+        let topo = Topology::new(mesh);
+        let nf = mesh.faces.len();
+        let normals: Vec<[f64; 3]> = (0..nf).map(|f| mesh.face_normal(f)).collect();
+        let sharp = features::sharpness(&topo, &normals);
+        let feature = features::detect(mesh, &topo, &sharp, feature_params(mesh, cfg));
+        Surface {
+            centroids: (0..nf)
+                .map(|f| {
+                    let [a, b, c] = mesh.corners(f);
+                    std::array::from_fn(|k| (a[k] + b[k] + c[k]) / 3.0)
+                })
+                .collect(),
+            cap_normals: smoothed_normals(mesh),
+            areas: (0..nf).map(|f| mesh.face_area(f)).collect(),
+            topo,
+            feature,
+        }
+    }
+
+    /// The context the chart-building steps share.
+    pub(crate) fn context<'a>(&'a self, mesh: &'a Mesh, cfg: &SegmentConfig) -> Context<'a> {
+        Context {
+            mesh,
+            topo: &self.topo,
+            graph: FaceGraph {
+                neighbors: &self.topo.face_neighbors,
+                centroids: &self.centroids,
+            },
+            normals: &self.cap_normals,
+            areas: &self.areas,
+            feature: &self.feature,
+            cos_cap: cfg.max_normal_deviation_deg.to_radians().cos(),
+            max_faces: cfg.max_chart_faces as usize,
+            merge_ratio: cfg.merge_distance_ratio,
+        }
+    }
+}
+
 /// Segments `mesh` into charts (thesis 3.2).
 ///
 /// Every chart of the result is connected, manifold and has a boundary;
@@ -250,34 +301,11 @@ pub(crate) fn add_scaled(acc: &mut [f64; 3], a: f64, v: [f64; 3]) {
 /// [`Charts::anchor_chart`].
 pub fn segment(mesh: &Mesh, cfg: &SegmentConfig) -> Result<Charts, SegmentError> {
     validate(mesh, cfg)?;
-    let topo = Topology::new(mesh);
     let nf = mesh.faces.len();
-    let normals: Vec<[f64; 3]> = (0..nf).map(|f| mesh.face_normal(f)).collect();
-    let areas: Vec<f64> = (0..nf).map(|f| mesh.face_area(f)).collect();
-    let centroids: Vec<[f64; 3]> = (0..nf)
-        .map(|f| {
-            let [a, b, c] = mesh.corners(f);
-            std::array::from_fn(|k| (a[k] + b[k] + c[k]) / 3.0)
-        })
-        .collect();
-
-    let sharp = features::sharpness(&topo, &normals);
-    let cap_normals = smoothed_normals(mesh);
-    let feature = features::detect(mesh, &topo, &sharp, feature_params(mesh, cfg));
-    let ctx = Context {
-        mesh,
-        topo: &topo,
-        graph: FaceGraph {
-            neighbors: &topo.face_neighbors,
-            centroids: &centroids,
-        },
-        normals: &cap_normals,
-        areas: &areas,
-        feature: &feature,
-        cos_cap: cfg.max_normal_deviation_deg.to_radians().cos(),
-        max_faces: cfg.max_chart_faces as usize,
-        merge_ratio: cfg.merge_distance_ratio,
-    };
+    let surface = Surface::new(mesh, cfg);
+    let ctx = surface.context(mesh, cfg);
+    let topo = &surface.topo;
+    let feature = &surface.feature;
     let mut geo = Geodesic::new(nf);
     let heights = growth::heights(&ctx, &mut geo);
     let seeds = growth::seeds(&ctx, &heights, &mut geo);

@@ -287,34 +287,10 @@ fn the_footprint_does_not_wrap_far_around_a_plate() {
     }
 }
 
-/// Runs `f` on a [`Context`] of `mesh` with no feature edges.
+/// Runs `f` on the [`Context`] `segment` would use for `mesh`.
 fn with_context<R>(mesh: &Mesh, cfg: &SegmentConfig, f: impl FnOnce(&Context) -> R) -> R {
-    let topo = Topology::new(mesh);
-    let nf = mesh.faces.len();
-    let areas: Vec<f64> = (0..nf).map(|f| mesh.face_area(f)).collect();
-    let centroids: Vec<[f64; 3]> = (0..nf)
-        .map(|f| {
-            let [a, b, c] = mesh.corners(f);
-            std::array::from_fn(|k| (a[k] + b[k] + c[k]) / 3.0)
-        })
-        .collect();
-    let normals = smoothed_normals(mesh);
-    let feature = vec![false; topo.edges.len()];
-    let ctx = Context {
-        mesh,
-        topo: &topo,
-        graph: FaceGraph {
-            neighbors: &topo.face_neighbors,
-            centroids: &centroids,
-        },
-        normals: &normals,
-        areas: &areas,
-        feature: &feature,
-        cos_cap: cfg.max_normal_deviation_deg.to_radians().cos(),
-        max_faces: cfg.max_chart_faces as usize,
-        merge_ratio: cfg.merge_distance_ratio,
-    };
-    f(&ctx)
+    let surface = Surface::new(mesh, cfg);
+    f(&surface.context(mesh, cfg))
 }
 
 #[test]
