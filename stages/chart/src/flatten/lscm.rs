@@ -338,11 +338,7 @@ impl LscmSymbolic {
                 MemStack::new(&mut mem),
                 params,
             )
-            .map_err(|e| FlattenError::Singular {
-                faces: chart.faces.len(),
-                first_face: chart.faces[0],
-                detail: format!("{e:?}"),
-            })?;
+            .map_err(|e| singular_error(chart, format!("{e:?}")))?;
         Ok(())
     }
 
@@ -408,10 +404,11 @@ impl LscmSymbolic {
             MemStack::new(&mut mem),
             params,
         )
-        .map_err(|e| FlattenError::Singular {
-            faces: chart.faces.len(),
-            first_face: chart.faces[0],
-            detail: format!("Schur complement on the coupled vertices: {e:?}"),
+        .map_err(|e| {
+            singular_error(
+                chart,
+                format!("Schur complement on the coupled vertices: {e:?}"),
+            )
         })?;
         Ok(s)
     }
@@ -481,6 +478,14 @@ fn amd_order(
 /// 2.5F − 1.7k³, and it is taken when k³ ≤ F.
 fn split_pays(n: usize, k: usize, complex_mult_adds: f64) -> bool {
     n >= SPLIT_MIN_VERTICES && k <= SPLIT_MAX_COUPLED && (k as f64).powi(3) <= complex_mult_adds
+}
+
+fn singular_error(chart: &ChartMesh, detail: String) -> FlattenError {
+    FlattenError::Singular {
+        faces: chart.faces.len(),
+        first_face: chart.faces[0],
+        detail,
+    }
 }
 
 fn solver_error(chart: &ChartMesh, e: impl std::fmt::Debug) -> FlattenError {
