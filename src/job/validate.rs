@@ -435,16 +435,19 @@ fn bounded(file: &JobFile, key: &[&str], v: f64, lo: f64, hi: f64) -> Result<(),
     if v >= lo && v <= hi {
         return Ok(());
     }
-    Err(file
-        .error_at(
-            key,
-            format!("`{}` is {v}; it must be from {lo} to {hi}", key.join(".")),
-        )
-        .with_hint(if v.is_finite() && v > hi {
-            "values this large make the plan impractically long or large"
-        } else {
-            "values this small make the plan impractically long or large"
-        }))
+    let d = file.error_at(
+        key,
+        format!("`{}` is {v}; it must be from {lo} to {hi}", key.join(".")),
+    );
+    // Why there is a limit, where it is not obvious (a negative or NaN
+    // value needs no explanation).
+    if v > hi {
+        Err(d.with_hint("values this large make the plan impractically long or large"))
+    } else if v > 0.0 && v < lo {
+        Err(d.with_hint("values this small make the plan impractically long or large"))
+    } else {
+        Err(d)
+    }
 }
 
 fn in_range(file: &JobFile, key: &[&str], v: f64, lo: f64, hi: f64) -> Result<(), Diagnostic> {
