@@ -537,6 +537,20 @@ pub fn wrap(a: f64) -> f64 {
     if w > PI { w - TAU } else { w }
 }
 
+/// Angles made continuous along a sequence: each differs from the one
+/// before by at most π (no 2π wraps), starting at the first as given.
+pub fn unwrap_angles(angles: &[f64]) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::with_capacity(angles.len());
+    for &a in angles {
+        let v = match out.last() {
+            Some(&prev) => prev + wrap(a - prev),
+            None => a,
+        };
+        out.push(v);
+    }
+    out
+}
+
 /// Roots in (−π, π] of `k0 sin ψ + k1 cos ψ + k2 = 0`.
 fn push_roots(cuts: &mut Vec<f64>, k: [f64; 3]) {
     let r = k[0].hypot(k[1]);

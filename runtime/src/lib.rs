@@ -34,7 +34,7 @@ pub mod urdf;
 pub use dynamics::FlexibleJoints;
 pub use ik::{
     ArmPose, ConfigError, FeasibleArmAngles, GlobalConfig, IkConfig, IkError, IkSolutions,
-    arm_angle, ik,
+    arm_angle, ik, unwrap_angles,
 };
 pub use model::{DhParameters, Jacobian, JointMatrix, Joints, ModelError, Mount, RobotModel, Tool};
 pub use path_ik::{PathIkConfig, PathIkError, PathIkReason, PathIkSolution, solve_path};

@@ -432,13 +432,9 @@ fn ratio(file: &JobFile, key: &[&str], v: f64, lo: f64, hi: f64) -> Result<(), D
 
 /// `lo ≤ v ≤ hi`, the range robodraw accepts for a physical setting.
 fn bounded(file: &JobFile, key: &[&str], v: f64, lo: f64, hi: f64) -> Result<(), Diagnostic> {
-    if v >= lo && v <= hi {
+    let Err(d) = ratio(file, key, v, lo, hi) else {
         return Ok(());
-    }
-    let d = file.error_at(
-        key,
-        format!("`{}` is {v}; it must be from {lo} to {hi}", key.join(".")),
-    );
+    };
     // Why there is a limit, where it is not obvious (a negative or NaN
     // value needs no explanation).
     if v > hi {

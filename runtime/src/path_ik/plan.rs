@@ -13,7 +13,7 @@
 
 use super::PathIkConfig;
 use super::cost::ArmAngleCost;
-use crate::ik::{ArmPose, GlobalConfig, circ_dist, wrap};
+use crate::ik::{ArmPose, GlobalConfig, circ_dist, unwrap_angles};
 use crate::model::{Joints, RobotModel};
 use crate::spatial::Transform;
 use crate::urdf::N_JOINTS;
@@ -387,14 +387,7 @@ fn travel(
 
 /// ψ per pose: the stage arm angles made continuous, linear in between.
 fn interpolate(index: &[usize], stage_psi: &[f64], n_poses: usize) -> Vec<f64> {
-    let mut unwrapped = Vec::with_capacity(stage_psi.len());
-    for &p in stage_psi {
-        let v = match unwrapped.last() {
-            Some(&prev) => prev + wrap(p - prev),
-            None => p,
-        };
-        unwrapped.push(v);
-    }
+    let unwrapped = unwrap_angles(stage_psi);
     let mut psi = Vec::with_capacity(n_poses);
     psi.push(unwrapped[0]);
     for s in 1..index.len() {

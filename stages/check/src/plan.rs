@@ -4,7 +4,7 @@ use robodraw_path::{Sample, Trajectory};
 use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
 use robodraw_runtime::{
     ArmPose, GlobalConfig, IkConfig, Joints, N_JOINTS, PathIkConfig, RobotModel, Transform,
-    solve_path,
+    solve_path, unwrap_angles,
 };
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -255,7 +255,7 @@ fn smooth_arm_angle(
         .iter()
         .map(|p| ArmPose::new(model, p, ik).ok())
         .collect::<Option<_>>()?;
-    let unwrapped = unwrap(psi);
+    let unwrapped = unwrap_angles(psi);
     PSI_WINDOWS.iter().find_map(|&w| {
         let half = ((w / period) / 2.0).round() as usize;
         let smooth = box_filter(&box_filter(&box_filter(&unwrapped, half), half), half);
@@ -266,19 +266,6 @@ fn smooth_arm_angle(
             .collect::<Option<_>>()?;
         Some((joints, smooth.iter().map(|&p| wrap_pi(p)).collect()))
     })
-}
-
-/// ψ made continuous (no 2π wraps).
-fn unwrap(psi: &[f64]) -> Vec<f64> {
-    let mut out = Vec::with_capacity(psi.len());
-    for &p in psi {
-        let v = match out.last() {
-            Some(&prev) => prev + wrap_pi(p - prev),
-            None => p,
-        };
-        out.push(v);
-    }
-    out
 }
 
 fn wrap_pi(a: f64) -> f64 {
@@ -515,7 +502,7 @@ mod tests {
 
     #[test]
     fn unwrap_removes_two_pi_jumps() {
-        let u = unwrap(&[3.1, -3.1, -3.0]);
+        let u = unwrap_angles(&[3.1, -3.1, -3.0]);
         assert!((u[1] - (2.0 * std::f64::consts::PI - 3.1)).abs() < 1e-12);
         assert!(u.windows(2).all(|w| (w[1] - w[0]).abs() < 0.2));
     }
