@@ -23,11 +23,13 @@
 pub use nalgebra;
 
 pub mod bench;
+pub mod control;
 pub mod dynamics;
 pub mod ik;
 pub mod model;
 pub mod path_ik;
 pub mod plant;
+pub mod sim;
 pub mod spatial;
 pub mod urdf;
 

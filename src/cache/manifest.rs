@@ -76,6 +76,11 @@ pub struct Manifest {
     pub notes: Vec<String>,
     /// robodraw version that wrote the entry.
     pub robodraw: String,
+    /// Figures measured while the stage ran (wall time, real-time factor):
+    /// kept beside the artifact, not in its hashed bytes, because they
+    /// depend on the machine.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measured: Option<serde_json::Value>,
 }
 
 /// The last run of one job file: per stage, its key and components.

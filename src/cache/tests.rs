@@ -18,6 +18,7 @@ fn manifest(stage: &str, key: Digest, bytes: &[u8]) -> Manifest {
         },
         seconds: 0.0,
         notes: vec![],
+        measured: None,
         robodraw: "test".into(),
     }
 }

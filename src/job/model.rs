@@ -44,6 +44,9 @@ pub struct Job {
     /// The robot: tool and mounting (thesis chapter 2).
     #[serde(default)]
     pub robot: Robot,
+    /// Running the plan: controllers and the simulated cell (chapters 4, 5).
+    #[serde(default)]
+    pub execute: robodraw_execute::ExecuteSettings,
 }
 
 /// `[object]`: the mesh of the object.

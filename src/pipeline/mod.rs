@@ -23,6 +23,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
+use serde_json::Value;
 
 pub use explain::{ParamChange, Reason};
 pub use key::{canonical_json, job_id, stage_key};
@@ -154,6 +155,7 @@ impl std::fmt::Display for StageError {
 pub struct StageOutput {
     bytes: Vec<u8>,
     value: Arc<dyn Any + Send + Sync>,
+    measured: Option<Value>,
 }
 
 impl StageOutput {
@@ -164,7 +166,15 @@ impl StageOutput {
         StageOutput {
             bytes,
             value: Arc::new(artifact),
+            measured: None,
         }
+    }
+
+    /// Adds figures measured on this machine (kept in the manifest, beside
+    /// the artifact, and out of its digest).
+    pub fn with_measured(mut self, measured: Value) -> StageOutput {
+        self.measured = Some(measured);
+        self
     }
 }
 
@@ -178,6 +188,7 @@ struct Slot {
     digest: Digest,
     bytes: Arc<Vec<u8>>,
     value: Option<Arc<dyn Any + Send + Sync>>,
+    measured: Option<Value>,
 }
 
 impl Artifacts {
@@ -187,6 +198,7 @@ impl Artifacts {
         digest: Digest,
         bytes: Arc<Vec<u8>>,
         value: Option<Arc<dyn Any + Send + Sync>>,
+        measured: Option<Value>,
     ) {
         self.slots.borrow_mut().insert(
             stage,
@@ -194,8 +206,17 @@ impl Artifacts {
                 digest,
                 bytes,
                 value,
+                measured,
             },
         );
+    }
+
+    /// The figures a stage measured when it ran (see [`StageOutput::with_measured`]).
+    pub fn measured(&self, stage: &str) -> Option<Value> {
+        self.slots
+            .borrow()
+            .get(stage)
+            .and_then(|s| s.measured.clone())
     }
 
     /// Digest of a stage's artifact, if it is available.
@@ -488,7 +509,13 @@ impl Pipeline {
         } else {
             match cache.lookup(stage.name, &key, true)? {
                 Lookup::Hit(manifest, bytes) => {
-                    artifacts.insert(stage.name, manifest.output.digest, Arc::new(bytes), None);
+                    artifacts.insert(
+                        stage.name,
+                        manifest.output.digest,
+                        Arc::new(bytes),
+                        None,
+                        manifest.measured.clone(),
+                    );
                     let report = StageReport {
                         stage: stage.name,
                         status: Status::Cached,
@@ -548,6 +575,7 @@ impl Pipeline {
                 seconds,
                 notes: notes.clone(),
                 robodraw: env!("CARGO_PKG_VERSION").to_string(),
+                measured: output.measured.clone(),
             };
             cache.store(&manifest, &output.bytes)?;
         }
@@ -556,6 +584,7 @@ impl Pipeline {
             digest,
             Arc::new(output.bytes),
             Some(output.value),
+            output.measured,
         );
         let report = StageReport {
             stage: stage.name,
@@ -599,7 +628,13 @@ impl Pipeline {
             } else {
                 match cache.read_manifest(stage.name, &key) {
                     Some(m) => {
-                        artifacts.insert(stage.name, m.output.digest, Arc::new(Vec::new()), None);
+                        artifacts.insert(
+                            stage.name,
+                            m.output.digest,
+                            Arc::new(Vec::new()),
+                            None,
+                            None,
+                        );
                         None
                     }
                     None => Some(explain::why(previous.stages.get(stage.name), &components)),

@@ -11,6 +11,7 @@
 
 mod chart;
 mod check;
+mod execute;
 mod mesh;
 mod path;
 mod pattern;
@@ -24,7 +25,7 @@ use crate::pipeline::{Artifacts, CachePolicy, ExportFile, Pipeline, StageDef, St
 /// Every stage, in topological order.
 pub static PIPELINE: Pipeline = Pipeline { stages: &STAGES };
 
-static STAGES: [StageDef; 9] = [
+static STAGES: [StageDef; 10] = [
     StageDef {
         name: "mesh",
         version: robodraw_mesh::VERSION,
@@ -136,6 +137,18 @@ static STAGES: [StageDef; 9] = [
         cache: CachePolicy::Cached,
         export: check::export,
     },
+    StageDef {
+        name: "execute",
+        version: robodraw_execute::VERSION,
+        inputs: &["mesh", "transform", "check"],
+        summary: "run the plan on the simulated cell: hybrid force/motion control, momentum observer, optical tracking (4, 5)",
+        artifact: "Execution",
+        params: execute::params,
+        sources: execute::sources,
+        run: execute::run,
+        cache: CachePolicy::Cached,
+        export: execute::export,
+    },
 ];
 
 /// The JSON Schema of a stage's artifact.
@@ -151,6 +164,7 @@ pub fn artifact_schema(stage: &str) -> Option<Value> {
         "timing" => schema_for::<robodraw_path::TimedPath>(),
         "transform" => schema_for::<robodraw_path::Trajectory>(),
         "check" => schema_for::<robodraw_check::JointPlan>(),
+        "execute" => schema_for::<robodraw_execute::Execution>(),
         _ => return None,
     })
 }

@@ -1,0 +1,146 @@
+//! The generalised-momentum contact observer, eqs. (4.22)–(4.28).
+//!
+//! `r = K_c (M q̇ − ∫ (τ + Cᵀ q̇ − g + r) ds − p(0))` (4.23) obeys
+//! `ṙ = K_c (τ_ext − r)` (4.25) because `Ṁ = C + Cᵀ` (4.24) for the
+//! Christoffel C the model gives, so r is τ_ext through a first-order low
+//! pass of bandwidth K_c. Discretised by forward Euler with the trapezoidal
+//! rule for the known torques (as the ext_observer reference does, notes
+//! robot.md §4); stable for K_c T_s < 2, i.e. K_c < 16 000 s⁻¹ at 8 kHz, far
+//! above any useful gain (sensor noise grows with K_c).
+//!
+//! τ is the *link-side* joint torque the torque sensors measure, so the
+//! motor friction (before the sensor) does not appear in r, and M is the
+//! rigid-body mass matrix without the motor inertias (those act before the
+//! sensor too).
+//!
+//! The contact force follows from (4.28), `f̂ = (J_vᵀ)⁺ r`, with moments set
+//! to zero (4.27, a pen touches at a point). Model errors (a few percent of
+//! the gravity torques) and sensor bias leave a slowly varying offset in r;
+//! [`MomentumObserver::tare`] zeroes it while the pen is known to be free
+//! (the executor tares right before every planned touch-down), as one does
+//! with a real iiwa's external-torque estimate.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::model::{Jacobian, JointMatrix, Joints};
+
+/// Observer state.
+#[derive(Clone, Copy, Debug)]
+pub struct MomentumObserver {
+    gain: Joints,
+    period: f64,
+    integral: Joints,
+    p0: Joints,
+    previous_beta: Joints,
+    residual: Joints,
+    offset: Joints,
+    started: bool,
+}
+
+impl MomentumObserver {
+    /// An observer with diagonal gain K_c (1/s).
+    pub fn new(gain: Joints, period: f64) -> Self {
+        Self {
+            gain,
+            period,
+            integral: Joints::zeros(),
+            p0: Joints::zeros(),
+            previous_beta: Joints::zeros(),
+            residual: Joints::zeros(),
+            offset: Joints::zeros(),
+            started: false,
+        }
+    }
+
+    /// One period: the mass matrix, `Cᵀ q̇` and g at the measured (q, q̇),
+    /// and the measured joint torques τ. Returns r (before the tare offset).
+    #[inline]
+    pub fn step(
+        &mut self,
+        m: &JointMatrix,
+        qd: &Joints,
+        coriolis_t_qd: &Joints,
+        gravity: &Joints,
+        tau: &Joints,
+    ) -> Joints {
+        let p = m * qd;
+        let beta = tau + coriolis_t_qd - gravity;
+        if !self.started {
+            self.started = true;
+            self.p0 = p;
+            self.previous_beta = beta;
+        }
+        self.integral +=
+            (beta + self.previous_beta) * (0.5 * self.period) + self.residual * self.period;
+        self.previous_beta = beta;
+        self.residual = (p - self.p0 - self.integral).component_mul(&self.gain);
+        self.residual
+    }
+
+    /// The residual r ≈ τ_ext (4.26), less the tare offset.
+    #[inline]
+    pub fn external_torque(&self) -> Joints {
+        self.residual - self.offset
+    }
+
+    /// Takes the present residual as zero from now on.
+    pub fn tare(&mut self) {
+        self.offset = self.residual;
+    }
+
+    /// The contact force at the tool point, base frame (4.28): `f̂ =
+    /// (J_v J_vᵀ)⁻¹ J_v r` with J_v the translational rows of the tool
+    /// Jacobian. `None` at a translational singularity.
+    #[inline]
+    pub fn contact_force(&self, jacobian: &Jacobian) -> Option<Vector3<f64>> {
+        let jv = jacobian.fixed_rows::<3>(0);
+        let jjt: Matrix3<f64> = jv * jv.transpose();
+        let inv = jjt.try_inverse()?;
+        Some(inv * (jv * self.external_torque()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotModel;
+    use crate::plant::{Plant, PlantConfig};
+
+    /// A pushed arm: a constant force at the pen tip while gravity is held;
+    /// the residual converges to Jᵀ f and the force estimate to f.
+    #[test]
+    fn residual_converges_to_the_external_torque_of_a_push() {
+        let model = RobotModel::iiwa14();
+        let q0 = Joints::from([0.1, 0.6, -0.2, -1.3, 0.3, 0.8, 0.0]);
+        let h = 125e-6;
+        let mut plant =
+            Plant::new(model.clone(), PlantConfig::default(), q0, Joints::zeros()).unwrap();
+        let mut obs = MomentumObserver::new(Joints::from_element(200.0), h);
+        let f = Vector3::new(1.5, -2.0, 3.0);
+        for _ in 0..4000 {
+            let s = *plant.state();
+            let j = model.tool_jacobian(&s.q);
+            let tau_ext = j.fixed_rows::<3>(0).transpose() * f;
+            // a damped joint PD around q0 with gravity (inertia-scaled, so the
+            // light wrist stays within the explicit step): the arm gives a little
+            let m = model.mass_matrix(&s.q);
+            let tau = model.gravity_torques(&s.q) - m * ((s.q - q0) * 400.0 + s.qd * 40.0);
+            let c = model.coriolis_matrix(&s.q, &s.qd);
+            obs.step(
+                &m,
+                &s.qd,
+                &c.tr_mul(&s.qd),
+                &model.gravity_torques(&s.q),
+                &tau,
+            );
+            plant.step(&tau, &tau_ext);
+        }
+        let s = *plant.state();
+        let j = model.tool_jacobian(&s.q);
+        let want = j.fixed_rows::<3>(0).transpose() * f;
+        let r = obs.external_torque();
+        assert!((r - want).norm() < 1e-3 * want.norm(), "{r} vs {want}");
+        let fh = obs.contact_force(&j).unwrap();
+        assert!((fh - f).norm() < 1e-2, "{fh} vs {f}");
+    }
+}

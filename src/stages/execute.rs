@@ -1,0 +1,124 @@
+//! Stage `execute`: the checked plan driven by the controller runtime on
+//! the simulated cell (thesis chapters 4 and 5).
+
+use serde_json::{Value, json};
+
+use robodraw_check::JointPlan;
+use robodraw_execute::{ExecuteInputs, Execution, Measured};
+use robodraw_mesh::MeshArtifact;
+use robodraw_path::Trajectory;
+
+use super::check::robot_model;
+use crate::job::JobFile;
+use crate::pipeline::{
+    Artifacts, ExportFile, ExportOptions, SourceSpec, StageCtx, StageError, StageOutput,
+};
+
+/// `[execute]` and the force keys it reads (the robot keys come in through
+/// the check artifact and are read again for the model).
+pub fn params(job: &JobFile) -> Value {
+    let mut robot = serde_json::to_value(&job.job.robot).expect("robot section serialises");
+    if let Some(o) = robot.as_object_mut() {
+        o.remove("urdf");
+    }
+    json!({
+        "execute": job.job.execute,
+        "force": { "target_n": job.job.force.target_n, "limit_n": job.job.force.limit_n },
+        "robot": robot,
+    })
+}
+
+pub fn sources(job: &JobFile) -> Vec<SourceSpec> {
+    super::check::sources(job)
+}
+
+pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let mesh = ctx.input::<MeshArtifact>("mesh")?;
+    let traj = ctx.input::<Trajectory>("transform")?;
+    let plan = ctx.input::<JointPlan>("check")?;
+    let model = robot_model(ctx)?;
+    let job = &ctx.job.job;
+    let inputs = ExecuteInputs {
+        mesh: &mesh.mesh,
+        trajectory: &traj,
+        plan: &plan,
+        model: &model,
+        target_force_n: job.force.target_n,
+        force_limit_n: job.force.limit_n,
+    };
+    let (exec, measured) = robodraw_execute::execute(&inputs, &job.execute)
+        .map_err(|e| StageError::new(format!("execute: {e}")))?;
+    let m = &exec.metrics;
+    ctx.note(format!(
+        "{}: ink p95 {:.2} mm (coverage {:.1} %), force RMS error {:.2} N, peak {:.2} N (target {:.1} N), absolute error {:.2} mm (encoders {:.2} mm)",
+        exec.mode.as_str(),
+        m.ink.deviation_mm.p95,
+        m.ink.coverage * 100.0,
+        m.force.rms_error_n,
+        m.force.max_n,
+        m.force.target_n,
+        if exec.mode == robodraw_runtime::control::ControlMode::HybridOptical {
+            m.absolute_error_mm.optical
+        } else {
+            m.absolute_error_mm.encoder
+        },
+        m.absolute_error_mm.encoder,
+    ));
+    ctx.note(format!(
+        "simulated {:.1} s in {:.2} s ({:.0}× real time), control step {:.2} µs mean, {:.2} µs p99",
+        m.duration_s,
+        measured.sim_wall_s,
+        measured.realtime_factor,
+        measured.control_step_mean_us,
+        measured.control_step_p99_us
+    ));
+    for f in &exec.faults {
+        ctx.note(format!("fault: {}", f.message));
+    }
+    let measured = serde_json::to_value(measured).expect("measured figures serialise");
+    Ok(StageOutput::new(exec).with_measured(measured))
+}
+
+/// `metrics.json` exactly as documented: the deterministic figures with the
+/// measured ones beside them.
+pub fn metrics_json(e: &Execution, measured: &Measured) -> Value {
+    let m = &e.metrics;
+    json!({
+        "mode": e.mode.as_str(),
+        "duration_s": m.duration_s,
+        "sim_wall_s": measured.sim_wall_s,
+        "realtime_factor": measured.realtime_factor,
+        "ink": m.ink,
+        "force": m.force,
+        "tracking": m.tracking,
+        "absolute_error_mm": m.absolute_error_mm,
+        "control_step_us": { "mean": measured.control_step_mean_us, "p99": measured.control_step_p99_us },
+        "faults": e.faults.iter().map(|f| json!({ "t_s": f.t_s, "kind": f.kind, "message": f.message })).collect::<Vec<_>>(),
+    })
+}
+
+pub fn export(
+    artifacts: &Artifacts,
+    _job: &JobFile,
+    _opts: &ExportOptions,
+) -> Result<Vec<ExportFile>, StageError> {
+    let e = artifacts.get::<Execution>("execute")?;
+    let measured: Measured = artifacts
+        .measured("execute")
+        .and_then(|v| serde_json::from_value(v).ok())
+        .unwrap_or_default();
+    let metrics = serde_json::to_string_pretty(&metrics_json(&e, &measured))
+        .map_err(|err| StageError::new(format!("cannot write JSON: {err}")))?;
+    let png =
+        robodraw_execute::ink_png(&e).map_err(|err| StageError::new(format!("ink.png: {err}")))?;
+    Ok(vec![
+        ExportFile::text("metrics.json", metrics + "\n"),
+        ExportFile::text("ink.obj", robodraw_execute::ink_obj(&e)),
+        ExportFile::text("ink.svg", robodraw_execute::ink_svg(&e)),
+        ExportFile {
+            name: "ink.png".into(),
+            bytes: png,
+        },
+        ExportFile::text("joints.csv", robodraw_execute::joints_csv(&e)),
+    ])
+}

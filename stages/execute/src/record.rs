@@ -1,0 +1,185 @@
+//! The recorder: per tick, the executor's record and the cell's truth into
+//! the metrics accumulators, the ink trace and the decimated joint log.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use robodraw_runtime::control::executor::{Phase, StepRecord};
+use robodraw_runtime::control::{ControlMode, Sensors};
+use robodraw_runtime::sim::Truth;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::ExecuteSettings;
+use crate::metrics::{AbsoluteError, ForceMetrics, Metrics, Rms, TrackingMetrics, judge_ink};
+
+/// One row of `joints.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LogRow {
+    /// Run time, s.
+    pub t: f64,
+    /// Encoder angles, rad.
+    pub q: [f64; 7],
+    /// Torque-sensor readings, N m.
+    pub tau_measured: [f64; 7],
+    /// Commanded torques, N m.
+    pub tau_commanded: [f64; 7],
+    /// True press force, N.
+    pub force_true: f64,
+    /// Estimated press force, N.
+    pub force_estimated: f64,
+    /// Desired press force, N.
+    pub force_desired: f64,
+    /// Planned contact mode.
+    pub mode: f64,
+}
+
+/// Ink points closer than this to the previous one are not kept, m.
+const INK_STEP: f64 = 5e-5;
+/// How long after a ramp a force still counts as a switching peak, s.
+const SWITCH_AFTER: f64 = 0.3;
+
+/// Accumulates a run.
+pub struct Recorder {
+    mode: ControlMode,
+    target: f64,
+    ink_threshold: f64,
+    object_from_base: Isometry3<f64>,
+    log_every: u64,
+    ticks: u64,
+    log: Vec<LogRow>,
+    ink: Vec<Vec<Vector3<f64>>>,
+    inking: bool,
+    force_error: Rms,
+    estimate_error: Rms,
+    force_max: f64,
+    switch_peak: f64,
+    last_ramp: f64,
+    tracking: Rms,
+    orientation: Rms,
+    abs_encoder: Rms,
+    abs_optical: Rms,
+}
+
+impl Recorder {
+    /// A recorder; `object_from_base` is the inverse of the *true* object pose.
+    pub fn new(
+        s: &ExecuteSettings,
+        target: f64,
+        period: f64,
+        object_from_base: Isometry3<f64>,
+    ) -> Self {
+        Self {
+            mode: s.mode,
+            target,
+            ink_threshold: s.sim.ink_threshold_n,
+            object_from_base,
+            log_every: ((1.0 / (s.log_rate_hz * period)).round() as u64).max(1),
+            ticks: 0,
+            log: Vec::new(),
+            ink: Vec::new(),
+            inking: false,
+            force_error: Rms::default(),
+            estimate_error: Rms::default(),
+            force_max: 0.0,
+            switch_peak: 0.0,
+            last_ramp: f64::NEG_INFINITY,
+            tracking: Rms::default(),
+            orientation: Rms::default(),
+            abs_encoder: Rms::default(),
+            abs_optical: Rms::default(),
+        }
+    }
+
+    /// One tick.
+    pub fn record(&mut self, s: &Sensors, step: &StepRecord, truth: &Truth) {
+        let force = truth.contact.map_or(0.0, |c| c.force);
+        let d = &step.desired;
+        self.force_max = self.force_max.max(force);
+        let drawing = step.phase == Phase::Draw;
+        if drawing && d.mode > 0.0 && d.mode < 1.0 {
+            self.last_ramp = s.time;
+        }
+        if drawing && s.time - self.last_ramp <= SWITCH_AFTER {
+            self.switch_peak = self.switch_peak.max(force);
+        }
+        let steady = drawing && d.mode >= 1.0;
+        if steady {
+            self.force_error.add(force - d.press_force);
+            self.estimate_error.add(step.press_force - force);
+            self.abs_encoder
+                .add((truth.tip - step.position_encoder).norm() * 1e3);
+            self.abs_optical
+                .add((truth.tip - step.position_optical).norm() * 1e3);
+        }
+        if drawing {
+            let mut e = d.position - step.position;
+            if self.mode != ControlMode::Motion && d.mode > 0.0 {
+                let axis = d.orientation * Vector3::z();
+                e -= axis * axis.dot(&e);
+            }
+            self.tracking.add(e.norm() * 1e3);
+            self.orientation.add(step.orientation_error.to_degrees());
+        }
+        self.ink(truth, force);
+        if self.ticks.is_multiple_of(self.log_every) {
+            self.log.push(LogRow {
+                t: s.time,
+                q: s.q.into(),
+                tau_measured: s.tau.into(),
+                tau_commanded: step.tau.into(),
+                force_true: force,
+                force_estimated: step.press_force,
+                force_desired: if drawing { d.press_force } else { 0.0 },
+                mode: if drawing { d.mode } else { 0.0 },
+            });
+        }
+        self.ticks += 1;
+    }
+
+    fn ink(&mut self, truth: &Truth, force: f64) {
+        let Some(c) = truth.contact.filter(|_| force > self.ink_threshold) else {
+            self.inking = false;
+            return;
+        };
+        let p = (self.object_from_base * Point3::from(c.point)).coords;
+        if !self.inking {
+            self.ink.push(vec![p]);
+            self.inking = true;
+            return;
+        }
+        let line = self.ink.last_mut().expect("inking has a line");
+        if (line.last().expect("lines are not empty") - p).norm() >= INK_STEP {
+            line.push(p);
+        }
+    }
+
+    /// The metrics, the ink trace (object frame) and the log.
+    pub fn finish(
+        self,
+        duration_s: f64,
+        planned: &[Vec<Vector3<f64>>],
+    ) -> (Metrics, Vec<Vec<Vector3<f64>>>, Vec<LogRow>) {
+        let ink = judge_ink(planned, &self.ink);
+        let metrics = Metrics {
+            duration_s,
+            ink,
+            force: ForceMetrics {
+                target_n: self.target,
+                rms_error_n: self.force_error.rms(),
+                max_error_n: self.force_error.max(),
+                max_n: self.force_max,
+                switch_peak_n: self.switch_peak,
+                estimate_rms_error_n: self.estimate_error.rms(),
+            },
+            tracking: TrackingMetrics {
+                position_rms_mm: self.tracking.rms(),
+                position_max_mm: self.tracking.max(),
+                orientation_rms_deg: self.orientation.rms(),
+            },
+            absolute_error_mm: AbsoluteError {
+                encoder: self.abs_encoder.rms(),
+                optical: self.abs_optical.rms(),
+            },
+        };
+        (metrics, self.ink, self.log)
+    }
+}
