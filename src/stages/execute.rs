@@ -8,6 +8,7 @@ use robodraw_execute::{ExecuteInputs, Execution, Measured};
 use robodraw_mesh::MeshArtifact;
 use robodraw_path::Trajectory;
 
+use super::artifact_json;
 use super::check::robot_model;
 use crate::job::JobFile;
 use crate::pipeline::{
@@ -120,5 +121,6 @@ pub fn export(
             bytes: png,
         },
         ExportFile::text("joints.csv", robodraw_execute::joints_csv(&e)),
+        artifact_json::<Execution>(artifacts, "execute")?,
     ])
 }

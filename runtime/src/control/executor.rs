@@ -33,7 +33,7 @@
 //! (the calibration error changes slowly along a path) and a fault is
 //! recorded; the drawing goes on.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -71,7 +71,7 @@ pub struct Supervision {
 impl Default for Supervision {
     fn default() -> Self {
         Self {
-            contact_threshold_n: 1.0,
+            contact_threshold_n: 1.5,
             contact_window_s: 0.5,
             contact_tolerance_mm: 5.0,
             force_limit_n: 10.0,
@@ -375,6 +375,10 @@ struct ContactState {
     tared_for: f64,
     /// Ticks the estimated force has been over the contact threshold.
     above: u32,
+    /// Plan time of the last tare.
+    last_tare: f64,
+    /// The press estimate, low-passed for the decisions.
+    press_lp: f64,
 }
 
 impl<P: Reference> Executor<P> {
@@ -424,6 +428,7 @@ impl<P: Reference> Executor<P> {
             supervisor: ContactState {
                 last_release: f64::NEG_INFINITY,
                 tared_for: f64::NEG_INFINITY,
+                last_tare: 0.0,
                 ..ContactState::default()
             },
             config,
@@ -475,7 +480,8 @@ impl<P: Reference> Executor<P> {
         let model = &self.model;
         let pose = model.tool_pose(&q);
         let p_fk = pose.translation;
-        let q_fk = UnitQuaternion::from_matrix(&pose.rotation);
+        let q_fk =
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(pose.rotation));
         let (p_opt, q_opt) = self.optical.step(s, self.period, &p_fk, &q_fk);
         let m_rigid = model.mass_matrix(&q);
         let c = model.coriolis_matrix(&q, &qd);
@@ -656,14 +662,18 @@ impl<P: Reference> Executor<P> {
     fn supervise(&mut self, t: f64, plan_t: f64, d: &mut Desired, p: &Vector3<f64>, press: f64) {
         let sup = self.config.supervision;
         let axis = d.orientation * Vector3::z();
-        // contact is a force over the threshold held for 10 ms, so that the
-        // observer's noise and a dynamic transient do not count as one
+        // contact is a force over the threshold, low-passed at 100 rad/s and
+        // held for 20 ms, so that the observer's noise (model errors times the
+        // arm's accelerations) and a dynamic transient do not count as one
+        let lp = &mut self.supervisor.press_lp;
+        *lp += (press - *lp) * (self.period / 0.01);
+        let press = *lp;
         self.supervisor.above = if press > sup.contact_threshold_n {
             self.supervisor.above + 1
         } else {
             0
         };
-        let contact = self.supervisor.above as f64 * self.period >= 10e-3;
+        let contact = self.supervisor.above as f64 * self.period >= 20e-3;
         if press > sup.force_limit_n {
             self.fault(t, FaultKind::ForceLimit { force_n: press });
             return self.retract(t, p);
@@ -721,16 +731,20 @@ impl<P: Reference> Executor<P> {
             return;
         };
         let cs = &mut self.supervisor;
-        if t_td - plan_t <= self.config.tare_lead_s
-            && cs.tared_for != t_td
-            && cs.clamp.is_none()
-            && !contact
-        {
-            cs.tared_for = t_td;
+        // the residual's offset (gravity-model error) drifts with the
+        // configuration: tare in free flight every 0.5 s once the pen is off
+        // the surface, and right before each touch-down
+        let released = plan_t - cs.last_release > 0.3;
+        let free = cs.clamp.is_none() && !contact && cs.above == 0;
+        let lead = t_td - plan_t <= self.config.tare_lead_s && cs.tared_for != t_td;
+        if free && (lead || (released && plan_t - cs.last_tare > 0.5)) {
+            if lead {
+                cs.tared_for = t_td;
+            }
+            cs.last_tare = plan_t;
             self.observer.tare();
         }
-        let released = plan_t - cs.last_release > 0.5;
-        if contact && released {
+        if contact && released && cs.last_tare > cs.last_release {
             let before = (p_td - p).dot(&axis);
             if before > sup.contact_tolerance_mm * 1e-3 {
                 self.fault(t, FaultKind::EarlyContact { before_m: before });
@@ -824,12 +838,80 @@ fn pose_of(model: &RobotModel, q: &Joints) -> Desired {
     let pose = model.tool_pose(q);
     Desired {
         position: pose.translation,
-        orientation: UnitQuaternion::from_matrix(&pose.rotation),
+        orientation: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            pose.rotation,
+        )),
         velocity: Vector3::zeros(),
         angular_velocity: Vector3::zeros(),
         acceleration: Vector3::zeros(),
         angular_acceleration: Vector3::zeros(),
         mode: 0.0,
         press_force: 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Holds one pose: no contact, no touch-down.
+    struct Still(Desired);
+
+    impl Reference for Still {
+        fn duration(&self) -> f64 {
+            1.0
+        }
+        fn sample(&mut self, _: f64) -> Desired {
+            self.0
+        }
+        fn next_touchdown(&self, _: f64) -> Option<(f64, Vector3<f64>)> {
+            None
+        }
+    }
+
+    fn executor() -> (Executor<Still>, Joints) {
+        let model = RobotModel::iiwa14();
+        let q = Joints::from([0.1, 0.6, -0.1, -1.2, 0.2, 0.9, 0.0]);
+        let still = Still(pose_of(&model, &q));
+        let cfg = ExecutorConfig::new(&model, ControlMode::Hybrid);
+        (Executor::new(model, cfg, still, 125e-6, q, q), q)
+    }
+
+    #[test]
+    fn a_non_finite_sensor_value_stops_the_robot_with_zero_torque() {
+        let (mut ex, q) = executor();
+        let g = RobotModel::iiwa14().gravity_torques(&q);
+        let mut s = Sensors {
+            time: 0.0,
+            q,
+            tau: g,
+            optical: None,
+        };
+        let (tau, _) = ex.step(&s);
+        assert!(tau.iter().all(|v| v.is_finite()));
+        s.time = 125e-6;
+        s.q[3] = f64::NAN;
+        let (tau, _) = ex.step(&s);
+        assert_eq!(tau, Joints::zeros());
+        assert_eq!(ex.faults()[0].kind, FaultKind::NonFinite);
+        assert!(ex.faults()[0].kind.is_fatal());
+    }
+
+    /// At rest at the start pose with gravity read by the torque sensors,
+    /// the first command is gravity compensation (the approach has zero
+    /// error and zero desired acceleration).
+    #[test]
+    fn the_first_command_at_rest_is_gravity() {
+        let (mut ex, q) = executor();
+        let g = RobotModel::iiwa14().gravity_torques(&q);
+        let s = Sensors {
+            time: 0.0,
+            q,
+            tau: g,
+            optical: None,
+        };
+        let (tau, rec) = ex.step(&s);
+        assert_eq!(rec.phase, Phase::Approach);
+        assert!((tau - g).norm() < 1e-9, "{tau} vs {g}");
     }
 }

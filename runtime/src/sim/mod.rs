@@ -18,7 +18,7 @@ pub mod rng;
 pub mod sensors;
 pub mod surface;
 
-use nalgebra::{UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3, Vector6};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -212,22 +212,16 @@ impl SimCell {
         let model = self.plant.model();
         let pose = model.tool_pose(&s.q);
         self.tip = pose.translation;
-        self.orientation = UnitQuaternion::from_matrix(&pose.rotation);
+        self.orientation =
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(pose.rotation));
         let axis = pose.rotation.column(2).into_owned();
-        // the Jacobian only when the pen is near enough to touch
-        let quick = pen::contact(
-            &self.pen,
-            &self.surface,
-            &self.tip,
-            &axis,
-            &Vector3::zeros(),
-        );
-        self.contact = quick.map(|_| {
-            let v = (model.tool_jacobian(&s.q) * s.qd)
+        // the tip's velocity (a Jacobian) only when the pen touches
+        let velocity = || {
+            (model.tool_jacobian(&s.q) * s.qd)
                 .fixed_rows::<3>(0)
-                .into_owned();
-            pen::contact(&self.pen, &self.surface, &self.tip, &axis, &v).expect("the same contact")
-        });
+                .into_owned()
+        };
+        self.contact = pen::contact(&self.pen, &self.surface, &self.tip, &axis, velocity);
     }
 }
 

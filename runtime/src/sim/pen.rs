@@ -122,13 +122,14 @@ pub struct Contact {
 const BACK_MARGIN: f64 = 0.005;
 
 /// The contact of a pen whose extended tip is at `tip` with axis `axis`
-/// (unit, towards the tip), moving at `tip_velocity`; `None` when free.
+/// (unit, towards the tip), moving at `tip_velocity()` (asked for only when
+/// the pen touches); `None` when free.
 pub fn contact(
     pen: &PenConfig,
     surface: &Surface,
     tip: &Vector3<f64>,
     axis: &Vector3<f64>,
-    tip_velocity: &Vector3<f64>,
+    tip_velocity: impl FnOnce() -> Vector3<f64>,
 ) -> Option<Contact> {
     let back = pen.travel_mm * 1e-3 + BACK_MARGIN;
     let from = tip - axis * back;
@@ -143,7 +144,8 @@ pub fn contact(
         return None;
     }
     let point = tip - axis * depth;
-    let vt = tip_velocity - normal * normal.dot(tip_velocity);
+    let v = tip_velocity();
+    let vt = v - normal * normal.dot(&v);
     let v_s = 1e-3;
     let friction = -vt * (pen.friction * force / (vt.norm_squared() + v_s * v_s).sqrt());
     let wrench_force = -axis * force + friction;
