@@ -21,7 +21,10 @@
 //!    periodic one (see [`crate::spline`]).
 //! 5. **Resample**: each run at `⌈L / spacing⌉` equal arc-length steps, so
 //!    points are at most `spacing` apart, corners and stroke ends are kept
-//!    exactly, and no short step is left at a run's end.
+//!    exactly, and no short step is left at a run's end. "At most" is
+//!    checked, not assumed: the arc-length table places samples only to
+//!    about 1e-5 relative, so a run whose longest chord exceeds
+//!    `spacing (1 + 1e-6)` is resampled with one step more until none does.
 //!
 //! A stroke that thins to one point is a dot and stays a single point. A
 //! closed stroke with corners starts at its first corner (a seam hides best
@@ -241,7 +244,7 @@ fn open_smooth(points: &[P], cs: &[usize], spacing: f64) -> (Vec<P>, Vec<usize>)
             corners.push(out.len() - 1);
         }
         let spline = Spline::natural(&points[start..=end]);
-        out.extend_from_slice(&spline.resample(|len| steps_for(len, spacing))[1..]);
+        out.extend_from_slice(&resample_within(&spline, spacing, 1)[1..]);
         start = end;
     }
     (out, corners)
@@ -250,15 +253,33 @@ fn open_smooth(points: &[P], cs: &[usize], spacing: f64) -> (Vec<P>, Vec<usize>)
 /// Steps 4–5 for a closed stroke without corners.
 fn closed_smooth(points: &[P], spacing: f64) -> (Vec<P>, Vec<usize>) {
     let spline = Spline::periodic(points);
-    (
-        spline.resample(|len| steps_for(len, spacing).max(3)),
-        Vec::new(),
-    )
+    (resample_within(&spline, spacing, 3), Vec::new())
+}
+
+/// Relative slack on the spacing: usvg's f32 transforms make a 40 mm line
+/// 40.000001 mm, which should still take 40 steps of 1 mm.
+const SLACK: f64 = 1e-6;
+
+/// Step 5 for one spline: at least `min_steps` equal arc-length steps, and
+/// as few as keep every chord within `spacing (1 + SLACK)`. The first guess
+/// `⌈L / spacing⌉` can miss by ~1e-5 relative where the spline's speed
+/// changes fast within one table chord (a tight bend between knots), so
+/// the bound is checked and the run resampled with one more step if needed
+/// (the test suite's `step > spacing` failure, issue 9).
+fn resample_within(spline: &Spline, spacing: f64, min_steps: usize) -> Vec<P> {
+    let limit = spacing * (1.0 + SLACK);
+    let mut extra = 0;
+    loop {
+        let out = spline.resample(|len| steps_for(len, spacing).max(min_steps) + extra);
+        if out.windows(2).all(|w| dist(w[0], w[1]) <= limit) {
+            return out;
+        }
+        extra += 1;
+    }
 }
 
 fn steps_for(length: f64, spacing: f64) -> usize {
-    // 1 ppm of slack: usvg's f32 transforms make a 40 mm line 40.000001 mm.
-    (length / spacing - 1e-6).ceil().max(1.0) as usize
+    (length / spacing - SLACK).ceil().max(1.0) as usize
 }
 
 #[cfg(test)]

@@ -208,6 +208,33 @@ fn loading_is_deterministic() {
     assert_eq!(to_svg(&a), to_svg(&b));
 }
 
+/// Issue 9: proptest found this open three-point bend (seed-dependent, so
+/// CI passed or failed at random) where one step came out 1e-5 longer than
+/// the spacing; kept as a fixed case.
+#[test]
+fn a_tight_bend_keeps_steps_within_the_spacing() {
+    let pts = [
+        [23.431396159795224, 46.56240266764069],
+        [23.754382160598645, 38.28739500395975],
+        [41.25760211067168, 14.275483971131544],
+    ];
+    let spacing = 0.4418786333254999 * MM;
+    let file = format!(
+        r#"{{"strokes": [{{"points": {}, "closed": false}}]}}"#,
+        serde_json::to_string(&pts).unwrap()
+    );
+    let opts = PatternOptions {
+        spacing,
+        ..Default::default()
+    };
+    let s = load(file.as_bytes(), PatternFormat::Json, &opts).unwrap();
+    let worst = steps(&s.strokes[0].points).into_iter().fold(0.0, f64::max);
+    assert!(
+        worst <= spacing * (1.0 + 1e-6),
+        "step {worst} > spacing {spacing}"
+    );
+}
+
 fn polyline() -> impl Strategy<Value = (Vec<[f64; 2]>, bool)> {
     (
         prop::collection::vec((0.0..50.0f64, 0.0..50.0f64), 1..40),
