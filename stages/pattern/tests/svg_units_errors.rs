@@ -180,6 +180,15 @@ fn no_drawable_element_says_what_was_found() {
             r#"<svg xmlns="http://www.w3.org/2000/svg"><defs><circle id="c" r="4"/></defs></svg>"#,
             "1 shape only inside <defs>",
         ),
+        // Issue 9: usvg drops empty shapes silently; the message names them.
+        (
+            "<svg xmlns=\"http://www.w3.org/2000/svg\">\n  <rect id=\"r\" x=\"1\" width=\"0\" height=\"4\" stroke=\"black\"/></svg>",
+            "found only shapes that draw nothing: <rect id=\"r\"> at 2:3 (its width or height is zero or missing)",
+        ),
+        (
+            r#"<svg xmlns="http://www.w3.org/2000/svg"><circle cx="1" cy="1" stroke="black"/></svg>"#,
+            "(its radius `r` is zero or missing)",
+        ),
     ];
     for (text, expected) in cases {
         match load_svg(text, &Default::default()) {

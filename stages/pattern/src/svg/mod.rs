@@ -243,7 +243,29 @@ fn nothing_found(src: &Source, invisible: usize) -> String {
             count(src.shapes_in_defs, "shape")
         ));
     }
-    if parts.is_empty() {
+    let mut shapes: Vec<&Shape> = src.shapes.values().collect();
+    shapes.sort_by_key(|s| (s.element.line, s.element.column));
+    let dropped: Vec<String> = shapes
+        .iter()
+        .take(3)
+        .map(|s| {
+            let why = s.empty.unwrap_or("nothing of it was rendered");
+            format!("{} ({why})", s.element)
+        })
+        .collect();
+    if parts.is_empty() && !dropped.is_empty() {
+        // Shapes usvg dropped as empty leave no node in its tree.
+        let more = src.shapes.len() - dropped.len();
+        let more = if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        };
+        format!(
+            "found only shapes that draw nothing: {}{more}",
+            dropped.join(", ")
+        )
+    } else if parts.is_empty() {
         "the document has no shapes; draw paths, lines, polylines, polygons, rects, circles or ellipses".into()
     } else {
         format!("found only {}", parts.join(", "))

@@ -40,6 +40,8 @@ pub struct Shape {
     pub kind: ShapeKind,
     /// `d` of a `<path>` and the byte offset of its value in the source.
     pub d: Option<(String, usize)>,
+    /// Why it draws nothing, when its attributes say so (see [`empty_reason`]).
+    pub empty: Option<&'static str>,
 }
 
 /// Everything read from the source text.
@@ -129,13 +131,50 @@ pub fn scan(doc: &roxmltree::Document) -> Source {
             .attribute_node("d")
             .filter(|_| kind == ShapeKind::Path)
             .map(|a| (a.value().to_string(), a.range_value().start));
+        let empty = empty_reason(node, kind);
         // Duplicate ids: the first one wins, as in usvg.
-        source
-            .shapes
-            .entry(key)
-            .or_insert(Shape { element, kind, d });
+        source.shapes.entry(key).or_insert(Shape {
+            element,
+            kind,
+            d,
+            empty,
+        });
     }
     source
+}
+
+/// Why a shape draws nothing, read from its attributes. usvg drops such
+/// shapes without a trace, so without this a file whose only shape is a
+/// zero-size `<rect>` would be told it "has no shapes".
+fn empty_reason(node: roxmltree::Node, kind: ShapeKind) -> Option<&'static str> {
+    let zero = |name: &str| {
+        node.attribute(name)
+            .is_none_or(|v| leading_number(v).is_none_or(|x| x <= 0.0))
+    };
+    let blank = |name: &str| node.attribute(name).is_none_or(|v| v.trim().is_empty());
+    match kind {
+        ShapeKind::Rect if zero("width") || zero("height") => {
+            Some("its width or height is zero or missing")
+        }
+        ShapeKind::Circle if zero("r") => Some("its radius `r` is zero or missing"),
+        ShapeKind::Ellipse if zero("rx") || zero("ry") => {
+            Some("its `rx` or `ry` is zero or missing")
+        }
+        ShapeKind::Path if blank("d") => Some("it has no path data `d`"),
+        ShapeKind::Straight if node.tag_name().name() != "line" && blank("points") => {
+            Some("it has no `points`")
+        }
+        _ => None,
+    }
+}
+
+/// The number a length attribute starts with (`"0mm"` → 0, `"50%"` → 50).
+fn leading_number(v: &str) -> Option<f64> {
+    let v = v.trim();
+    let end = v
+        .find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+        .unwrap_or(v.len());
+    v[..end].parse().ok()
 }
 
 /// The id usvg will report for `node`: its own, or a synthetic one added by
