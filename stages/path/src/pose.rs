@@ -88,6 +88,15 @@ pub enum PoseError {
         /// Rigid bodies in the file, in column order.
         present: Vec<String>,
     },
+    /// The header is complete but no frame follows it.
+    #[error(
+        "Motive CSV: the file has no frames (its {lines} lines are all header); export the take \
+         with its tracking data (File → Export Tracking Data → CSV)"
+    )]
+    NoFrames {
+        /// Lines in the file.
+        lines: u64,
+    },
     /// No frame of the window could be used.
     #[error(
         "Motive CSV: rigid body {name:?} has no usable frame in the window ({in_window} frames in \
@@ -375,6 +384,12 @@ pub fn parse_motive_csv(bytes: &[u8], opts: &MotiveOptions) -> Result<MeasuredPo
     }
     let (header, data_from) = read_header(&rows)?;
     let cols = body_columns(&header, &opts.rigid_body, rows[data_from - 1].0)?;
+    if rows.len() <= data_from {
+        // Not a window problem: widening `window_s` would not help.
+        return Err(PoseError::NoFrames {
+            lines: rows[rows.len() - 1].0,
+        });
+    }
     let mut warnings = header.warnings.clone();
     let mut frames = Vec::new();
     let (mut in_window, mut missing, mut marker_error, mut normalised) = (0u32, 0u32, 0u32, 0u32);
@@ -906,6 +921,23 @@ mod tests {
                 }
             ),
             "{err}"
+        );
+    }
+
+    #[test]
+    fn a_header_without_frames_says_so() {
+        let text = take();
+        let header: String = text
+            .lines()
+            .take_while(|l| !l.starts_with(|c: char| c.is_ascii_digit()))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let err = parse_motive_csv(header.as_bytes(), &opts("Rabbit")).unwrap_err();
+        assert!(matches!(err, PoseError::NoFrames { .. }), "{err}");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("has no frames") && !msg.contains("window_s"),
+            "{msg}"
         );
     }
 
