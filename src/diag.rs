@@ -89,16 +89,62 @@ fn floor_char_boundary(text: &str, mut at: usize) -> usize {
 
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "error: {}", self.message)?;
+        let file = printable(&self.file);
+        writeln!(f, "error: {}", printable(&self.message))?;
         match (self.text.as_deref(), self.span.clone()) {
-            (Some(text), Some(span)) => write_snippet(f, &self.file, text, span)?,
-            _ => writeln!(f, "  --> {}", self.file)?,
+            (Some(text), Some(span)) => write_snippet(f, &file, text, span)?,
+            _ => writeln!(f, "  --> {file}")?,
         }
         if let Some(hint) = &self.hint {
-            writeln!(f, "   = hint: {hint}")?;
+            writeln!(f, "   = hint: {}", printable(hint))?;
         }
         Ok(())
     }
+}
+
+/// Longest word (run without spaces, e.g. a quoted value) shown in a message.
+const MAX_WORD: usize = 200;
+/// Longest line shown in a message.
+const MAX_LINE: usize = 400;
+
+/// `message` safe for a terminal: control characters (a binary file's bytes
+/// quoted by a parser) escaped as `\xNN`, and long words and lines cut in
+/// the middle with the count of what was cut. A job can hold a 50 MB
+/// string, and messages quote values, so every message goes through this.
+pub fn printable(message: &str) -> String {
+    let lines: Vec<String> = message
+        .split('\n')
+        .map(|line| {
+            let words: Vec<String> = escape(line).split(' ').map(|w| cut(w, MAX_WORD)).collect();
+            cut(&words.join(" "), MAX_LINE)
+        })
+        .collect();
+    lines.join("\n")
+}
+
+fn escape(line: &str) -> String {
+    let mut out = String::with_capacity(line.len());
+    for c in line.chars() {
+        if c.is_control() && c != '\t' {
+            out.push_str(&format!("\\x{:02x}", c as u32));
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// `s` if it has at most `max` characters, else its start and end around
+/// `…[N characters cut]…`.
+fn cut(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    if n <= max {
+        return s.to_string();
+    }
+    let (head, tail) = (max * 2 / 3, max / 4);
+    let start: String = s.chars().take(head).collect();
+    let end: String = s.chars().skip(n - tail).collect();
+    format!("{start}…[{} characters cut]…{end}", n - head - tail)
 }
 
 impl std::error::Error for Diagnostic {}
@@ -115,14 +161,15 @@ fn write_snippet(
     let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
     let source_line = text[line_start..line_end].trim_end_matches('\r');
     let end = floor_char_boundary(text, span.end.max(start)).min(line_end);
-    let width = text[start..end].chars().count().max(1);
+    // Capped: past the cut in the shown line a caret has nothing to align to.
+    let width = text[start..end].chars().take(MAX_WORD).count().max(1);
     let gutter = line.to_string().len();
     writeln!(f, "{:gutter$}--> {file}:{line}:{col}", "")?;
     writeln!(f, "{:gutter$} |", "")?;
-    writeln!(f, "{line} | {source_line}")?;
+    writeln!(f, "{line} | {}", printable(source_line))?;
     let pad: String = source_line
         .chars()
-        .take(col - 1)
+        .take((col - 1).min(MAX_LINE))
         .map(|c| if c == '\t' { '\t' } else { ' ' })
         .collect();
     writeln!(f, "{:gutter$} | {pad}{}", "", "^".repeat(width))
@@ -161,6 +208,29 @@ mod tests {
         assert!(s.contains("3 | spacing = 1.0"), "{s}");
         assert!(s.contains("  | ^^^^^^^\n"), "{s}");
         assert!(s.contains("hint: did you mean `spacing_mm`?"), "{s}");
+    }
+
+    #[test]
+    fn binary_bytes_in_messages_are_escaped_and_long_values_cut() {
+        let m = printable("header: `\u{0}\u{1b}[2Jply`\nnext");
+        assert_eq!(m, "header: `\\x00\\x1b[2Jply`\nnext");
+        let long = printable(&format!("units `{}` (expected mm)", "m".repeat(50_000_000)));
+        assert!(long.len() < 300, "{long}");
+        assert!(long.starts_with("units `mmm"), "{long}");
+        assert!(long.ends_with("mmm` (expected mm)"), "{long}");
+        assert!(long.contains("…[49999819 characters cut]…"), "{long}");
+        let spaced = printable(&"ab ".repeat(1000));
+        assert!(spaced.chars().count() < MAX_LINE + 40, "{spaced}");
+    }
+
+    #[test]
+    fn a_huge_value_is_shown_once_and_cut() {
+        let text: Arc<str> = format!("units = \"{}\"\n", "m".repeat(1_000_000)).into();
+        let d = Diagnostic::at("job.toml", text, Some(8..1_000_010), "unknown variant")
+            .with_hint(format!("not `{}`", "m".repeat(1_000_000)));
+        let s = d.to_string();
+        assert!(s.len() < 2000, "{} bytes: {s}", s.len());
+        assert!(s.contains("--> job.toml:1:9"), "{s}");
     }
 
     #[test]

@@ -363,3 +363,32 @@ fn a_spacing_that_turns_circles_into_triangles_is_warned_about() {
         "{err}"
     );
 }
+
+/// Issue 9: a 5 MB value was echoed three or four times in full.
+#[test]
+fn a_huge_value_in_the_job_is_cut_in_the_message() {
+    let huge = "m".repeat(5_000_000);
+    let ex = repo().join("examples");
+    let (mesh, svg) = (ex.join("rabbit.obj"), ex.join("smiley.svg"));
+    for object in [
+        format!("mesh = \"{}\"\nunits = \"{huge}\"", mesh.display()),
+        format!("mesh = \"{huge}\""),
+    ] {
+        let sb = Sandbox::new();
+        let text = format!(
+            "[object]\n{object}\n[pattern]\nfile = \"{}\"\n",
+            svg.display()
+        );
+        let job = sb.write("job.toml", &text);
+        let out = sb.robodraw(&["plan", job.to_str().unwrap(), "--json"]);
+        assert_code(&out, 2);
+        let err = stderr(&out);
+        assert!(err.len() < 8_000, "{} bytes of stderr", err.len());
+        assert!(err.contains("characters cut]"), "{err}");
+        assert!(
+            out.stdout.len() < 8_000,
+            "{} bytes of stdout",
+            out.stdout.len()
+        );
+    }
+}

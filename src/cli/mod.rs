@@ -192,12 +192,14 @@ pub fn main() -> ExitCode {
     match dispatch(cli.command, &cache) {
         Ok(code) => ExitCode::from(code),
         Err(f) => {
-            eprintln!("{}", f.message);
+            // Every failure is cut here: messages quote values from the job.
+            let message = robodraw::diag::printable(&f.message);
+            eprintln!("{message}");
             if json {
                 // A JSON consumer learns why nothing ran, not only the exit code.
                 println!(
                     "{}",
-                    serde_json::json!({"type": "done", "ok": false, "exit": f.code, "error": f.message})
+                    serde_json::json!({"type": "done", "ok": false, "exit": f.code, "error": message})
                 );
             }
             ExitCode::from(f.code)

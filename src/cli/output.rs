@@ -22,8 +22,9 @@ impl Output {
         }
     }
 
-    /// A human line on stderr (kept clear of the spinner).
+    /// A human line on stderr (kept clear of the spinner), long values cut.
     pub fn human(&self, line: &str) {
+        let line = robodraw::diag::printable(line);
         match &self.spinner {
             Some(s) => s.suspend(|| eprintln!("{line}")),
             None => eprintln!("{line}"),

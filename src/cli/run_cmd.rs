@@ -104,7 +104,7 @@ fn on_event(out: &mut Output, event: Event<'_>) {
                 rec["reason"] = json!(w);
             }
             if let Some(e) = &r.error {
-                rec["error"] = json!(e.to_string());
+                rec["error"] = json!(robodraw::diag::printable(&e.to_string()));
             }
             out.record(rec);
         }

@@ -173,45 +173,10 @@ fn artifact_json<T: Serialize + DeserializeOwned + Send + Sync + 'static>(
 
 /// `path: message`, or `path:line:col: …` when the message starts with a position.
 fn at_file(path: &str, message: impl std::fmt::Display) -> String {
-    let m = printable(&message.to_string());
+    let m = crate::diag::printable(&message.to_string());
     if m.starts_with(|c: char| c.is_ascii_digit()) {
         format!("{path}:{m}")
     } else {
         format!("{path}: {m}")
-    }
-}
-
-/// `message` safe for a terminal: control characters (a binary file's bytes
-/// quoted by a parser) escaped as `\xNN`, and lines cut at 300 characters.
-fn printable(message: &str) -> String {
-    const MAX_LINE: usize = 300;
-    let mut out = String::with_capacity(message.len());
-    for (i, line) in message.split('\n').enumerate() {
-        if i > 0 {
-            out.push('\n');
-        }
-        for (n, c) in line.chars().enumerate() {
-            if n == MAX_LINE {
-                out.push('…');
-                break;
-            }
-            if c.is_control() && c != '\t' {
-                out.push_str(&format!("\\x{:02x}", c as u32));
-            } else {
-                out.push(c);
-            }
-        }
-    }
-    out
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn binary_bytes_in_messages_are_escaped_and_long_lines_cut() {
-        let m = super::printable("header: `\u{0}\u{1b}[2Jply`\nnext");
-        assert_eq!(m, "header: `\\x00\\x1b[2Jply`\nnext");
-        let long = super::printable(&"a".repeat(1000));
-        assert_eq!(long.chars().count(), 301);
     }
 }
