@@ -284,6 +284,15 @@ fn impractical_values_are_refused_at_their_place_before_any_stage_runs() {
             "[pose]\nt_0_m = { position_mm = [0, 0, 0], quaternion = [1, 0, 0, 0] }\n",
             "pose.t_0_m is set but no measured pose",
         ),
+        // Issue 9: an infinite value is not "less than 0"; say finite.
+        (
+            "[force]\ntarget_n = inf\n",
+            "`force.target_n` must be a finite number, 0 or more; got inf",
+        ),
+        (
+            "[pose.fixed]\nposition_mm = [800, nan, 150]\nquaternion = [1, 0, 0, 0]\n",
+            "`pose.fixed.position_mm[1]` is NaN",
+        ),
     ];
     for (extra, expected) in cases {
         let sb = Sandbox::new();
@@ -364,6 +373,23 @@ fn a_spacing_that_turns_circles_into_triangles_is_warned_about() {
     );
 }
 
+#[test]
+fn a_nan_in_a_pose_points_at_the_value_not_the_table() {
+    let sb = Sandbox::new();
+    let job =
+        sb.rabbit_job("[pose.fixed]\nposition_mm = [800, nan, 150]\nquaternion = [1, 0, 0, 0]\n");
+    let line = 1 + std::fs::read_to_string(&job)
+        .unwrap()
+        .lines()
+        .position(|l| l.starts_with("position_mm"))
+        .unwrap();
+    let out = sb.robodraw(&["plan", job.to_str().unwrap()]);
+    assert_code(&out, 2);
+    let err = stderr(&out);
+    assert!(err.contains(&format!("job.toml:{line}:21")), "{err}");
+    assert!(err.contains("   ^^^\n"), "the caret marks `nan`: {err}");
+}
+
 /// Issue 9: a 5 MB value was echoed three or four times in full.
 #[test]
 fn a_huge_value_in_the_job_is_cut_in_the_message() {
@@ -391,4 +417,55 @@ fn a_huge_value_in_the_job_is_cut_in_the_message() {
             out.stdout.len()
         );
     }
+}
+
+#[test]
+fn a_job_file_that_is_not_utf8_names_the_line_and_byte() {
+    let sb = Sandbox::new();
+    let path = sb.path().join("job.toml");
+    std::fs::write(&path, b"[object]\nmesh = \"a.obj\"\nunits = \"m\xe9\"\n").unwrap();
+    let out = sb.robodraw(&["plan", path.to_str().unwrap()]);
+    assert_code(&out, 2);
+    let err = stderr(&out);
+    assert!(
+        err.contains("not UTF-8: line 3, byte offset 34 (0xe9)"),
+        "{err}"
+    );
+    assert!(err.contains("job.toml:3:11"), "{err}");
+    assert!(!err.contains("check the path"), "{err}");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_device_or_fifo_as_the_mesh_is_not_a_regular_file() {
+    let sb = Sandbox::new();
+    let fifo = sb.path().join("pipe.obj");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    let mut meshes = vec!["/dev/zero".to_string()];
+    if made.is_ok_and(|s| s.success()) {
+        meshes.push("pipe.obj".into());
+    } else {
+        eprintln!("mkfifo unavailable: only /dev/zero is tried");
+    }
+    for mesh in meshes {
+        let job = sb.write(
+            "job.toml",
+            &format!("[object]\nmesh = \"{mesh}\"\n[pattern]\nfile = \"p.svg\"\n"),
+        );
+        let out = sb.robodraw(&["plan", job.to_str().unwrap()]);
+        assert_code(&out, 2);
+        let err = stderr(&out);
+        assert!(
+            err.contains(&format!("`{mesh}` is not a regular file")),
+            "{err}"
+        );
+        assert!(err.contains("job.toml:2:8"), "{err}");
+    }
+    let out = sb.robodraw(&["plan", "/dev/zero"]);
+    assert_code(&out, 2);
+    assert!(
+        stderr(&out).contains("not a regular file"),
+        "{}",
+        stderr(&out)
+    );
 }

@@ -38,12 +38,22 @@ impl JobFile {
     /// Reads and validates the job at `path`.
     pub fn load(path: &Path) -> Result<JobFile, Diagnostic> {
         let display = path.display().to_string();
-        let text: Arc<str> = std::fs::read_to_string(path)
-            .map_err(|e| {
-                Diagnostic::file(&display, format!("cannot read the job file: {e}"))
-                    .with_hint("check the path; job files are TOML, e.g. jobs/rabbit.toml")
-            })?
-            .into();
+        if path.exists() && !path.is_file() {
+            // Reading /dev/zero or a FIFO would never end.
+            return Err(Diagnostic::file(
+                &display,
+                "cannot read the job file: it is not a regular file (a folder, device, FIFO or socket)",
+            )
+            .with_hint("name a job file saved on disk, e.g. jobs/rabbit.toml"));
+        }
+        let bytes = std::fs::read(path).map_err(|e| {
+            Diagnostic::file(&display, format!("cannot read the job file: {e}"))
+                .with_hint("check the path; job files are TOML, e.g. jobs/rabbit.toml")
+        })?;
+        let text: Arc<str> = match String::from_utf8(bytes) {
+            Ok(text) => text.into(),
+            Err(e) => return Err(not_utf8(&display, e.as_bytes(), e.utf8_error())),
+        };
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let dir = if dir.as_os_str().is_empty() {
             PathBuf::from(".")
@@ -94,16 +104,52 @@ impl JobFile {
     }
 }
 
+/// The job file is not UTF-8 (TOML must be): the line and byte offset of
+/// the first bad byte, shown in the line with the bad bytes replaced.
+fn not_utf8(display: &str, bytes: &[u8], e: std::str::Utf8Error) -> Diagnostic {
+    let at = e.valid_up_to();
+    // The lossy text is byte-identical up to `at`, so the span stays true.
+    let text: Arc<str> = String::from_utf8_lossy(bytes).into();
+    let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+    let bad = e.error_len().unwrap_or(bytes.len() - at);
+    Diagnostic::at(
+        display,
+        text,
+        Some(at..at + '\u{fffd}'.len_utf8()),
+        format!(
+            "the job file is not UTF-8: line {line}, byte offset {at} (0x{:02x})",
+            bytes[at.min(bytes.len() - 1)]
+        ),
+    )
+    .with_hint(format!(
+        "TOML files are UTF-8; re-save the file as UTF-8 (the {bad} bad byte(s) are shown as \u{fffd})"
+    ))
+}
+
 /// Byte range of the value at `key_path` in TOML `text`.
 pub fn span_of(text: &str, key_path: &[&str]) -> Option<std::ops::Range<usize>> {
     use toml::de::{DeTable, DeValue};
     let doc = DeTable::parse(text).ok()?;
     let mut table = doc.get_ref();
     let mut span = None;
-    for (i, key) in key_path.iter().enumerate() {
-        let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *key)?;
+    let mut keys = key_path.iter().peekable();
+    while let Some(key) = keys.next() {
+        let (_, mut value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *key)?;
         span = Some(value.span());
-        if i + 1 < key_path.len() {
+        // A number after an array's key is an element index, so an error can
+        // point at the one bad component (`position_mm`, "1").
+        while let (DeValue::Array(items), Some(i)) = (
+            value.get_ref(),
+            keys.peek().and_then(|k| k.parse::<usize>().ok()),
+        ) {
+            let Some(item) = items.get(i) else {
+                return span;
+            };
+            keys.next();
+            value = item;
+            span = Some(value.span());
+        }
+        if keys.peek().is_some() {
             match value.get_ref() {
                 DeValue::Table(t) => table = t,
                 _ => return span,

@@ -337,13 +337,20 @@ fn validate_pose(file: &JobFile) -> Result<(), Diagnostic> {
 /// Finite numbers; the quaternion's norm is checked where it is used,
 /// because a slightly-off quaternion is normalised with a warning there.
 fn pose_value(file: &JobFile, key: &str, v: &PoseValue) -> Result<(), Diagnostic> {
-    if !v
-        .position_mm
-        .iter()
-        .chain(&v.quaternion)
-        .all(|c| c.is_finite())
-    {
-        return Err(file.error_at(&["pose", key], "pose components must be finite numbers"));
+    for (name, values) in [
+        ("position_mm", &v.position_mm[..]),
+        ("quaternion", &v.quaternion[..]),
+    ] {
+        if let Some(i) = values.iter().position(|c| !c.is_finite()) {
+            let index = i.to_string();
+            return Err(file.error_at(
+                &["pose", key, name, &index],
+                format!(
+                    "`pose.{key}.{name}[{i}]` is {}; pose components must be finite numbers",
+                    values[i]
+                ),
+            ));
+        }
     }
     let n = v.quaternion.iter().map(|c| c * c).sum::<f64>().sqrt();
     if (n - 1.0).abs() > 1e-3 {
@@ -363,7 +370,21 @@ fn existing_file(file: &JobFile, key: &[&str], relative: &str) -> Result<(), Dia
         return Ok(());
     }
     let is_dir = resolved.is_dir();
+    let exists = resolved.exists();
     let shown = std::path::absolute(&resolved).unwrap_or(resolved);
+    if exists && !is_dir {
+        // A device (/dev/zero), FIFO or socket: reading it never ends or
+        // gives no file's bytes, and "not found" would send the user looking.
+        return Err(file
+            .error_at(
+                key,
+                format!(
+                    "`{relative}` is not a regular file (a device, FIFO or socket; resolved to {})",
+                    shown.display()
+                ),
+            )
+            .with_hint("name a file saved on disk"));
+    }
     if is_dir {
         return Err(file
             .error_at(
@@ -414,7 +435,10 @@ fn non_negative(file: &JobFile, key: &[&str], v: f64) -> Result<(), Diagnostic> 
     } else {
         Err(file.error_at(
             key,
-            format!("`{}` must be 0 or more, got {v}", key.join(".")),
+            format!(
+                "`{}` must be a finite number, 0 or more; got {v}",
+                key.join(".")
+            ),
         ))
     }
 }
