@@ -1,8 +1,9 @@
 //! The `robodraw` command line.
 //!
-//! Exit codes: 0 ok, 1 a stage (or the cache) failed, 2 a bad job file or
-//! bad usage. Human progress goes to stderr (hidden when stderr is not a
-//! terminal); `--json` writes JSON lines to stdout.
+//! Exit codes: 0 ok, 1 a stage failed, 2 a bad job file or bad usage, 3 the
+//! environment (the cache or an output folder cannot be used). Human
+//! progress goes to stderr (hidden when stderr is not a terminal); `--json`
+//! writes JSON lines to stdout.
 
 mod cli;
 mod robot_cmd;

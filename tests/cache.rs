@@ -213,7 +213,7 @@ fn a_read_only_cache_folder_is_a_clear_error() {
         return;
     }
     let out = sb.robodraw(&["run", job.to_str().unwrap()]);
-    assert_code(&out, 1);
+    assert_code(&out, 3);
     let err = stderr(&out);
     assert!(
         err.contains("is not writable") && err.contains("--cache DIR"),
@@ -229,11 +229,43 @@ fn a_read_only_cache_file_system_is_a_clear_error_even_as_root() {
     let job = sb.rabbit_job("");
     std::fs::write(sb.cache(), b"not a folder").unwrap();
     let out = sb.robodraw(&["run", job.to_str().unwrap()]);
-    assert_code(&out, 1);
+    assert_code(&out, 3);
     let err = stderr(&out);
     assert!(
-        err.contains("is not writable") && err.contains("--cache DIR"),
+        err.contains("is not a folder") && err.contains("--cache DIR"),
         "{err}"
+    );
+    for cmd in [
+        &["cache", "gc"][..],
+        &["cache", "verify"],
+        &["cache", "clean"],
+    ] {
+        assert_code(&sb.robodraw(cmd), 3);
+    }
+}
+
+/// Exit 3 (environment), and nothing written into someone's folder.
+#[test]
+fn a_folder_that_is_not_a_cache_is_refused_untouched() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    std::fs::create_dir(sb.cache()).unwrap();
+    std::fs::write(sb.cache().join("thesis.tex"), b"mine").unwrap();
+    let out = sb.robodraw(&["run", job.to_str().unwrap()]);
+    assert_code(&out, 3);
+    let err = stderr(&out);
+    assert!(
+        err.contains("is not a robodraw cache") && err.contains("thesis.tex"),
+        "{err}"
+    );
+    assert_eq!(all_files(&sb.cache()).len(), 1, "nothing was written");
+    assert!(!sb.cache().join("blobs").exists());
+    let gc = sb.robodraw(&["cache", "gc"]);
+    assert_code(&gc, 3);
+    assert!(
+        stderr(&gc).contains("is not a robodraw cache"),
+        "{}",
+        stderr(&gc)
     );
 }
 

@@ -60,6 +60,24 @@ pub enum CacheError {
         /// Why.
         source: io::Error,
     },
+    /// `--cache` names something that is not a folder.
+    #[error("`{path}` is not a folder, so it cannot be the cache; pass a folder with --cache DIR")]
+    NotAFolder {
+        /// What was named.
+        path: PathBuf,
+    },
+    /// A folder with other files in it and no CACHEDIR.TAG: writing the
+    /// cache's folders into it would litter someone's data.
+    #[error(
+        "`{path}` is not a robodraw cache (no CACHEDIR.TAG) and holds other files (e.g. `{example}`); \
+         pass a new or empty folder, or an existing cache, with --cache DIR"
+    )]
+    NotACache {
+        /// The folder.
+        path: PathBuf,
+        /// One of the files in it.
+        example: String,
+    },
     /// Another run held the lock longer than the timeout.
     #[error(
         "timed out after {seconds:.0} s waiting for the cache lock on `{path}`, held by {holder}; wait for it to finish, or use another --cache DIR"
@@ -80,6 +98,44 @@ pub enum CacheError {
         /// Why.
         source: io::Error,
     },
+}
+
+/// What a cache folder may hold before it has its CACHEDIR.TAG.
+const CACHE_NAMES: [&str; 7] = [
+    "CACHEDIR.TAG",
+    "blobs",
+    "manifests",
+    "runs",
+    "tmp",
+    "lock",
+    "lock.owner",
+];
+
+/// `root` is missing, empty, a cache, or holds only a cache's own names.
+fn check_is_cache_or_new(root: &Path) -> Result<(), CacheError> {
+    let Ok(meta) = fs::metadata(root) else {
+        return Ok(()); // created below, or reported as not writable there
+    };
+    if !meta.is_dir() {
+        return Err(CacheError::NotAFolder {
+            path: root.to_path_buf(),
+        });
+    }
+    if root.join("CACHEDIR.TAG").is_file() {
+        return Ok(());
+    }
+    let foreign = fs::read_dir(root).ok().and_then(|dir| {
+        dir.flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .find(|name| !CACHE_NAMES.contains(&name.as_str()))
+    });
+    match foreign {
+        Some(example) => Err(CacheError::NotACache {
+            path: root.to_path_buf(),
+            example,
+        }),
+        None => Ok(()),
+    }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(io::Error) -> CacheError + '_ {
@@ -145,6 +201,7 @@ const CACHEDIR_TAG: &str = "Signature: 8a477f597d28d172789f06886806bc55\n\
 impl Cache {
     /// Opens (creating if needed) the cache at `root` for writing.
     pub fn create(root: &Path) -> Result<Cache, CacheError> {
+        check_is_cache_or_new(root)?;
         let not_writable = |source| CacheError::NotWritable {
             path: root.to_path_buf(),
             source,

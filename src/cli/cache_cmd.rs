@@ -12,7 +12,7 @@ const LOCK_WAIT: Duration = Duration::from_secs(600);
 
 fn open(dir: &Path) -> Result<(Cache, robodraw::cache::CacheLock), Failure> {
     if !dir.join("CACHEDIR.TAG").is_file() {
-        return Err(Failure::failed(format!(
+        return Err(Failure::environment(format!(
             "error: `{}` is not a robodraw cache (no CACHEDIR.TAG); pass the folder with --cache DIR",
             dir.display()
         )));

@@ -1,6 +1,7 @@
 //! Argument parsing and the subcommands. Each subcommand returns an
 //! [`Outcome`] that maps to the exit code; errors carry their exit code
-//! ([`Failure`]) so bad jobs (2) and failed stages (1) stay apart.
+//! ([`Failure`]) so failed stages (1), bad jobs or usage (2) and an
+//! unusable environment (3: cache or output folder) stay apart.
 
 mod cache_cmd;
 mod export_cmd;
@@ -137,10 +138,21 @@ impl Failure {
         }
     }
 
-    /// Exit 1: a stage, the cache or an output failed.
+    /// Exit 1: a stage failed (or the command's check did, e.g. `status`).
     pub fn failed(message: impl Into<String>) -> Failure {
         Failure {
             code: 1,
+            message: message.into(),
+        }
+    }
+
+    /// Exit 3: the environment is not usable: the cache folder (read-only,
+    /// a file, not a robodraw cache, locked too long, an I/O error) or an
+    /// output folder. Nothing is wrong with the job; rerunning elsewhere
+    /// or after fixing the folder will work, which scripts want to know.
+    pub fn environment(message: impl Into<String>) -> Failure {
+        Failure {
+            code: 3,
             message: message.into(),
         }
     }
@@ -158,6 +170,7 @@ impl From<robodraw::pipeline::EngineError> for Failure {
             robodraw::pipeline::EngineError::UnknownStage(..) => {
                 Failure::usage(format!("error: {e}"))
             }
+            robodraw::pipeline::EngineError::Cache(e) => e.into(),
             other => Failure::failed(format!("error: {other}")),
         }
     }
@@ -165,7 +178,7 @@ impl From<robodraw::pipeline::EngineError> for Failure {
 
 impl From<robodraw::cache::CacheError> for Failure {
     fn from(e: robodraw::cache::CacheError) -> Failure {
-        Failure::failed(format!("error: {e}"))
+        Failure::environment(format!("error: {e}"))
     }
 }
 
