@@ -270,6 +270,29 @@ fn a_folder_that_is_not_a_cache_is_refused_untouched() {
 }
 
 #[test]
+fn gc_keeps_every_entry_while_a_run_record_cannot_be_read() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    assert_code(&sb.robodraw(&["run", job.to_str().unwrap()]), 0);
+    let records = all_files(&sb.cache().join("runs"));
+    assert_eq!(records.len(), 1, "{records:?}");
+    std::fs::write(&records[0], b"{ torn").unwrap();
+    let manifests = all_files(&sb.cache().join("manifests")).len();
+    let blobs = all_files(&sb.cache().join("blobs")).len();
+    let out = sb.robodraw(&["cache", "gc"]);
+    assert_code(&out, 0);
+    let err = stderr(&out);
+    assert!(
+        err.contains("warning: run record") && err.contains("every entry is kept"),
+        "{err}"
+    );
+    assert_eq!(all_files(&sb.cache().join("manifests")).len(), manifests);
+    assert_eq!(all_files(&sb.cache().join("blobs")).len(), blobs);
+    let again = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert!(stage_statuses(&again).iter().all(|(_, s)| s == "cached"));
+}
+
+#[test]
 fn gc_keeps_the_last_run_and_clean_empties() {
     let sb = Sandbox::new();
     let job = sb.rabbit_job("");

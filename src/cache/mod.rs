@@ -412,16 +412,19 @@ impl Cache {
         out
     }
 
-    /// Every run record.
-    pub fn runs(&self) -> Vec<(PathBuf, RunRecord)> {
+    /// Every run record, or why it cannot be read (callers that delete by
+    /// what records reference must not treat an unreadable one as empty).
+    pub fn runs(&self) -> Vec<(PathBuf, Result<RunRecord, String>)> {
         let Ok(dir) = fs::read_dir(self.root.join("runs")) else {
             return Vec::new();
         };
-        let mut out: Vec<(PathBuf, RunRecord)> = dir
+        let mut out: Vec<(PathBuf, Result<RunRecord, String>)> = dir
             .flatten()
-            .filter_map(|e| {
-                let rec = serde_json::from_slice(&fs::read(e.path()).ok()?).ok()?;
-                Some((e.path(), rec))
+            .map(|e| {
+                let rec = fs::read(e.path())
+                    .map_err(|e| e.to_string())
+                    .and_then(|t| serde_json::from_slice(&t).map_err(|e| e.to_string()));
+                (e.path(), rec)
             })
             .collect();
         out.sort_by(|a, b| a.0.cmp(&b.0));

@@ -54,25 +54,24 @@ pub fn verify(dir: &Path) -> Result<u8, Failure> {
 }
 
 /// Keeps what the last run of each still-existing job uses; removes the
-/// rest, unreferenced blobs and stray temporary files.
+/// rest, unreferenced blobs and stray temporary files. While a run record
+/// cannot be read it may use any entry, so then every entry is kept.
 pub fn gc(dir: &Path) -> Result<u8, Failure> {
     let (cache, _lock) = open(dir)?;
-    let mut live_keys: BTreeSet<(String, Digest)> = BTreeSet::new();
-    for (path, run) in cache.runs() {
-        if !Path::new(&run.job).is_file() {
-            let _ = std::fs::remove_file(&path);
-            continue;
-        }
-        live_keys.extend(run.stages.iter().map(|(s, r)| (s.clone(), r.key)));
-    }
+    let live_keys = live_keys(&cache);
     let (mut kept, mut removed) = (0usize, 0usize);
     let mut live_blobs: BTreeSet<Digest> = BTreeSet::new();
     for (path, entry) in cache.entries() {
         match entry {
-            Ok(m) if live_keys.contains(&(m.stage.clone(), m.key)) => {
+            Ok(m)
+                if live_keys
+                    .as_ref()
+                    .is_none_or(|k| k.contains(&(m.stage.clone(), m.key))) =>
+            {
                 kept += 1;
                 live_blobs.insert(m.output.digest);
             }
+            // Unused, or a manifest that cannot be parsed (never served).
             _ => {
                 removed += 1;
                 let _ = std::fs::remove_file(&path);
@@ -92,6 +91,31 @@ pub fn gc(dir: &Path) -> Result<u8, Failure> {
         freed as f64 / 1e6
     );
     Ok(0)
+}
+
+/// The (stage, key) pairs the last runs of existing jobs use, dropping the
+/// records of jobs that are gone; `None` (with a warning per record) when
+/// a record cannot be read, since nothing is then provably unused.
+fn live_keys(cache: &Cache) -> Option<BTreeSet<(String, Digest)>> {
+    let mut live = BTreeSet::new();
+    let mut unreadable = false;
+    for (path, run) in cache.runs() {
+        match run {
+            Err(why) => {
+                unreadable = true;
+                eprintln!(
+                    "  warning: run record {} cannot be read ({why}); it may use any entry, so \
+                     every entry is kept (delete the record, or rerun its job, then gc again)",
+                    path.display()
+                );
+            }
+            Ok(run) if !Path::new(&run.job).is_file() => {
+                let _ = std::fs::remove_file(&path);
+            }
+            Ok(run) => live.extend(run.stages.iter().map(|(s, r)| (s.clone(), r.key))),
+        }
+    }
+    (!unreadable).then_some(live)
 }
 
 /// Removes every entry (the folder and its CACHEDIR.TAG stay).
