@@ -293,6 +293,35 @@ fn gc_keeps_every_entry_while_a_run_record_cannot_be_read() {
 }
 
 #[test]
+fn export_warns_when_it_rebuilds_a_corrupt_entry() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    assert_code(
+        &sb.robodraw(&["run", job.to_str().unwrap(), "--until", "pattern"]),
+        0,
+    );
+    for b in all_files(&sb.cache().join("blobs")) {
+        std::fs::write(&b, b"garbage").unwrap();
+    }
+    let out_dir = sb.path().join("out");
+    let out = sb.robodraw(&[
+        "export",
+        job.to_str().unwrap(),
+        "--stage",
+        "pattern",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_code(&out, 0);
+    let err = stderr(&out);
+    assert!(
+        err.contains("warning: cache entry of `pattern` was unusable")
+            && err.contains("rebuilding"),
+        "{err}"
+    );
+}
+
+#[test]
 fn gc_keeps_the_last_run_and_clean_empties() {
     let sb = Sandbox::new();
     let job = sb.rabbit_job("");

@@ -469,3 +469,43 @@ fn a_device_or_fifo_as_the_mesh_is_not_a_regular_file() {
         stderr(&out)
     );
 }
+
+#[test]
+fn a_too_high_export_rate_is_a_usage_error_worded_once() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let out_dir = sb.path().join("out");
+    let out = sb.robodraw(&[
+        "export",
+        job.to_str().unwrap(),
+        "--stage",
+        "transform",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--rate",
+        "1e9",
+    ]);
+    assert_code(&out, 2);
+    let err = stderr(&out);
+    assert!(err.starts_with("error: --rate must be at most "), "{err}");
+    assert!(err.contains("got 1000000000"), "{err}");
+    assert_eq!(err.matches("export").count(), 0, "{err}");
+    assert!(!out_dir.exists(), "nothing written");
+}
+
+#[test]
+fn an_export_folder_that_cannot_be_made_is_an_environment_error() {
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let blocker = sb.write("out", "a file where the folder should go");
+    let out = sb.robodraw(&[
+        "export",
+        job.to_str().unwrap(),
+        "--stage",
+        "pattern",
+        "--out",
+        blocker.join("sub").to_str().unwrap(),
+    ]);
+    assert_code(&out, 3);
+    assert!(stderr(&out).contains("cannot create"), "{}", stderr(&out));
+}

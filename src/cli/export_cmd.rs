@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use robodraw::cache::Cache;
 use robodraw::job::JobFile;
-use robodraw::pipeline::{ExportOptions, RunOptions, Status};
+use robodraw::pipeline::{Event, ExportOptions, RunOptions, Status};
 use robodraw::stages::PIPELINE;
 
 use super::Failure;
@@ -28,7 +28,16 @@ pub fn export(
         force: &[],
         lock_timeout: Duration::from_secs(600),
     };
-    let outcome = PIPELINE.run(job, &cache, &opts, &mut |_| {})?;
+    // The same warnings `run` prints: a repaired entry must not go unsaid.
+    let outcome = PIPELINE.run(job, &cache, &opts, &mut |event| match event {
+        Event::Waiting(holder) => {
+            printer.human(&format!("  waiting for the cache lock, held by {holder}"))
+        }
+        Event::Dropped(stage, problem) => printer.human(&format!(
+            "  warning: cache entry of `{stage}` was unusable ({problem}); dropped, rebuilding"
+        )),
+        Event::Started(_) | Event::Finished(_) => {}
+    })?;
     if let Some(failed) = outcome.reports.iter().find(|r| r.status == Status::Failed) {
         let why = failed
             .error
@@ -40,14 +49,20 @@ pub fn export(
             failed.stage
         )));
     }
-    let files = (def.export)(&outcome.artifacts, job, options)
-        .map_err(|e| Failure::failed(format!("error: exporting `{stage}`: {e}")))?;
-    std::fs::create_dir_all(out)
-        .map_err(|e| Failure::failed(format!("error: cannot create `{}`: {e}", out.display())))?;
+    let files = (def.export)(&outcome.artifacts, job, options).map_err(|e| {
+        if e.usage {
+            Failure::usage(format!("error: {e}"))
+        } else {
+            Failure::failed(format!("error: exporting `{stage}`: {e}"))
+        }
+    })?;
+    std::fs::create_dir_all(out).map_err(|e| {
+        Failure::environment(format!("error: cannot create `{}`: {e}", out.display()))
+    })?;
     for f in &files {
         let path = out.join(&f.name);
         std::fs::write(&path, &f.bytes).map_err(|e| {
-            Failure::failed(format!("error: cannot write `{}`: {e}", path.display()))
+            Failure::environment(format!("error: cannot write `{}`: {e}", path.display()))
         })?;
         printer.human(&format!("  wrote {}", path.display()));
     }

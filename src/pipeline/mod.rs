@@ -121,6 +121,9 @@ pub struct StageError {
     pub message: String,
     /// What to do.
     pub hint: Option<String>,
+    /// The command line asked for what the artifact cannot give (an export
+    /// option out of range for it): a usage error, not a failed stage.
+    pub usage: bool,
 }
 
 impl StageError {
@@ -129,6 +132,15 @@ impl StageError {
         StageError {
             message: message.into(),
             hint: None,
+            usage: false,
+        }
+    }
+
+    /// A usage error (see [`StageError::usage`]).
+    pub fn usage(message: impl Into<String>) -> StageError {
+        StageError {
+            usage: true,
+            ..StageError::new(message)
         }
     }
 

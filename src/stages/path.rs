@@ -250,6 +250,7 @@ pub fn transform_export(
     opts: &ExportOptions,
 ) -> Result<Vec<ExportFile>, StageError> {
     let traj = artifacts.get::<Trajectory>("transform")?;
+    csv_rate_fits(&traj, opts.rate_hz)?;
     let timed = artifacts.get::<TimedPath>("timing")?;
     let mesh = artifacts.get::<MeshArtifact>("mesh")?;
     let err = |e: robodraw_path::PathError| StageError::new(format!("export: {e}"));
@@ -274,4 +275,20 @@ pub fn transform_export(
         },
         artifact_json::<Trajectory>(artifacts, "transform")?,
     ])
+}
+
+/// `--rate` is a command-line option, so a rate too high for this
+/// trajectory is a usage error worded like `--rate 0` (the library's own
+/// check names a job key and is kept as its guard).
+fn csv_rate_fits(traj: &Trajectory, rate_hz: f64) -> Result<(), StageError> {
+    let max_rows = robodraw_path::export::MAX_CSV_ROWS as f64;
+    let duration = traj.duration();
+    if (duration * rate_hz).floor() <= max_rows {
+        return Ok(());
+    }
+    Err(StageError::usage(format!(
+        "--rate must be at most {:.0} Hz for this {duration:.3} s trajectory (the CSV holds at \
+         most {max_rows:.0} rows), got {rate_hz}",
+        (max_rows / duration).floor()
+    )))
 }
