@@ -268,10 +268,13 @@ const SLACK: f64 = 1e-6;
 /// (the test suite's `step > spacing` failure, issue 9).
 fn resample_within(spline: &Spline, spacing: f64, min_steps: usize) -> Vec<P> {
     let limit = spacing * (1.0 + SLACK);
+    // A NaN or infinite chord (coordinates that overflow) never fits; it is not
+    // this loop's to report, and must not make it spin.
+    let fits = |d: f64| d <= limit || !d.is_finite();
     let mut extra = 0;
     loop {
         let out = spline.resample(|len| steps_for(len, spacing).max(min_steps) + extra);
-        if out.windows(2).all(|w| dist(w[0], w[1]) <= limit) {
+        if out.windows(2).all(|w| fits(dist(w[0], w[1]))) {
             return out;
         }
         extra += 1;
