@@ -136,7 +136,7 @@ impl StageError {
         }
     }
 
-    /// A usage error (see [`StageError::usage`]).
+    /// A usage error: the command line asked for what the artifact cannot give.
     pub fn usage(message: impl Into<String>) -> StageError {
         StageError {
             usage: true,

@@ -40,7 +40,8 @@ pub struct Shape {
     pub kind: ShapeKind,
     /// `d` of a `<path>` and the byte offset of its value in the source.
     pub d: Option<(String, usize)>,
-    /// Why it draws nothing, when its attributes say so (see [`empty_reason`]).
+    /// Why it draws nothing, when its attributes say so (a zero-size
+    /// `<rect>`, `r = 0`, an empty `d`…): usvg drops such shapes silently.
     pub empty: Option<&'static str>,
 }
 
