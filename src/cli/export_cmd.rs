@@ -30,12 +30,8 @@ pub fn export(
     };
     // The same warnings `run` prints: a repaired entry must not go unsaid.
     let outcome = PIPELINE.run(job, &cache, &opts, &mut |event| match event {
-        Event::Waiting(holder) => {
-            printer.human(&format!("  waiting for the cache lock, held by {holder}"))
-        }
-        Event::Dropped(stage, problem) => printer.human(&format!(
-            "  warning: cache entry of `{stage}` was unusable ({problem}); dropped, rebuilding"
-        )),
+        Event::Waiting(holder) => printer.lock_wait(holder),
+        Event::Dropped(stage, problem) => printer.dropped(stage, problem),
         Event::Started(_) | Event::Finished(_) => {}
     })?;
     if let Some(failed) = outcome.reports.iter().find(|r| r.status == Status::Failed) {

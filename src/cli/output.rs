@@ -31,6 +31,19 @@ impl Output {
         }
     }
 
+    /// The cache lock is held by another process (`run` and `export`).
+    pub fn lock_wait(&self, holder: &str) {
+        self.human(&format!("  waiting for the cache lock, held by {holder}"));
+    }
+
+    /// A cache entry was unusable and is rebuilt; said by every command
+    /// that runs stages, so a repair never goes unsaid.
+    pub fn dropped(&self, stage: &str, problem: &impl std::fmt::Display) {
+        self.human(&format!(
+            "  warning: cache entry of `{stage}` was unusable ({problem}); dropped, rebuilding"
+        ));
+    }
+
     /// A JSON line on stdout (only in --json mode).
     pub fn record(&self, value: Value) {
         if self.json {

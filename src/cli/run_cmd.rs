@@ -63,13 +63,9 @@ pub fn run(
 
 fn on_event(out: &mut Output, event: Event<'_>) {
     match event {
-        Event::Waiting(holder) => {
-            out.human(&format!("  waiting for the cache lock, held by {holder}"))
-        }
+        Event::Waiting(holder) => out.lock_wait(holder),
         Event::Started(stage) => out.start(stage),
-        Event::Dropped(stage, problem) => out.human(&format!(
-            "  warning: cache entry of `{stage}` was unusable ({problem}); dropped, rebuilding"
-        )),
+        Event::Dropped(stage, problem) => out.dropped(stage, problem),
         Event::Finished(r) => {
             out.finish();
             let why = r.reason.as_ref().map(|r| r.to_string());
