@@ -25,7 +25,7 @@
 //!   armature added to `D_i = Sᵀ I^A S`, which is exactly the reduced model
 //!   `M + (I + K_τ)⁻¹ B` (2.42) for diagonal B.
 
-use crate::model::{JointMatrix, Joints, RobotModel};
+use crate::model::{JointMatrix, Joints, RobotModel, joint_trig};
 use crate::spatial::{JointFrame, SpatialInertia, Transform, skew};
 use crate::urdf::N_JOINTS;
 use nalgebra::{Matrix3, Vector3};
@@ -68,13 +68,14 @@ impl RobotModel {
     /// Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (2.36) by the recursive
     /// Newton–Euler algorithm.
     pub fn rnea(&self, q: &Joints, qd: &Joints, qdd: &Joints) -> Joints {
+        let trig = joint_trig(q);
         let mut cs = [(1.0, 0.0); N_JOINTS];
         let mut fn_ = [Vector3::zeros(); N_JOINTS];
         let mut ff = [Vector3::zeros(); N_JOINTS];
         let (mut w, mut v) = (Vector3::zeros(), Vector3::zeros());
         let (mut wd, mut a) = (Vector3::zeros(), -self.gravity);
         for i in 0..N_JOINTS {
-            let (s, c) = q[i].sin_cos();
+            let (s, c) = trig[i];
             cs[i] = (c, s);
             let jf = &self.fast[i];
             let (wp, vp) = jf.motion_to_child(c, s, &w, &v);
@@ -108,11 +109,12 @@ impl RobotModel {
 
     /// Gravity torques g(q) = ∂V/∂q (2.34), (2.35).
     pub fn gravity_torques(&self, q: &Joints) -> Joints {
+        let trig = joint_trig(q);
         let mut cs = [(1.0, 0.0); N_JOINTS];
         let mut acc = [Vector3::zeros(); N_JOINTS];
         let mut a = -self.gravity;
         for i in 0..N_JOINTS {
-            let (s, c) = q[i].sin_cos();
+            let (s, c) = trig[i];
             cs[i] = (c, s);
             a = self.fast[i].rotate_back(c, s, &a);
             acc[i] = a;
@@ -135,8 +137,9 @@ impl RobotModel {
     /// algorithm in link frames: `I_i^c` summed tip to base, `F = I_i^c S_i`
     /// carried down the chain, `M_ij = S_jᵀ F` = the z moment in frame j.
     pub fn mass_matrix(&self, q: &Joints) -> JointMatrix {
+        let trig = joint_trig(q);
         let cs: [(f64, f64); N_JOINTS] = std::array::from_fn(|i| {
-            let (s, c) = q[i].sin_cos();
+            let (s, c) = trig[i];
             (c, s)
         });
         let mut m = JointMatrix::zeros();
@@ -181,6 +184,7 @@ impl RobotModel {
     /// Coriolis matrix C(q, q̇) of eq. (2.37), Christoffel-consistent (see the
     /// module doc): `C q̇` is the Coriolis vector and `Ṁ − 2C` is skew-symmetric.
     pub fn coriolis_matrix(&self, q: &Joints, qd: &Joints) -> JointMatrix {
+        let trig = joint_trig(q);
         // base-frame spatial quantities per link
         let mut s_ang = [Vector3::zeros(); N_JOINTS];
         let mut s_lin = [Vector3::zeros(); N_JOINTS];
@@ -193,7 +197,7 @@ impl RobotModel {
         let mut t = Transform::IDENTITY;
         let (mut w, mut u) = (Vector3::zeros(), Vector3::zeros());
         for k in 0..N_JOINTS {
-            t = self.child_frame(&t, k, q[k]);
+            t = self.child_frame(&t, k, trig[k]);
             let z = t.rotation.column(2).into_owned();
             let s = t.translation.cross(&z);
             w += z * qd[k];
@@ -262,6 +266,7 @@ impl RobotModel {
     /// `(M + diag(armature)) q̈ + C q̇ + g = τ`; `armature` is
     /// [`FlexibleJoints::armature`] (zeros for the rigid model).
     pub fn aba(&self, q: &Joints, qd: &Joints, tau: &Joints, armature: &Joints) -> Joints {
+        let trig = joint_trig(q);
         let mut cs = [(1.0, 0.0); N_JOINTS];
         let mut ia = [ArticulatedInertia::default(); N_JOINTS];
         let mut pa_a = [Vector3::zeros(); N_JOINTS];
@@ -270,7 +275,7 @@ impl RobotModel {
         let mut c_l = [Vector3::zeros(); N_JOINTS];
         let (mut w, mut v) = (Vector3::zeros(), Vector3::zeros());
         for i in 0..N_JOINTS {
-            let (s, c) = q[i].sin_cos();
+            let (s, c) = trig[i];
             cs[i] = (c, s);
             let (wp, vp) = self.fast[i].motion_to_child(c, s, &w, &v);
             let wz = Vector3::new(0.0, 0.0, qd[i]);

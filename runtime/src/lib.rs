@@ -40,6 +40,6 @@ pub use ik::{
 };
 pub use model::{DhParameters, Jacobian, JointMatrix, Joints, ModelError, Mount, RobotModel, Tool};
 pub use path_ik::{PathIkConfig, PathIkError, PathIkReason, PathIkSolution, solve_path};
-pub use plant::{Friction, Plant, PlantConfig, PlantError, PlantState};
+pub use plant::{Friction, Integrator, Plant, PlantConfig, PlantError, PlantState};
 pub use spatial::{SpatialInertia, Transform};
 pub use urdf::{IIWA14_URDF, JointLimits, N_JOINTS, UrdfError};

@@ -179,6 +179,40 @@ pub struct RobotModel {
     urdf: String,
 }
 
+/// `(sin q_i, cos q_i)` of every joint.
+///
+/// Why a cache: one control tick evaluates the same q in several
+/// algorithms (pose, Jacobian, J̇q̇, M, C, g — six times in the executor;
+/// the mass matrix and the first RK4 stage in the plant), and the seven
+/// `sin_cos` calls were a fifth of the simulated cell's time. The last two
+/// angle vectors of each thread are remembered, by their exact bits, so the
+/// results are bit-identical to computing them again.
+pub(crate) fn joint_trig(q: &Joints) -> [(f64, f64); N_JOINTS] {
+    use std::cell::RefCell;
+    type Entry = ([u64; N_JOINTS], [(f64, f64); N_JOINTS]);
+    thread_local! {
+        static LAST: RefCell<[Option<Entry>; 2]> = const { RefCell::new([None, None]) };
+    }
+    let key: [u64; N_JOINTS] = std::array::from_fn(|i| q[i].to_bits());
+    LAST.with_borrow_mut(|last| {
+        for (k, entry) in last.iter().enumerate() {
+            if let Some((bits, trig)) = entry
+                && *bits == key
+            {
+                let trig = *trig;
+                if k == 1 {
+                    last.swap(0, 1);
+                }
+                return trig;
+            }
+        }
+        let trig = std::array::from_fn(|i| q[i].sin_cos());
+        last[1] = last[0];
+        last[0] = Some((key, trig));
+        trig
+    })
+}
+
 /// Configurations where the DH identity is verified at load time.
 const CHECK_CONFIGS: [[f64; N_JOINTS]; 4] = [
     [0.3, -0.7, 1.1, -1.4, 0.5, 1.2, -0.9],
@@ -355,19 +389,25 @@ impl RobotModel {
         (0..N_JOINTS).all(|i| q[i] >= self.limits.lower[i] && q[i] <= self.limits.upper[i])
     }
 
-    /// `T_0_i` after `T_0_{i−1}` = `parent` (one step of eq. 2.3).
+    /// `T_0_i` after `T_0_{i−1}` = `parent` (one step of eq. 2.3), from
+    /// `(sin q_i, cos q_i)`.
     #[inline(always)]
-    pub(crate) fn child_frame(&self, parent: &Transform, i: usize, q: f64) -> Transform {
-        let (s, c) = q.sin_cos();
+    pub(crate) fn child_frame(
+        &self,
+        parent: &Transform,
+        i: usize,
+        (s, c): (f64, f64),
+    ) -> Transform {
         self.fast[i].compose_after(parent, c, s)
     }
 
     /// `T_0_i` of every canonical link frame (the URDF chain), eq. (2.3).
     pub fn link_frames(&self, q: &Joints) -> [Transform; N_JOINTS] {
+        let trig = joint_trig(q);
         let mut out = [Transform::IDENTITY; N_JOINTS];
         let mut t = Transform::IDENTITY;
         for (i, o) in out.iter_mut().enumerate() {
-            t = self.child_frame(&t, i, q[i]);
+            t = self.child_frame(&t, i, trig[i]);
             *o = t;
         }
         out
@@ -391,9 +431,10 @@ impl RobotModel {
 
     /// Pen-tip pose `T_0_e` by the URDF chain.
     pub fn tool_pose(&self, q: &Joints) -> Transform {
+        let trig = joint_trig(q);
         let mut t = Transform::IDENTITY;
         for i in 0..N_JOINTS {
-            t = self.child_frame(&t, i, q[i]);
+            t = self.child_frame(&t, i, trig[i]);
         }
         t.compose(&self.tool_in_link7)
     }
@@ -445,10 +486,11 @@ impl RobotModel {
     /// the base-frame origin point per unit q̇_j. Any point p of body k has
     /// the Jacobian column `[col_v + z_j × p; z_j]` for j ≤ k.
     pub fn joint_jacobians(&self, q: &Joints) -> Jacobian {
+        let trig = joint_trig(q);
         let mut j = Jacobian::zeros();
         let mut t = Transform::IDENTITY;
         for i in 0..N_JOINTS {
-            t = self.child_frame(&t, i, q[i]);
+            t = self.child_frame(&t, i, trig[i]);
             let z = t.rotation.column(2).into_owned();
             let v = t.translation.cross(&z);
             j.fixed_view_mut::<3, 1>(0, i).copy_from(&v);
@@ -460,12 +502,13 @@ impl RobotModel {
     /// `J̇(q, q̇) q̇` of the pen tip: the tip's linear and angular acceleration
     /// when q̈ = 0 (rows `[v̇; ω̇]` as in eq. 2.25).
     pub fn tool_jdot_qdot(&self, q: &Joints, qd: &Joints) -> Vector6<f64> {
+        let trig = joint_trig(q);
         let mut w = Vector3::zeros();
         let mut wd = Vector3::zeros();
         let mut a = Vector3::zeros(); // acceleration of the current frame origin
         let mut t = Transform::IDENTITY;
         for i in 0..N_JOINTS {
-            let next = self.child_frame(&t, i, q[i]);
+            let next = self.child_frame(&t, i, trig[i]);
             // the origin of frame i is fixed on body i−1
             let r = next.translation - t.translation;
             a += wd.cross(&r) + w.cross(&w.cross(&r));

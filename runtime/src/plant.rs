@@ -71,6 +71,24 @@ impl Default for Friction {
     }
 }
 
+/// How a step evaluates the accelerations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub enum Integrator {
+    /// Classical RK4 with the articulated-body algorithm at every stage.
+    #[default]
+    Rk4,
+    /// RK4 whose four stages share the mass matrix of the step's start (one
+    /// CRBA and one Cholesky factor per step; each stage is an RNEA bias and
+    /// a triangular solve): about half the cost. M changes by
+    /// `∂M/∂q · q̇ · T_s` within a step (~1e-4 relative at 1 rad/s), so the
+    /// stages' accelerations are off by that fraction of the *change* of q̈
+    /// within the step; under feedback the two integrators agree to a few
+    /// µrad (2.3e-6 rad over 2 s of a 0.6 rad/s motion, tested): one count
+    /// of the simulated encoders, far below the model errors the cell adds
+    /// on purpose.
+    Rk4FrozenInertia,
+}
+
 /// How the plant is simulated.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct PlantConfig {
@@ -80,6 +98,9 @@ pub struct PlantConfig {
     pub flexible: FlexibleJoints,
     /// Joint friction.
     pub friction: Friction,
+    /// The acceleration evaluation of a step.
+    #[serde(default)]
+    pub integrator: Integrator,
 }
 
 impl Default for PlantConfig {
@@ -89,6 +110,7 @@ impl Default for PlantConfig {
             period: 125e-6,
             flexible: FlexibleJoints::RIGID,
             friction: Friction::NONE,
+            integrator: Integrator::Rk4,
         }
     }
 }
@@ -193,22 +215,42 @@ impl Plant {
 
     /// Advances one period with `tau` and `tau_ext` held constant (RK4).
     pub fn step(&mut self, tau: &Joints, tau_ext: &Joints) {
+        self.state = match self.config.integrator {
+            Integrator::Rk4 => self.rk4(|q, qd| self.acceleration(q, qd, tau, tau_ext)),
+            Integrator::Rk4FrozenInertia => {
+                let mut m = self.model.mass_matrix(&self.state.q);
+                for i in 0..N_JOINTS {
+                    m[(i, i)] += self.armature[i];
+                }
+                let chol = m.cholesky().expect("the mass matrix is positive definite");
+                self.rk4(|q, qd| {
+                    let bias = self.model.rnea(q, qd, &Joints::zeros());
+                    chol.solve(&(tau + tau_ext + self.config.friction.torque(qd) - bias))
+                })
+            }
+        };
+        self.time += self.config.period;
+    }
+
+    /// One classical RK4 step of (q, q̇) with the accelerations `accel`.
+    fn rk4(&self, accel: impl Fn(&Joints, &Joints) -> Joints) -> PlantState {
         let h = self.config.period;
         let PlantState { q, qd } = self.state;
         let k1v = qd;
-        let k1a = self.acceleration(&q, &qd, tau, tau_ext);
+        let k1a = accel(&q, &qd);
         let q2 = q + k1v * (0.5 * h);
         let v2 = qd + k1a * (0.5 * h);
-        let k2a = self.acceleration(&q2, &v2, tau, tau_ext);
+        let k2a = accel(&q2, &v2);
         let q3 = q + v2 * (0.5 * h);
         let v3 = qd + k2a * (0.5 * h);
-        let k3a = self.acceleration(&q3, &v3, tau, tau_ext);
+        let k3a = accel(&q3, &v3);
         let q4 = q + v3 * h;
         let v4 = qd + k3a * h;
-        let k4a = self.acceleration(&q4, &v4, tau, tau_ext);
-        self.state.q = q + (k1v + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
-        self.state.qd = qd + (k1a + k2a * 2.0 + k3a * 2.0 + k4a) * (h / 6.0);
-        self.time += h;
+        let k4a = accel(&q4, &v4);
+        PlantState {
+            q: q + (k1v + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0),
+            qd: qd + (k1a + k2a * 2.0 + k3a * 2.0 + k4a) * (h / 6.0),
+        }
     }
 
     /// Total mechanical energy `T + V` of the current state (J).
@@ -243,6 +285,45 @@ mod tests {
         }
         assert!((p.state().q - q).norm() < 1e-12);
         assert!((p.time() - 0.1).abs() < 1e-12);
+    }
+
+    /// A drawing-like motion (a joint PD tracking a sinusoid at 0.6 rad/s)
+    /// with friction and motor inertias: the frozen-inertia RK4 stays within
+    /// 1e-5 rad of the full one over 2 s (measured: 2.3e-6 rad, about one
+    /// count of the simulated encoders).
+    #[test]
+    fn frozen_inertia_rk4_agrees_with_full_rk4() {
+        let m = RobotModel::iiwa14();
+        let q0 = Joints::from([0.2, 0.8, -0.3, -1.2, 0.4, 0.9, 0.1]);
+        let cfg = |integrator| PlantConfig {
+            flexible: crate::sim::IIWA_DRIVES,
+            friction: Friction::sturz_2017(),
+            integrator,
+            ..PlantConfig::default()
+        };
+        let mut a = Plant::new(m.clone(), cfg(Integrator::Rk4), q0, Joints::zeros()).unwrap();
+        let mut b = Plant::new(
+            m.clone(),
+            cfg(Integrator::Rk4FrozenInertia),
+            q0,
+            Joints::zeros(),
+        )
+        .unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 0..16000 {
+            let t = k as f64 * 125e-6;
+            let target = q0 + Joints::from_element(0.3 * (2.0 * t).sin());
+            // each plant under its own feedback: an open-loop arm would
+            // amplify any difference
+            for p in [&mut a, &mut b] {
+                let s = *p.state();
+                let tau = m.gravity_torques(&s.q)
+                    + m.mass_matrix(&s.q) * ((target - s.q) * 400.0 - s.qd * 40.0);
+                p.step(&tau, &Joints::zeros());
+            }
+            worst = worst.max((a.state().q - b.state().q).amax());
+        }
+        assert!(worst < 1e-5, "{worst}");
     }
 
     #[test]

@@ -373,12 +373,36 @@ struct ContactState {
     in_contact_phase: bool,
     /// The touch-down whose tare is done.
     tared_for: f64,
-    /// Ticks the estimated force has been over the contact threshold.
+    /// Ticks the estimated force has been over the contact threshold (or,
+    /// while touching, under half of it).
     above: u32,
+    /// Contact as the supervision sees it (with hysteresis).
+    touch: bool,
+    /// Contact was seen in the present contact phase.
+    seen: bool,
     /// Plan time of the last tare.
     last_tare: f64,
     /// The press estimate, low-passed for the decisions.
     press_lp: f64,
+}
+
+impl ContactState {
+    /// Contact with hysteresis: it begins when the (low-passed) estimate has
+    /// been over `threshold` for 20 ms and ends when it has been under half
+    /// of it for 20 ms, so that noise near the threshold does not toggle it.
+    fn touching(&mut self, press: f64, threshold: f64, period: f64) -> bool {
+        let switching = if self.touch {
+            press < 0.5 * threshold
+        } else {
+            press > threshold
+        };
+        self.above = if switching { self.above + 1 } else { 0 };
+        if self.above as f64 * period >= 20e-3 {
+            self.touch = !self.touch;
+            self.above = 0;
+        }
+        self.touch
+    }
 }
 
 impl<P: Reference> Executor<P> {
@@ -668,12 +692,9 @@ impl<P: Reference> Executor<P> {
         let lp = &mut self.supervisor.press_lp;
         *lp += (press - *lp) * (self.period / 0.01);
         let press = *lp;
-        self.supervisor.above = if press > sup.contact_threshold_n {
-            self.supervisor.above + 1
-        } else {
-            0
-        };
-        let contact = self.supervisor.above as f64 * self.period >= 20e-3;
+        let contact = self
+            .supervisor
+            .touching(press, sup.contact_threshold_n, self.period);
         if press > sup.force_limit_n {
             self.fault(t, FaultKind::ForceLimit { force_n: press });
             return self.retract(t, p);
@@ -684,16 +705,19 @@ impl<P: Reference> Executor<P> {
             if !cs.in_contact_phase {
                 cs.in_contact_phase = true;
                 cs.full_since = None;
+                cs.seen = false;
             }
+            cs.seen |= contact;
             if d.mode >= 1.0 && cs.full_since.is_none() {
                 cs.full_since = Some(plan_t);
             }
             // the ramp after a stroke lets the force go on purpose
             let releasing = cs.full_since.is_some() && d.mode < 1.0;
             let past = (p - d.position).dot(&axis);
-            let waited = cs
-                .full_since
-                .is_some_and(|t0| plan_t - t0 > sup.contact_window_s);
+            let waited = !cs.seen
+                && cs
+                    .full_since
+                    .is_some_and(|t0| plan_t - t0 > sup.contact_window_s);
             if !contact && !releasing && (past > sup.contact_tolerance_mm * 1e-3 || waited) {
                 self.fault(
                     t,

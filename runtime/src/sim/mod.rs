@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::{Robot, Sensors};
 use crate::dynamics::FlexibleJoints;
 use crate::model::{Joints, RobotModel};
-use crate::plant::{Friction, Plant, PlantConfig, PlantError};
+use crate::plant::{Friction, Integrator, Plant, PlantConfig, PlantError};
 use calibration::true_robot;
 use pen::{Contact, PenConfig};
 use rng::Rng;
@@ -170,6 +170,9 @@ impl SimCell {
             } else {
                 Friction::NONE
             },
+            // half the cost of the full RK4, within a few µrad of it
+            // (see `Integrator`), which is what keeps the cell > 20× real time
+            integrator: Integrator::Rk4FrozenInertia,
         };
         let tau_link = truth.model.gravity_torques(&q0);
         let plant = Plant::new(truth.model, plant_cfg, q0, Joints::zeros())?;
