@@ -363,3 +363,43 @@ fn a_spacing_that_turns_circles_into_triangles_is_warned_about() {
         "{err}"
     );
 }
+
+#[test]
+fn a_plan_too_long_for_the_check_is_refused_before_it_is_splined() {
+    // 400 tiny strokes with the longest contact ramps: at least 400 · 2 · 60 s
+    // = 13.3 h of ramps alone, over the check's 12 h.
+    let sb = Sandbox::new();
+    let mut svg = String::from(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"20mm\" height=\"20mm\" viewBox=\"0 0 20 20\">\n",
+    );
+    for i in 0..400 {
+        let (x, y) = ((i % 20) as f64 + 0.25, (i / 20) as f64 + 0.5);
+        svg.push_str(&format!("<path d=\"M{x} {y}h0.5\" stroke=\"black\"/>\n"));
+    }
+    svg.push_str("</svg>\n");
+    let pattern = sb.write("grid.svg", &svg);
+    let job = sb.rabbit_job("[force]\nramp_s = 60\n");
+    let text = std::fs::read_to_string(&job).unwrap().replace(
+        &common::repo()
+            .join("examples/smiley.svg")
+            .display()
+            .to_string(),
+        pattern.to_str().unwrap(),
+    );
+    std::fs::write(&job, text).unwrap();
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    assert_code(&out, 1);
+    let err = stderr(&out);
+    assert!(err.contains("stage `spline` failed"), "{err}");
+    assert!(
+        err.contains("the plan lasts at least ")
+            && err.contains("longer than the 12 h robodraw checks"),
+        "{err}"
+    );
+    let statuses = stage_statuses(&out);
+    assert_eq!(
+        statuses.last(),
+        Some(&("spline".to_string(), "failed".to_string())),
+        "{statuses:?}"
+    );
+}

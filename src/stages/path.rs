@@ -48,6 +48,16 @@ pub fn spline_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         max_key_turn: p.max_key_turn_deg.to_radians(),
         pen_axis_smoothing: p.pen_axis_smoothing_mm * 1e-3,
     };
+    // Refuse a plan that cannot fit the check's limit before building it:
+    // on a huge pattern the spline, timing and transform would take minutes
+    // and gigabytes of cache for a refusal. The bound reads the timing keys,
+    // which are not in this stage's key: they decide only whether the stage
+    // refuses, never its artifact's bytes, and a refusal is not cached (a
+    // spline cached under feasible timing keys is refused by `timing`'s
+    // exact duration instead).
+    let floor = robodraw_path::budget::duration_floor(&surface, cfg.lift, &timing_config(ctx.job));
+    robodraw_path::TooLong::check(floor, true)
+        .map_err(|e| StageError::new(format!("spline: {e}")))?;
     let curves = robodraw_path::spline(&surface, &mesh.mesh, &cfg)
         .map_err(|e| StageError::new(format!("spline: {e}")))?;
     ctx.note(format!(
@@ -82,11 +92,11 @@ pub fn timing_params(job: &JobFile) -> Value {
     })
 }
 
-pub fn timing_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
-    let curves = ctx.input::<Curves>("spline")?;
-    let p = &ctx.job.job.path;
-    let f = &ctx.job.job.force;
-    let cfg = TimingConfig {
+/// The timing keys (mm, deg) as the library's config (SI).
+fn timing_config(job: &JobFile) -> TimingConfig {
+    let p = &job.job.path;
+    let f = &job.job.force;
+    TimingConfig {
         speed: p.speed_mm_s * 1e-3,
         travel_speed: p.travel_speed_mm_s * 1e-3,
         accel: p.accel_mm_s2 * 1e-3,
@@ -94,7 +104,12 @@ pub fn timing_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         // The thesis's sign: the contact force acts along −z of the pen.
         force_target: -f.target_n,
         force_ramp: f.ramp_s,
-    };
+    }
+}
+
+pub fn timing_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let curves = ctx.input::<Curves>("spline")?;
+    let cfg = timing_config(ctx.job);
     let timed = robodraw_path::timing(&curves, &cfg)
         .map_err(|e| StageError::new(format!("timing: {e}")))?;
     ctx.note(format!("duration {:.2} s", timed.timeline.duration()));

@@ -1,6 +1,6 @@
 //! The joint-space plan and the limit checks (see the crate docs).
 
-use robodraw_path::{Sample, Trajectory};
+use robodraw_path::{MAX_DURATION_S, Sample, TooLong, Trajectory};
 use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
 use robodraw_runtime::{
     ArmPose, GlobalConfig, IkConfig, Joints, N_JOINTS, PathIkConfig, RobotModel, Transform,
@@ -80,12 +80,10 @@ pub enum CheckError {
         /// Where.
         t: f64,
     },
-    /// The plan is too long to check (and to run).
-    #[error(
-        "the plan lasts {duration_s:.0} s ({:.1} h), longer than the {:.0} h robodraw checks; \
-         draw faster (path.speed_mm_s, path.accel_mm_s2), shorten force.ramp_s, or split the pattern",
-        duration_s / 3600.0, MAX_DURATION_S / 3600.0
-    )]
+    /// The plan is too long to check (and to run). The wording is
+    /// [`robodraw_path::TooLong`]'s, which `timing` (and the bound before
+    /// `spline`) give for the same plan.
+    #[error("{}", TooLong { duration_s: *duration_s, at_least: false })]
     TooLong {
         /// Duration of the plan, s.
         duration_s: f64,
@@ -289,11 +287,6 @@ fn box_filter(x: &[f64], half: usize) -> Vec<f64> {
     }
     out
 }
-
-/// Longest plan checked: 12 h, 8.6 M samples at the default 5 ms. A
-/// plan that long is a mistake in the job (a crawling pen), and checking it
-/// would need gigabytes.
-pub const MAX_DURATION_S: f64 = 12.0 * 3600.0;
 
 /// Samples at `k · period` and at the end.
 fn sample(traj: &Trajectory, period: f64) -> Result<(Vec<f64>, Vec<Sample>), CheckError> {

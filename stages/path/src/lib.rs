@@ -13,6 +13,11 @@
 //! - [`transform()`] → [`Trajectory`]: the path mapped by `T_0^j` (3.38),
 //!   with the measured pose read by [`pose`].
 //!
+//! A plan longer than the check accepts ([`MAX_DURATION_S`]) is refused as
+//! soon as that is known, with one message ([`TooLong`], see [`budget`]):
+//! by a lower bound before `spline` runs, by the exact duration in
+//! `timing`.
+//!
 //! Both timed artifacts are a [`Timeline`]: a flat list of polynomial
 //! pieces that [`Timeline::sample`] (binary search) or a [`Sampler`]
 //! (cursor, O(1) for increasing times) evaluate without allocating.
@@ -25,8 +30,12 @@
 /// the same answers except where two faces are exactly as near and parry's
 /// pick depended on its BVH (then the last bits of a closest point may
 /// differ); identical curves on every mesh the tests try.
-pub const VERSION: u32 = 3;
+/// 4: the timelines of `timing` and `transform` no longer store their
+/// derived `start` times and search index (rebuilt on reading, to the same
+/// bits); `spline`'s bytes are unchanged.
+pub const VERSION: u32 = 4;
 
+pub mod budget;
 pub mod clearance;
 pub mod cubic;
 pub mod export;
@@ -40,6 +49,7 @@ pub mod timeline;
 pub mod timing;
 pub mod transform;
 
+pub use budget::{MAX_DURATION_S, TooLong};
 pub use spline::{
     CurvePiece, CurveSegment, Curves, Parameterization, SegmentKind, SplineConfig, SplineReport,
     StrokeOrder, spline, spline_on,
@@ -163,6 +173,9 @@ pub enum PathError {
         /// Segment index.
         segment: usize,
     },
+    /// The plan lasts (or would last at least) longer than robodraw checks.
+    #[error("{0}")]
+    TooLong(TooLong),
     /// Making a picture failed.
     #[error("picture: {message}")]
     Image {

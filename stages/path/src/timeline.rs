@@ -20,9 +20,19 @@ use crate::geom::{dot4, qconj, qmul};
 use crate::spline::CurvePiece;
 
 /// Time pieces and spline pieces of a whole path.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+///
+/// What is stored (the cache and the JSON export) is only `pieces`,
+/// `curves`, `duration` and `force_target`: `start` and the search index are
+/// derived, and are rebuilt when an artifact is read. They would otherwise
+/// be 11 of the 78 bytes per time piece, duplicated in `timing` and
+/// `transform`. `start` is the running sum of the durations, added in
+/// order from 0 exactly as [`Timeline::new`] does, so the rebuilt times are
+/// the same bits as the ones the stage computed.
+#[derive(Clone, Debug, PartialEq, JsonSchema)]
 pub struct Timeline {
-    /// Start time of each time piece, s, strictly increasing from 0.
+    /// Start time of each time piece, s, strictly increasing from 0 (derived:
+    /// the running sum of the durations).
+    #[serde(skip)]
     pub start: Vec<f64>,
     /// Time pieces, parallel to `start`.
     pub pieces: Vec<TimePiece>,
@@ -36,9 +46,57 @@ pub struct Timeline {
     /// Search index (derived from `start`): `bucket[b]` is the piece that
     /// holds time `b · bucket_width`. About one piece per bucket, so finding
     /// the piece of a random instant takes O(1) steps.
+    #[serde(skip)]
     pub bucket: Vec<u32>,
-    /// Width of a bucket, s.
+    /// Width of a bucket, s (derived).
+    #[serde(skip)]
     pub bucket_width: f64,
+}
+
+/// The stored fields of a [`Timeline`], in order (postcard encodes a struct
+/// as its fields in order, so this is the artifact layout).
+#[derive(Serialize)]
+struct StoredRef<'a> {
+    pieces: &'a [TimePiece],
+    curves: &'a [CurvePiece],
+    duration: f64,
+    force_target: f64,
+}
+
+#[derive(Deserialize)]
+struct Stored {
+    pieces: Vec<TimePiece>,
+    curves: Vec<CurvePiece>,
+    duration: f64,
+    force_target: f64,
+}
+
+impl Serialize for Timeline {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        StoredRef {
+            pieces: &self.pieces,
+            curves: &self.curves,
+            duration: self.duration,
+            force_target: self.force_target,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Timeline {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = Stored::deserialize(d)?;
+        let t = Timeline::new(s.pieces, s.curves, s.force_target);
+        // The stored total is the stage's running sum, the same as the
+        // rebuilt one; a mismatch is a corrupt or hand-edited artifact.
+        if t.duration.to_bits() != s.duration.to_bits() {
+            return Err(serde::de::Error::custom(format!(
+                "timeline: the pieces last {} s but the stored duration is {} s",
+                t.duration, s.duration
+            )));
+        }
+        Ok(t)
+    }
 }
 
 /// A stretch of time on one spline piece.
@@ -82,29 +140,31 @@ pub struct Sample {
 }
 
 impl Timeline {
-    /// Assembles a timeline from its pieces (`start` strictly increasing
-    /// from 0, parallel to `pieces`) and builds the search index.
-    pub fn new(
-        start: Vec<f64>,
-        pieces: Vec<TimePiece>,
-        curves: Vec<CurvePiece>,
-        force_target: f64,
-    ) -> Self {
-        let duration = match (start.last(), pieces.last()) {
-            (Some(s), Some(p)) => s + p.duration,
-            _ => 0.0,
-        };
+    /// Assembles a timeline from its pieces and builds the derived `start`
+    /// times (the running sum of the durations from 0) and search index.
+    pub fn new(pieces: Vec<TimePiece>, curves: Vec<CurvePiece>, force_target: f64) -> Self {
+        let mut start = Vec::with_capacity(pieces.len());
+        let mut duration = 0.0;
+        for p in &pieces {
+            start.push(duration);
+            duration += p.duration;
+        }
         let count = pieces.len().max(1);
         let bucket_width = if duration > 0.0 {
             duration / count as f64
         } else {
             1.0
         };
+        // The last piece starting at or before each bucket's time (as
+        // `partition_point − 1`), by one forward walk: the times increase.
+        let mut i = 0;
         let bucket = (0..count)
             .map(|b| {
-                start
-                    .partition_point(|&s| s <= b as f64 * bucket_width)
-                    .saturating_sub(1) as u32
+                let at = b as f64 * bucket_width;
+                while i + 1 < start.len() && start[i + 1] <= at {
+                    i += 1;
+                }
+                i as u32
             })
             .collect();
         Self {
@@ -274,12 +334,6 @@ mod tests {
     }
 
     fn timeline(durations: &[f64]) -> Timeline {
-        let mut start = Vec::new();
-        let mut t = 0.0;
-        for d in durations {
-            start.push(t);
-            t += d;
-        }
         let pieces = (0..durations.len())
             .map(|i| TimePiece {
                 duration: durations[i],
@@ -288,7 +342,7 @@ mod tests {
                 mode: [0.0, 0.0],
             })
             .collect();
-        Timeline::new(start, pieces, vec![still([0.0; 3])], 1.0)
+        Timeline::new(pieces, vec![still([0.0; 3])], 1.0)
     }
 
     proptest! {

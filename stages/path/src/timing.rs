@@ -40,6 +40,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::PathError;
+use crate::budget::TooLong;
 use crate::cubic;
 use crate::geom::{dot4, norm};
 use crate::spline::{CurvePiece, Curves, SegmentKind, positive};
@@ -219,8 +220,15 @@ pub fn timing(curves: &Curves, cfg: &TimingConfig) -> Result<TimedPath, PathErro
         // A path that never moves (one dot, no ramp): one still piece.
         out.push(0.0, [0.0; 5], 0, [0.0, 0.0]);
     }
+    // Refused here rather than in `check`, which would sample all of it:
+    // the duration is known now, and nothing this long is cached.
+    TooLong::check(out.t, false).map_err(PathError::TooLong)?;
     report.duration = out.t;
-    let timeline = Timeline::new(out.start, out.pieces, out.curves, cfg.force_target);
+    let timeline = Timeline::new(out.pieces, out.curves, cfg.force_target);
+    debug_assert_eq!(
+        timeline.start, out.start,
+        "the timeline's start times are the running sum"
+    );
     Ok(TimedPath {
         timeline,
         segments: out.segments,
@@ -596,5 +604,35 @@ impl Out {
                 s_at = next_knot;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures;
+    use crate::{SplineConfig, spline};
+
+    #[test]
+    fn a_plan_longer_than_the_check_allows_is_refused_with_its_duration() {
+        let mesh = fixtures::plane_mesh(0.3, 10);
+        let curves = spline(
+            &fixtures::plane_pattern(2, 10),
+            &mesh,
+            &SplineConfig::default(),
+        )
+        .unwrap();
+        // Four contact ramps of 3.5 h each: 14 h, over the 12 h limit.
+        let cfg = TimingConfig {
+            force_ramp: 3.5 * 3600.0,
+            ..TimingConfig::default()
+        };
+        let err = timing(&curves, &cfg).unwrap_err();
+        let text = err.to_string();
+        let PathError::TooLong(t) = err else {
+            panic!("{text}")
+        };
+        assert!(!t.at_least && t.duration_s > 14.0 * 3600.0, "{text}");
+        assert!(text.contains("(14.0 h), longer than the 12 h"), "{text}");
     }
 }
