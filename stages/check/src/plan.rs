@@ -1,5 +1,6 @@
 //! The joint-space plan and the limit checks (see the crate docs).
 
+use rayon::prelude::*;
 use robodraw_path::{MAX_DURATION_S, Sample, TooLong, Trajectory};
 use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
 use robodraw_runtime::{
@@ -165,7 +166,11 @@ pub fn check(
     let (times, samples) = sample(traj, cfg.period)?;
     check_mount_side(model, &times, &samples)?;
     check_force(&times, &samples, cfg.force_limit)?;
-    let poses: Vec<Transform> = samples.iter().map(tool_pose).collect();
+    let poses: Vec<Transform> = samples.par_iter().map(tool_pose).collect();
+    // What the torques need of a sample besides its pose; the samples
+    // themselves (208 bytes each, a gigabyte on a long plan) are dropped.
+    let forces: Vec<f64> = samples.iter().map(|s| s.force).collect();
+    drop(samples);
     let ik = PathIkConfig {
         // ψ may move at up to 2 rad/s, and a joint "jumps" only beyond
         // three times its velocity limit: real speed violations are then
@@ -210,12 +215,18 @@ pub fn check(
         torque: [0.0; N_JOINTS],
         torque_limit: model.limits().effort,
         position_margin: position_margins(model, &joints),
-        force: samples.iter().map(|s| s.force.abs()).fold(0.0, f64::max),
+        force: forces.iter().map(|f| f.abs()).fold(0.0, f64::max),
     };
+    // The torques are independent per sample: computed in parallel (in
+    // index order), then judged in time order, so the first violation and
+    // the peaks are those of a sequential pass for any thread count.
+    let taus: Vec<Joints> = (0..joints.len())
+        .into_par_iter()
+        .map(|k| torque(model, &joints[k], &qd[k], &qdd[k], &poses[k], forces[k]))
+        .collect();
     for k in 0..joints.len() {
         check_velocity(model, cfg, times[k], &qd[k], &mut peaks)?;
-        let tau = torque(model, &joints[k], &qd[k], &qdd[k], &samples[k]);
-        check_torque(model, cfg, times[k], &tau, &mut peaks)?;
+        check_torque(model, cfg, times[k], &taus[k], &mut peaks)?;
     }
     Ok(JointPlan {
         period: cfg.period,
@@ -249,21 +260,69 @@ fn smooth_arm_angle(
     period: f64,
     ik: &IkConfig,
 ) -> Option<(Vec<Joints>, Vec<f64>)> {
-    let arms: Vec<ArmPose> = poses
-        .iter()
-        .map(|p| ArmPose::new(model, p, ik).ok())
-        .collect::<Option<_>>()?;
+    /// Why a pose has no solution at the smoothed ψ.
+    enum Miss {
+        /// The pose cannot be prepared at all: no window helps.
+        Pose,
+        /// Not at this ψ: a narrower window may do.
+        Psi,
+    }
     let unwrapped = unwrap_angles(psi);
-    PSI_WINDOWS.iter().find_map(|&w| {
+    for &w in &PSI_WINDOWS {
         let half = ((w / period) / 2.0).round() as usize;
         let smooth = box_filter(&box_filter(&box_filter(&unwrapped, half), half), half);
-        let joints: Vec<Joints> = arms
-            .iter()
-            .zip(&smooth)
-            .map(|(a, &p)| a.solve_checked(p, gc).ok())
-            .collect::<Option<_>>()?;
-        Some((joints, smooth.iter().map(|&p| wrap_pi(p)).collect()))
-    })
+        // Each pose is prepared where it is solved rather than all of them
+        // kept for every window: an `ArmPose` is 1.1 kB, gigabytes over the
+        // millions of samples of a long plan, while preparing one costs
+        // less than reading it back from memory. Usually the widest window
+        // succeeds and every pose is prepared once, as before. Parallel in
+        // index order: the same joints for any thread count.
+        //
+        // A pen at rest (the contact ramps, a third of a pen-plotter plan)
+        // repeats its pose bit for bit, and a pose prepares to the same
+        // `ArmPose`: each chunk reuses the last one while the pose repeats.
+        let joints: Result<Vec<Joints>, Miss> = poses
+            .par_chunks(CHUNK)
+            .zip(smooth.par_chunks(CHUNK))
+            .map(|(poses, smooth)| {
+                let mut last: Option<(&Transform, ArmPose)> = None;
+                let mut out = Vec::with_capacity(poses.len());
+                for (pose, &p) in poses.iter().zip(smooth) {
+                    let arm = match last {
+                        Some((prev, arm)) if same_bits(prev, pose) => arm,
+                        _ => ArmPose::new(model, pose, ik).map_err(|_| Miss::Pose)?,
+                    };
+                    last = Some((pose, arm));
+                    out.push(arm.solve_checked(p, gc).map_err(|_| Miss::Psi)?);
+                }
+                Ok(out)
+            })
+            .collect::<Result<Vec<Vec<Joints>>, Miss>>()
+            .map(|chunks| chunks.concat());
+        match joints {
+            Ok(joints) => return Some((joints, smooth.iter().map(|&p| wrap_pi(p)).collect())),
+            Err(Miss::Pose) => return None,
+            Err(Miss::Psi) => {}
+        }
+    }
+    None
+}
+
+/// Samples per parallel work item: large enough that scheduling costs
+/// nothing, small enough that both cores stay busy to the end.
+const CHUNK: usize = 4096;
+
+/// Whether two poses are the same bits (not only equal: `-0.0` and `0.0`
+/// can give different angles).
+fn same_bits(a: &Transform, b: &Transform) -> bool {
+    let bits = |t: &Transform| {
+        let mut v = [0u64; 12];
+        for (k, x) in t.rotation.iter().chain(t.translation.iter()).enumerate() {
+            v[k] = x.to_bits();
+        }
+        v
+    };
+    bits(a) == bits(b)
 }
 
 fn wrap_pi(a: f64) -> f64 {
@@ -304,8 +363,16 @@ fn sample(traj: &Trajectory, period: f64) -> Result<(Vec<f64>, Vec<Sample>), Che
     if duration - times[n] > 1e-9 {
         times.push(duration);
     }
-    let mut sampler = traj.sampler();
-    let samples: Vec<Sample> = times.iter().map(|&t| sampler.sample(t)).collect();
+    // Chunks in parallel, each with its own cursor (whose first call finds
+    // its piece by the index): every sample is the piece's polynomial at
+    // its time, the same for any chunking or thread count.
+    let samples: Vec<Sample> = times
+        .par_chunks(CHUNK)
+        .flat_map_iter(|ts| {
+            let mut sampler = traj.sampler();
+            ts.iter().map(move |&t| sampler.sample(t))
+        })
+        .collect();
     if let Some(k) = samples.iter().position(|s| !finite(s)) {
         return Err(CheckError::BadTrajectory { t: times[k] });
     }
@@ -423,9 +490,18 @@ fn check_velocity(
 /// Motor torques for the sampled motion: τ = M q̈ + C q̇ + g − Jᵀ h_c (2.36,
 /// 4.21), with h_c the contact force the surface exerts on the pen: the
 /// desired force (signed along the pen axis z_e, negative while pressing).
-fn torque(model: &RobotModel, q: &Joints, qd: &Joints, qdd: &Joints, s: &Sample) -> Joints {
-    let z = rotation(s).column(2).into_owned();
-    let f = z * s.force;
+/// `pose` is the sample's tool pose (its rotation is [`rotation`] of the
+/// sample), `force` its desired force.
+fn torque(
+    model: &RobotModel,
+    q: &Joints,
+    qd: &Joints,
+    qdd: &Joints,
+    pose: &Transform,
+    force: f64,
+) -> Joints {
+    let z = pose.rotation.column(2).into_owned();
+    let f = z * force;
     let h = Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
     model.rnea(q, qd, qdd) - model.tool_jacobian(q).transpose() * h
 }
@@ -471,8 +547,8 @@ mod tests {
         let model = RobotModel::iiwa14();
         let q = Joints::from_column_slice(&[0.1, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0]);
         let z = Joints::zeros();
-        let free = torque(&model, &q, &z, &z, &pressing(0.0));
-        let pressed = torque(&model, &q, &z, &z, &pressing(-10.0));
+        let free = torque(&model, &q, &z, &z, &tool_pose(&pressing(0.0)), 0.0);
+        let pressed = torque(&model, &q, &z, &z, &tool_pose(&pressing(-10.0)), -10.0);
         // The surface pushes the pen up with 10 N (along −z_e = +z_0).
         let h = Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0);
         let expected = free - model.tool_jacobian(&q).transpose() * h;
