@@ -197,7 +197,7 @@ pub(crate) fn joint_trig(q: &Joints) -> [(f64, f64); N_JOINTS] {
     LAST.with_borrow_mut(|last| {
         for (k, entry) in last.iter().enumerate() {
             if let Some((bits, trig)) = entry
-                && *bits == key
+                && bits.iter().zip(&key).all(|(a, b)| a == b)
             {
                 let trig = *trig;
                 if k == 1 {

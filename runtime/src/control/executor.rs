@@ -43,7 +43,7 @@ use super::joint::{JointComputedTorque, JointGains, QuinticJointPath};
 use super::observer::MomentumObserver;
 use super::task::{TaskController, TaskGains, TaskInput, TaskLaw};
 use super::{ControlMode, Desired, Reference, Sensors};
-use crate::model::{Joints, RobotModel};
+use crate::model::{JointMatrix, Joints, RobotModel};
 use crate::urdf::N_JOINTS;
 
 /// Limits and windows of the contact supervision.
@@ -354,6 +354,7 @@ pub struct Executor<P: Reference> {
     velocity: StateFilter<N_JOINTS>,
     optical: OpticalFusion,
     last_tau: Joints,
+    last_mass: Option<JointMatrix>,
     hold_pose: Desired,
     retract_from: Desired,
     supervisor: ContactState,
@@ -447,6 +448,7 @@ impl<P: Reference> Executor<P> {
             approach,
             q_start,
             last_tau: Joints::zeros(),
+            last_mass: None,
             hold_pose,
             retract_from: hold_pose,
             supervisor: ContactState {
@@ -508,11 +510,19 @@ impl<P: Reference> Executor<P> {
             UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(pose.rotation));
         let (p_opt, q_opt) = self.optical.step(s, self.period, &p_fk, &q_fk);
         let m_rigid = model.mass_matrix(&q);
-        let c = model.coriolis_matrix(&q, &qd);
+        // n = C q̇ + g by one RNEA, and Cᵀq̇ = Ṁq̇ − Cq̇ (4.24) with Ṁ from
+        // the mass matrices of consecutive ticks: the observer's one term
+        // that needs C itself, for a third of the Coriolis matrix's cost;
+        // Ṁ's first-order error at 8 kHz is far below the sensors' noise
+        let n = model.rnea(&q, &qd, &Joints::zeros());
         let g = model.gravity_torques(&q);
-        let residual = self
-            .observer
-            .step(&m_rigid, &qd, &c.tr_mul(&qd), &g, &s.tau);
+        let m_dot = match &self.last_mass {
+            Some(prev) => (m_rigid - prev) / self.period,
+            None => JointMatrix::zeros(),
+        };
+        self.last_mass = Some(m_rigid);
+        let ct_qd = m_dot * qd - (n - g);
+        let residual = self.observer.step(&m_rigid, &qd, &ct_qd, &g, &s.tau);
         let jacobian = model.tool_jacobian(&q);
         let jd = model.tool_jdot_qdot(&q, &qd);
         let force = self
@@ -524,7 +534,6 @@ impl<P: Reference> Executor<P> {
         for i in 0..N_JOINTS {
             m[(i, i)] += self.config.armature[i];
         }
-        let n = c * qd + g;
         let optical_control = self.config.mode == ControlMode::HybridOptical;
         let (p_ctrl, q_ctrl) = if optical_control {
             (p_opt, q_opt)

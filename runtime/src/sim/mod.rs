@@ -13,6 +13,7 @@
 //! with q̈ the period's mean acceleration), plus bias and noise.
 
 pub mod calibration;
+pub mod fixtures;
 pub mod pen;
 pub mod rng;
 pub mod sensors;
@@ -34,7 +35,7 @@ use surface::Surface;
 
 /// The simulated cell's settings (the job's `[execute.sim]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
     /// Seed of every random draw (errors and noise).
     #[serde(default = "d_seed")]
