@@ -1,6 +1,7 @@
 //! Engine benchmarks: a fully cached run (hash sources, look up and verify
-//! every entry), and a re-plan after changing only the rotation (map and
-//! what follows run, segment and flatten are cache hits).
+//! every entry), a re-plan after changing only the rotation (map and what
+//! follows up to `check` run, segment and flatten are cache hits), and the
+//! `execute` stage of the rabbit job alone (the simulated drawing).
 //!
 //! `ROBODRAW_EXTRA_MESHES=/path/to/meshes cargo bench --bench engine` adds
 //! the Stanford bunny; without it only the project's rabbit is measured.
@@ -42,9 +43,14 @@ fn job(
 }
 
 fn run(job: &JobFile, cache: &Cache) -> Vec<Status> {
+    run_with(job, cache, Some("check"), &[])
+}
+
+/// The plan, up to `until`, with `force`d stages rerun.
+fn run_with(job: &JobFile, cache: &Cache, until: Option<&str>, force: &[String]) -> Vec<Status> {
     let opts = RunOptions {
-        until: None,
-        force: &[],
+        until,
+        force,
         lock_timeout: Duration::from_secs(60),
     };
     let out = PIPELINE.run(job, cache, &opts, &mut |_| {}).unwrap();
@@ -74,7 +80,24 @@ fn bench_mesh(c: &mut Criterion, name: &str, mesh: &Path, units: &str, anchor_mm
     });
 }
 
+/// The rabbit job's `execute` stage: the whole simulated drawing (approach,
+/// 22.7 s of plan, hold) at 8 kHz, everything before it cached.
+fn bench_execute(c: &mut Criterion) {
+    let job = JobFile::load(&repo().join("jobs/rabbit.toml")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::create(&dir.path().join("cache")).unwrap();
+    run_with(&job, &cache, None, &[]);
+    let force = ["execute".to_string()];
+    let mut g = c.benchmark_group("execute");
+    g.sample_size(10);
+    g.bench_function("rabbit", |b| {
+        b.iter(|| run_with(&job, &cache, None, &force))
+    });
+    g.finish();
+}
+
 fn benches(c: &mut Criterion) {
+    bench_execute(c);
     bench_mesh(
         c,
         "rabbit",

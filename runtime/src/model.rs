@@ -433,8 +433,8 @@ impl RobotModel {
     pub fn tool_pose(&self, q: &Joints) -> Transform {
         let trig = joint_trig(q);
         let mut t = Transform::IDENTITY;
-        for i in 0..N_JOINTS {
-            t = self.child_frame(&t, i, trig[i]);
+        for (i, &sc) in trig.iter().enumerate() {
+            t = self.child_frame(&t, i, sc);
         }
         t.compose(&self.tool_in_link7)
     }
@@ -489,8 +489,8 @@ impl RobotModel {
         let trig = joint_trig(q);
         let mut j = Jacobian::zeros();
         let mut t = Transform::IDENTITY;
-        for i in 0..N_JOINTS {
-            t = self.child_frame(&t, i, trig[i]);
+        for (i, &sc) in trig.iter().enumerate() {
+            t = self.child_frame(&t, i, sc);
             let z = t.rotation.column(2).into_owned();
             let v = t.translation.cross(&z);
             j.fixed_view_mut::<3, 1>(0, i).copy_from(&v);

@@ -9,7 +9,7 @@
 //!   true state. Velocities come from a state filter on the encoders
 //!   (5.1), as the thesis computes them "numerically with a filter".
 //! - **Nominal model.** Every model term (M, C, g, J, J̇q̇) is evaluated on
-//!   the nominal [`RobotModel`]; the robot it drives may differ (the
+//!   the nominal [`RobotModel`](crate::RobotModel); the robot it drives may differ (the
 //!   simulator's true robot does, by calibration and inertial errors).
 //! - **No allocation in a step.** All state is fixed-size and built in the
 //!   constructors; histories (the optical latency buffer) are allocated once.

@@ -296,10 +296,11 @@ mod tests {
             mode: 0.0,
             press_force: 0.0,
         };
-        let mut cg = TaskGains::default();
-        cg.kpn = 0.0;
-        cg.kdn = 0.0;
-        c.gains = cg;
+        c.gains = TaskGains {
+            kpn: 0.0,
+            kdn: 0.0,
+            ..TaskGains::default()
+        };
         let tau = c.step(TaskLaw::Motion, &desired, &x).unwrap();
         let qdd = model.forward_dynamics_cholesky(&q, &qd, &tau, &Joints::zeros());
         let acc = j * qdd + jd;
@@ -337,9 +338,11 @@ mod tests {
         let mut x = input(&model, &q, &qd, &m, &n, &j, &jd);
         let axis = x.orientation * Vector3::z();
         x.contact_force = -axis * 3.0; // pressing with 3 N
-        let mut gains = TaskGains::default();
-        gains.kpn = 0.0;
-        gains.kdn = 0.0;
+        let gains = TaskGains {
+            kpn: 0.0,
+            kdn: 0.0,
+            ..TaskGains::default()
+        };
         let mut c = TaskController::new(gains, 125e-6, q);
         let desired = Desired {
             position: x.position + axis * 0.002,

@@ -121,8 +121,10 @@ pub fn ink_png(e: &Execution) -> Result<Vec<u8>, String> {
         (&e.planned, (160, 190, 235), plan_w),
         (&e.ink, (0, 0, 0), 1.2),
     ] {
-        let mut paint = Paint::default();
-        paint.anti_alias = true;
+        let mut paint = Paint {
+            anti_alias: true,
+            ..Paint::default()
+        };
         paint.set_color_rgba8(rgb.0, rgb.1, rgb.2, 255);
         let stroke = Stroke {
             width,
