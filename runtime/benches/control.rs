@@ -10,7 +10,7 @@ use robodraw_runtime::sim::fixtures::scene;
 
 fn control(c: &mut Criterion) {
     let (mut cell, mut exec) = scene(ControlMode::HybridOptical, &SimConfig::default(), 60.0);
-    // into steady contact: approach (≈ 1 s), settle, ramp and 1 s of circle
+    // into steady contact: settle, descent, ramp and 1 s of circle
     for _ in 0..(3.5 / 125e-6) as usize {
         let s = cell.read();
         let (tau, _) = exec.step(&s);

@@ -1,7 +1,8 @@
-//! A small closed-loop scene for tests and benchmarks: the pen draws a
-//! circle on a horizontal plate in front of the robot, with a contact ramp
-//! at rest first (as the planner's segments have). No files, no planner:
-//! the reference is closed-form.
+//! A small closed-loop scene for tests and benchmarks: the pen comes down
+//! 10 mm onto a horizontal plate in front of the robot, ramps the force at
+//! rest and draws a circle (as the planner's segments do: the plan starts
+//! with the pen free, which is where the executor tares its observer). No
+//! files, no planner: the reference is closed-form.
 
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
@@ -18,8 +19,8 @@ pub const PLATE_Z: f64 = 0.25;
 /// Centre of the circle (x, y), m.
 pub const CENTRE: [f64; 2] = [0.6, 0.0];
 
-/// The circle: radius 20 mm at 20 mm/s, after a 0.5 s ramp at rest; the pen
-/// points straight down.
+/// The circle: a 1 s descent of 10 mm, a 0.5 s ramp at rest, then radius
+/// 20 mm at 20 mm/s; the pen points straight down.
 #[derive(Clone, Debug)]
 pub struct PlateCircle {
     /// Press force at mode 1, N.
@@ -30,6 +31,8 @@ pub struct PlateCircle {
 
 const RADIUS: f64 = 0.02;
 const SPEED: f64 = 0.02;
+const DESCENT: f64 = 1.0;
+const LIFT: f64 = 0.01;
 const RAMP: f64 = 0.5;
 
 impl PlateCircle {
@@ -41,10 +44,13 @@ impl PlateCircle {
         ))
     }
 
-    /// The start pose of the pen (on the plate, at the circle).
+    /// The start pose of the pen: 10 mm above the circle's first point.
     pub fn start_pose() -> Transform {
         let r = Self::orientation().to_rotation_matrix().into_inner();
-        Transform::new(r, Vector3::new(CENTRE[0] + RADIUS, CENTRE[1], PLATE_Z))
+        Transform::new(
+            r,
+            Vector3::new(CENTRE[0] + RADIUS, CENTRE[1], PLATE_Z + LIFT),
+        )
     }
 }
 
@@ -54,6 +60,12 @@ impl Reference for PlateCircle {
     }
 
     fn sample(&mut self, t: f64) -> Desired {
+        // descent: a quintic from LIFT above the plate onto it
+        let xd = (t / DESCENT).clamp(0.0, 1.0);
+        let h = LIFT * (1.0 - xd * xd * xd * (10.0 + xd * (-15.0 + 6.0 * xd)));
+        let hd = -LIFT * 30.0 * xd * xd * (1.0 - xd) * (1.0 - xd) / DESCENT;
+        let hdd = -LIFT * 60.0 * xd * (1.0 - xd) * (1.0 - 2.0 * xd) / (DESCENT * DESCENT);
+        let t = t - DESCENT;
         let x = (t / RAMP).clamp(0.0, 1.0);
         let mode = x * x * x * (10.0 + x * (-15.0 + 6.0 * x));
         // the angle: at rest during the ramp, then a smooth start over 1 s
@@ -69,15 +81,21 @@ impl Reference for PlateCircle {
             }
         };
         let (sin, cos) = s.sin_cos();
-        let p = Vector3::new(CENTRE[0] + RADIUS * cos, CENTRE[1] + RADIUS * sin, PLATE_Z);
+        let p = Vector3::new(
+            CENTRE[0] + RADIUS * cos,
+            CENTRE[1] + RADIUS * sin,
+            PLATE_Z + h,
+        );
         let tangent = Vector3::new(-sin, cos, 0.0);
         let normal = Vector3::new(-cos, -sin, 0.0);
         Desired {
             position: p,
             orientation: Self::orientation(),
-            velocity: tangent * (RADIUS * sd),
+            velocity: tangent * (RADIUS * sd) + Vector3::z() * hd,
             angular_velocity: Vector3::zeros(),
-            acceleration: tangent * (RADIUS * sdd) + normal * (RADIUS * sd * sd),
+            acceleration: tangent * (RADIUS * sdd)
+                + normal * (RADIUS * sd * sd)
+                + Vector3::z() * hdd,
             angular_acceleration: Vector3::zeros(),
             mode,
             press_force: self.force * mode,
@@ -85,7 +103,12 @@ impl Reference for PlateCircle {
     }
 
     fn next_touchdown(&self, t: f64) -> Option<(f64, Vector3<f64>)> {
-        (t <= 0.0).then(|| (0.0, Self::start_pose().translation))
+        (t <= DESCENT).then(|| {
+            (
+                DESCENT,
+                Self::start_pose().translation - Vector3::z() * LIFT,
+            )
+        })
     }
 }
 

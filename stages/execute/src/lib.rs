@@ -107,6 +107,8 @@ pub struct Execution {
     pub ink: Vec<Vec<[f64; 3]>>,
     /// The planned pen-down path, polylines in the object frame, m.
     pub planned: Vec<Vec<[f64; 3]>>,
+    /// The mean pen axis while drawing, object frame (unit; into the surface).
+    pub pen_axis: [f64; 3],
     /// The joint log.
     pub log: Vec<LogRow>,
 }
@@ -215,7 +217,7 @@ pub fn execute(
         q_home,
         q_start,
     );
-    let planned = planned_path(inputs.trajectory, &t_0_j);
+    let (planned, pen_axis) = planned_path(inputs.trajectory, &t_0_j);
     let mut rec = Recorder::new(settings, inputs.target_force_n, period, t_true.inverse());
     let limit_s = exec.approach_duration() + inputs.trajectory.duration() + 30.0;
     let mut timing = StepTiming::default();
@@ -259,6 +261,7 @@ pub fn execute(
             faults,
             ink: ink.iter().map(to_arr).collect(),
             planned: planned.iter().map(to_arr).collect(),
+            pen_axis: [pen_axis.x, pen_axis.y, pen_axis.z],
             log,
         },
         measured,
@@ -426,9 +429,13 @@ fn triangles(mesh: &Mesh, t: &Isometry3<f64>) -> Vec<[Vector3<f64>; 3]> {
 
 /// The pen-down path of the plan (each drawing segment's mode-1 part),
 /// sampled at ≤ 0.1 mm, in the object frame by the measured pose.
-fn planned_path(traj: &Trajectory, t_0_j: &Isometry3<f64>) -> Vec<Vec<Vector3<f64>>> {
+fn planned_path(
+    traj: &Trajectory,
+    t_0_j: &Isometry3<f64>,
+) -> (Vec<Vec<Vector3<f64>>>, Vector3<f64>) {
     let inv = t_0_j.inverse();
     let mut out = Vec::new();
+    let mut axis = Vector3::zeros();
     let mut sampler = traj.sampler();
     for seg in traj.segments.iter().filter(|s| s.kind.is_draw()) {
         let dt = 1e-4 / traj.report.max_draw_speed.max(1e-3);
@@ -440,13 +447,19 @@ fn planned_path(traj: &Trajectory, t_0_j: &Isometry3<f64>) -> Vec<Vec<Vector3<f6
             if s.mode >= 1.0 {
                 let p = inv * nalgebra::Point3::from(s.position);
                 line.push(p.coords);
+                let [w, x, y, z] = s.orientation;
+                let q = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(w, x, y, z));
+                axis += inv.rotation * (q * Vector3::z());
             }
         }
         if !line.is_empty() {
             out.push(line);
         }
     }
-    out
+    (
+        out,
+        axis.try_normalize(1e-12).unwrap_or_else(|| -Vector3::z()),
+    )
 }
 
 /// A fault in words: when, what, the likely cause and what to do.

@@ -1,14 +1,14 @@
 //! Exports a person looks at: the ink over the planned pattern (SVG, PNG),
 //! the ink as OBJ polylines, and the joint log as CSV.
 //!
-//! The picture looks at the drawing square-on: the view direction is the
-//! planned path's least-variance axis (the normal of its best-fitting
-//! plane), the picture's x its main axis. The plan is drawn wide and pale
-//! under the ink, so ink off the plan is seen at once.
+//! The picture looks at the drawing along the mean pen axis, with the
+//! object's +z up (+y when the pen is vertical), as a person standing in
+//! front of the object sees it. The plan is drawn wide and pale under the
+//! ink, so ink off the plan is seen at once.
 
 use std::fmt::Write;
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::Vector3;
 
 use crate::Execution;
 
@@ -31,16 +31,18 @@ fn view(e: &Execution) -> View {
         .flatten()
         .map(|p| Vector3::from(*p))
         .collect();
-    let n = pts.len().max(1) as f64;
-    let mean = pts.iter().fold(Vector3::zeros(), |a, p| a + p) / n;
-    let cov = pts.iter().fold(Matrix3::zeros(), |a, p| {
-        a + (p - mean) * (p - mean).transpose()
-    });
-    let eig = SymmetricEigen::new(cov);
-    let mut order = [0, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let right = eig.eigenvectors.column(order[0]).into_owned();
-    let down = eig.eigenvectors.column(order[1]).into_owned();
+    // look along the pen, the object's +z up (its +y when the pen is
+    // vertical): as a person in front of the drawing sees it, not mirrored
+    let f = Vector3::from(e.pen_axis)
+        .try_normalize(1e-9)
+        .unwrap_or_else(|| -Vector3::z());
+    let up = if f.cross(&Vector3::z()).norm() > 0.3 {
+        Vector3::z()
+    } else {
+        Vector3::y()
+    };
+    let right = f.cross(&up).normalize();
+    let down = -right.cross(&f);
     let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
     for p in &pts {
         let xy = [p.dot(&right), p.dot(&down)];
