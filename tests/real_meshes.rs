@@ -125,11 +125,37 @@ fn every_real_mesh_runs_through_check_without_folds_and_with_a_conformal_anchor_
         assert!(!plan.joints.is_empty(), "{file}: a joint plan");
         let points: usize = surface.strokes.iter().map(|s| s.points.len()).sum();
         assert!(points > 100, "{file}: {points} points mapped");
+        // the simulated cell draws it (hybrid with optical tracking, the
+        // default): the ink lands on the plan with the force held
+        let exec = out
+            .artifacts
+            .get::<robodraw_execute::Execution>("execute")
+            .unwrap();
+        let m = &exec.metrics;
+        assert!(
+            m.ink.coverage >= 0.99,
+            "{file}: ink coverage {}",
+            m.ink.coverage
+        );
+        assert!(
+            m.ink.deviation_mm.p95 <= 0.5,
+            "{file}: ink p95 {} mm",
+            m.ink.deviation_mm.p95
+        );
+        assert!(
+            m.force.rms_error_n <= 0.3,
+            "{file}: force RMS error {} N",
+            m.force.rms_error_n
+        );
         eprintln!(
-            "{file}: {} charts, anchor chart {} faces, σ1/σ2 {:.4}, {points} points",
+            "{file}: {} charts, anchor chart {} faces, σ1/σ2 {:.4}, {points} points; drawn with ink p95 {:.2} mm, coverage {:.3}, force RMS error {:.2} N, peak {:.2} N",
             atlas.charts.len(),
             anchor_chart.faces.len(),
-            anchor_chart.metrics.qc_mean
+            anchor_chart.metrics.qc_mean,
+            m.ink.deviation_mm.p95,
+            m.ink.coverage,
+            m.force.rms_error_n,
+            m.force.max_n
         );
     }
 }
