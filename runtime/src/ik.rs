@@ -223,9 +223,11 @@ struct Harmonic {
 }
 
 impl Harmonic {
+    /// Entry `(r, k)` of `A sin ψ + B cos ψ + C` (the same bits as the
+    /// whole matrix's).
     #[inline(always)]
-    fn at(&self, s: f64, c: f64) -> Matrix3<f64> {
-        self.a * s + self.b * c + self.c
+    fn at_entry(&self, r: usize, k: usize, s: f64, c: f64) -> f64 {
+        self.a[(r, k)] * s + self.b[(r, k)] * c + self.c[(r, k)]
     }
     /// Coefficients of one entry.
     fn entry(&self, r: usize, c: usize, sign: f64) -> [f64; 3] {
@@ -252,6 +254,8 @@ pub struct ArmPose {
     limits: JointLimits,
     singularity_tolerance: f64,
     shoulder_wrist_distance: f64,
+    /// Which of `branches` are prepared: bit 0 elbow +, bit 1 elbow −.
+    prepared: u8,
 }
 
 /// `R_0^3(q1, q2, q3)` of the thesis DH table (2.17), all entries.
@@ -291,6 +295,28 @@ fn elbow_angle(l: f64, d3: f64, d5: f64) -> f64 {
 impl ArmPose {
     /// Prepares `T_0_e` (pen-tip pose in base frame 0) for `model`.
     pub fn new(model: &RobotModel, pose: &Transform, cfg: &IkConfig) -> Result<Self, IkError> {
+        Self::prepare(model, pose, cfg, None)
+    }
+
+    /// [`ArmPose::new`] for the configurations of one elbow sign (`elbow`,
+    /// ±1) only: half the work, the same bits for those configurations.
+    /// The other elbow's configurations must not be asked of it.
+    pub fn new_for_elbow(
+        model: &RobotModel,
+        pose: &Transform,
+        cfg: &IkConfig,
+        elbow: i8,
+    ) -> Result<Self, IkError> {
+        Self::prepare(model, pose, cfg, Some(elbow))
+    }
+
+    /// Both elbow branches, or only `only`'s (copied into both slots).
+    fn prepare(
+        model: &RobotModel,
+        pose: &Transform,
+        cfg: &IkConfig,
+        only: Option<i8>,
+    ) -> Result<Self, IkError> {
         if pose
             .rotation
             .iter()
@@ -356,8 +382,20 @@ impl ArmPose {
                 wrist,
             }
         };
+        let (branches, prepared) = match only {
+            None => ([branch(1.0), branch(-1.0)], 0b11),
+            Some(e) if e < 0 => {
+                let b = branch(-1.0);
+                ([b, b], 0b10)
+            }
+            Some(_) => {
+                let b = branch(1.0);
+                ([b, b], 0b01)
+            }
+        };
         Ok(Self {
-            branches: [branch(1.0), branch(-1.0)],
+            branches,
+            prepared,
             limits: *lim,
             singularity_tolerance: cfg.singularity_tolerance,
             shoulder_wrist_distance: l,
@@ -370,25 +408,40 @@ impl ArmPose {
     }
 
     fn branch(&self, gc: GlobalConfig) -> &ElbowBranch {
-        &self.branches[usize::from(gc.elbow < 0)]
+        let k = usize::from(gc.elbow < 0);
+        debug_assert!(
+            self.prepared & (1 << k) != 0,
+            "elbow branch {gc} not prepared"
+        );
+        &self.branches[k]
     }
 
     /// The joint angles for arm angle `psi` and configuration `gc`, eqs.
     /// (2.15)–(2.22), without any limit check; pivots in (−π, π].
     #[inline]
     pub fn solve(&self, psi: f64, gc: GlobalConfig) -> Joints {
-        let br = self.branch(gc);
         let (s, c) = psi.sin_cos();
-        let r = br.shoulder.at(s, c);
+        self.solve_sin_cos(s, c, gc)
+    }
+
+    /// [`ArmPose::solve`] given `(sin ψ, cos ψ)` (for callers that solve
+    /// many poses at the same arm angles); the same bits.
+    #[inline]
+    pub fn solve_sin_cos(&self, s: f64, c: f64, gc: GlobalConfig) -> Joints {
+        let br = self.branch(gc);
+        // only the ten entries the joints need
+        let r = |i, j| br.shoulder.at_entry(i, j, s, c);
         let g2 = f64::from(gc.shoulder);
         let g6 = f64::from(gc.wrist);
-        let q1 = (g2 * r[(1, 1)]).atan2(g2 * r[(0, 1)]);
-        let q2 = g2 * r[(0, 1)].hypot(r[(1, 1)]).atan2(-r[(2, 1)]);
-        let q3 = (-g2 * r[(2, 2)]).atan2(g2 * r[(2, 0)]);
-        let w = br.wrist.at(s, c);
-        let q5 = (-g6 * w[(1, 2)]).atan2(-g6 * w[(0, 2)]);
-        let q6 = g6 * w[(0, 2)].hypot(w[(1, 2)]).atan2(w[(2, 2)]);
-        let q7 = (-g6 * w[(2, 1)]).atan2(g6 * w[(2, 0)]);
+        let (r01, r11, r21) = (r(0, 1), r(1, 1), r(2, 1));
+        let q1 = (g2 * r11).atan2(g2 * r01);
+        let q2 = g2 * r01.hypot(r11).atan2(-r21);
+        let q3 = (-g2 * r(2, 2)).atan2(g2 * r(2, 0));
+        let w = |i, j| br.wrist.at_entry(i, j, s, c);
+        let (w02, w12) = (w(0, 2), w(1, 2));
+        let q5 = (-g6 * w12).atan2(-g6 * w02);
+        let q6 = g6 * w02.hypot(w12).atan2(w(2, 2));
+        let q7 = (-g6 * w(2, 1)).atan2(g6 * w(2, 0));
         Joints::from([q1, q2, q3, br.q4, q5, q6, q7])
     }
 

@@ -203,13 +203,69 @@ pub struct PathIkError {
     pub reason: PathIkReason,
 }
 
+/// Runs two closures, possibly at the same time: how [`solve_path_with`]
+/// uses more than one thread without the runtime depending on a thread
+/// pool (the `check` stage passes `rayon::join`). Results never depend on
+/// whether or how the two run in parallel.
+pub trait Fork: Sync {
+    /// Runs `a` and `b` and returns when both are done.
+    fn join(&self, a: &mut (dyn FnMut() + Send), b: &mut (dyn FnMut() + Send));
+}
+
+/// [`Fork`] on the calling thread: `a`, then `b`.
+pub struct Sequential;
+
+impl Fork for Sequential {
+    fn join(&self, a: &mut (dyn FnMut() + Send), b: &mut (dyn FnMut() + Send)) {
+        a();
+        b();
+    }
+}
+
+/// Calls `f(first, chunk)` on chunks of at most `grain` items of `out`
+/// (`first`: the index of the chunk's first item, counting from `offset`),
+/// split in halves by `fork`.
+pub(crate) fn fill<T: Send>(
+    fork: &dyn Fork,
+    out: &mut [T],
+    offset: usize,
+    grain: usize,
+    f: &(dyn Fn(usize, &mut [T]) + Sync),
+) {
+    if out.len() <= grain.max(1) {
+        if !out.is_empty() {
+            f(offset, out);
+        }
+        return;
+    }
+    let mid = out.len() / 2;
+    let (l, r) = out.split_at_mut(mid);
+    fork.join(&mut || fill(fork, l, offset, grain, f), &mut || {
+        fill(fork, r, offset + mid, grain, f)
+    });
+}
+
 /// Solves a whole path of pen-tip poses `T_0_e` (see the module doc).
 /// `start`: the robot's configuration before the first pose, if known.
+/// On the calling thread; [`solve_path_with`] gives the same result on more.
 pub fn solve_path(
     model: &RobotModel,
     poses: &[Transform],
     start: Option<&Joints>,
     cfg: &PathIkConfig,
+) -> Result<PathIkSolution, PathIkError> {
+    solve_path_with(model, poses, start, cfg, &Sequential)
+}
+
+/// [`solve_path`], with the work that does not depend on the order (the
+/// plan's grid solutions, the tracker's pose preparation) spread by `fork`.
+/// The same result, bit for bit, for any `fork`.
+pub fn solve_path_with(
+    model: &RobotModel,
+    poses: &[Transform],
+    start: Option<&Joints>,
+    cfg: &PathIkConfig,
+    fork: &dyn Fork,
 ) -> Result<PathIkSolution, PathIkError> {
     if poses.is_empty() {
         return Ok(PathIkSolution {
@@ -223,7 +279,7 @@ pub fn solve_path(
         model,
         poses,
         cfg,
-        stages: Stages::new(model, poses, cfg),
+        stages: Stages::new(model, poses, cfg, fork),
         weights: PlanWeights {
             cost,
             inverse_velocity: model.limits().velocity.map(|v| {
@@ -239,8 +295,8 @@ pub fn solve_path(
         },
     };
     match start {
-        Some(q0) => path.solve_from(q0),
-        None => path.solve_free(),
+        Some(q0) => path.solve_from(q0, fork),
+        None => path.solve_free(fork),
     }
 }
 
@@ -255,7 +311,7 @@ struct Path<'a> {
 
 impl Path<'_> {
     /// From a known start configuration: its GC, a plan from its ψ.
-    fn solve_from(&self, q0: &Joints) -> Result<PathIkSolution, PathIkError> {
+    fn solve_from(&self, q0: &Joints, fork: &dyn Fork) -> Result<PathIkSolution, PathIkError> {
         let at0 = |reason| PathIkError { index: 0, reason };
         let gc = GlobalConfig::of(q0).ok_or_else(|| {
             at0(PathIkReason::Start(ConfigError::Singular {
@@ -269,21 +325,35 @@ impl Path<'_> {
         check_start(self.model, q0, self.cfg).map_err(at0)?;
         let psi0 = arm_angle(self.model, q0);
         let start = Some((psi0, q0));
-        let plan = plan::plan(&self.stages, self.poses.len(), &[gc], start, &self.weights)
-            .pop()
-            .flatten();
-        self.track(gc, psi0, Some(*q0), plan.as_ref())
+        let plan = plan::plan(
+            &self.stages,
+            self.poses.len(),
+            &[gc],
+            start,
+            &self.weights,
+            fork,
+        )
+        .pop()
+        .flatten();
+        self.track(gc, psi0, Some(*q0), plan.as_ref(), fork)
     }
 
     /// Without a start: every GC feasible at the first pose, cheapest plan
     /// first, then those without a plan (module doc).
-    fn solve_free(&self) -> Result<PathIkSolution, PathIkError> {
+    fn solve_free(&self, fork: &dyn Fork) -> Result<PathIkSolution, PathIkError> {
         let at0 = |reason| PathIkError { index: 0, reason };
         let arm =
             ArmPose::new(self.model, &self.poses[0], &self.cfg.ik).map_err(|e| at0(e.into()))?;
         let starts = start_candidates(&arm, &self.weights.cost).map_err(at0)?;
         let gcs: Vec<GlobalConfig> = starts.iter().map(|s| s.gc).collect();
-        let plans = plan::plan(&self.stages, self.poses.len(), &gcs, None, &self.weights);
+        let plans = plan::plan(
+            &self.stages,
+            self.poses.len(),
+            &gcs,
+            None,
+            &self.weights,
+            fork,
+        );
         let mut ranked: Vec<(Start, Option<Plan>)> = starts.into_iter().zip(plans).collect();
         let key = |p: &Option<Plan>| p.as_ref().map_or(f64::INFINITY, |p| p.cost);
         ranked.sort_by(|a, b| {
@@ -295,7 +365,7 @@ impl Path<'_> {
         let mut worst: Option<PathIkError> = None;
         for (s, plan) in &ranked {
             let psi0 = plan.as_ref().map_or(s.psi, |p| p.psi[0]);
-            match self.track(s.gc, psi0, None, plan.as_ref()) {
+            match self.track(s.gc, psi0, None, plan.as_ref(), fork) {
                 Ok(sol) => return Ok(sol),
                 Err(e) if worst.as_ref().is_none_or(|w| e.index > w.index) => worst = Some(e),
                 Err(_) => {}
@@ -310,6 +380,7 @@ impl Path<'_> {
         psi0: f64,
         start: Option<Joints>,
         plan: Option<&Plan>,
+        fork: &dyn Fork,
     ) -> Result<PathIkSolution, PathIkError> {
         let course = Course {
             gc,
@@ -323,6 +394,7 @@ impl Path<'_> {
             &course,
             &self.weights.cost,
             self.cfg,
+            fork,
         )
     }
 }

@@ -13,11 +13,14 @@
 
 use super::PathIkConfig;
 use super::cost::ArmAngleCost;
+use super::track::same_bits;
+use super::{Fork, fill};
 use crate::ik::{ArmPose, GlobalConfig, circ_dist, unwrap_angles};
 use crate::model::{Joints, RobotModel};
 use crate::spatial::Transform;
 use crate::urdf::N_JOINTS;
 use std::f64::consts::{PI, TAU};
+use std::ops::Range;
 
 /// Arm angles on the grid: 5° apart.
 const GRID: usize = 72;
@@ -43,11 +46,19 @@ pub(super) struct Stages {
     arms: Vec<Option<ArmPose>>,
     /// Largest ψ change from the previous stage to this one (rad).
     reach: Vec<f64>,
+    /// Whether the stage's pose is the previous stage's, bit for bit (a pen
+    /// at rest): its grid solutions are the previous stage's.
+    repeat: Vec<bool>,
 }
 
 impl Stages {
     /// Stages of `poses` (not empty) for the tracker's settings `cfg`.
-    pub(super) fn new(model: &RobotModel, poses: &[Transform], cfg: &PathIkConfig) -> Self {
+    pub(super) fn new(
+        model: &RobotModel,
+        poses: &[Transform],
+        cfg: &PathIkConfig,
+        fork: &dyn Fork,
+    ) -> Self {
         let speed = PLAN_SPEED * cfg.max_psi_step;
         // at least one pose per stage; at most one cell of reach per stage
         // unless the tracker is fast enough to do more in one pose
@@ -61,9 +72,21 @@ impl Stages {
         if index.last() != Some(&last) {
             index.push(last);
         }
-        let arms = index
-            .iter()
-            .map(|&k| ArmPose::new(model, &poses[k], &cfg.ik).ok())
+        let mut arms = vec![None; index.len()];
+        fill(fork, &mut arms, 0, 1024, &|first,
+                                         out: &mut [Option<
+            ArmPose,
+        >]| {
+            for (i, arm) in out.iter_mut().enumerate() {
+                *arm = ArmPose::new(model, &poses[index[first + i]], &cfg.ik).ok();
+            }
+        });
+        let repeat = std::iter::once(false)
+            .chain(
+                index
+                    .windows(2)
+                    .map(|w| same_bits(&poses[w[0]], &poses[w[1]])),
+            )
             .collect();
         let reach = std::iter::once(0.0)
             .chain(
@@ -72,7 +95,12 @@ impl Stages {
                     .map(|w| (speed * (w[1] - w[0]) as f64).max(CELL)),
             )
             .collect();
-        Self { index, arms, reach }
+        Self {
+            index,
+            arms,
+            reach,
+            repeat,
+        }
     }
 }
 
@@ -133,8 +161,10 @@ pub(super) fn plan(
     gcs: &[GlobalConfig],
     start: Option<(f64, &Joints)>,
     w: &PlanWeights,
+    fork: &dyn Fork,
 ) -> Vec<Option<Plan>> {
-    let mut searches: Vec<Search> = start_nodes(stages, gcs, start, w)
+    let table = GridTrig::new();
+    let mut searches: Vec<Search> = start_nodes(stages, gcs, start, w, &table)
         .into_iter()
         .map(|prev| Search {
             prev,
@@ -143,23 +173,129 @@ pub(super) fn plan(
             alive: true,
         })
         .collect();
-    for s in 1..stages.index.len() {
+    // The grid solutions of a block of stages are computed (in parallel)
+    // while the search walks the block before: they depend only on the
+    // stage poses. They are computed for the configurations alive when
+    // the block before began, a superset of those alive when it is walked.
+    let n_stages = stages.index.len();
+    let block_of =
+        |b: usize| (1 + b * PLAN_BLOCK).min(n_stages)..(1 + (b + 1) * PLAN_BLOCK).min(n_stages);
+    let (mut cur, mut next) = (Vec::new(), Vec::new());
+    let alive = |searches: &[Search]| searches.iter().map(|x| x.alive).collect::<Vec<bool>>();
+    grid_block(
+        stages,
+        block_of(0),
+        gcs,
+        &alive(&searches),
+        w,
+        &table,
+        fork,
+        &mut cur,
+    );
+    for b in 0.. {
+        let range = block_of(b);
+        if range.is_empty() {
+            break;
+        }
+        let mask = alive(&searches);
+        let mut unreachable = false;
+        fork.join(
+            &mut || {
+                grid_block(
+                    stages,
+                    block_of(b + 1),
+                    gcs,
+                    &mask,
+                    w,
+                    &table,
+                    fork,
+                    &mut next,
+                )
+            },
+            &mut || {
+                let mut last = 0;
+                for (i, s) in range.clone().enumerate() {
+                    if !searches.iter().any(|x| x.alive) {
+                        break;
+                    }
+                    if stages.arms[s].is_none() {
+                        unreachable = true;
+                        break;
+                    }
+                    if !stages.repeat[s] || i == 0 {
+                        last = i;
+                    }
+                    let solutions = &cur[last];
+                    let poses = (stages.index[s] - stages.index[s - 1]) as f64;
+                    for (n, search) in searches.iter_mut().enumerate().filter(|(_, x)| x.alive) {
+                        search.advance(solutions, n, stages.reach[s], poses, w);
+                    }
+                }
+            },
+        );
+        if unreachable {
+            return gcs.iter().map(|_| None).collect();
+        }
         if !searches.iter().any(|x| x.alive) {
             break;
         }
-        let Some(arm) = stages.arms[s].as_ref() else {
-            return gcs.iter().map(|_| None).collect();
-        };
-        let poses = (stages.index[s] - stages.index[s - 1]) as f64;
-        let solutions = GridSolutions::new(arm, gcs, &w.cost);
-        for (n, search) in searches.iter_mut().enumerate().filter(|(_, x)| x.alive) {
-            search.advance(&solutions, n, stages.reach[s], poses, w);
-        }
+        std::mem::swap(&mut cur, &mut next);
     }
     searches
         .iter()
         .map(|x| x.alive.then(|| finish(x, stages, start, n_poses)).flatten())
         .collect()
+}
+
+/// Stages per block of [`plan`].
+const PLAN_BLOCK: usize = 512;
+
+/// Stages per parallel work item of [`grid_block`].
+const PLAN_GRAIN: usize = 32;
+
+/// The grid solutions of the stages `range` for the configurations of `gcs`
+/// marked `alive`, into `out` (one per stage; a stage that repeats the
+/// previous one of the same block is left empty: the search reuses that
+/// one's, and so is an unreachable stage).
+#[allow(clippy::too_many_arguments)]
+fn grid_block(
+    stages: &Stages,
+    range: Range<usize>,
+    gcs: &[GlobalConfig],
+    alive: &[bool],
+    w: &PlanWeights,
+    table: &GridTrig,
+    fork: &dyn Fork,
+    out: &mut Vec<GridSolutions>,
+) {
+    out.resize_with(range.len(), GridSolutions::default);
+    let first = range.start;
+    fill(
+        fork,
+        out,
+        0,
+        PLAN_GRAIN,
+        &|k0, chunk: &mut [GridSolutions]| {
+            for (i, sol) in chunk.iter_mut().enumerate() {
+                let (k, s) = (k0 + i, first + k0 + i);
+                if k > 0 && stages.repeat[s] {
+                    continue;
+                }
+                if let Some(arm) = stages.arms[s].as_ref() {
+                    sol.fill(arm, gcs, alive, &w.cost, table);
+                }
+            }
+        },
+    );
+}
+
+/// `(sin ψ, cos ψ)` of every grid arm angle.
+struct GridTrig([(f64, f64); GRID]);
+
+impl GridTrig {
+    fn new() -> Self {
+        Self(std::array::from_fn(|g| cell_psi(g).sin_cos()))
+    }
 }
 
 impl Search {
@@ -201,6 +337,7 @@ fn start_nodes(
     gcs: &[GlobalConfig],
     start: Option<(f64, &Joints)>,
     w: &PlanWeights,
+    table: &GridTrig,
 ) -> Vec<StageNodes> {
     let node = |q: Joints| Node {
         q,
@@ -212,7 +349,8 @@ fn start_nodes(
     let Some(arm) = stages.arms[0].as_ref() else {
         return gcs.iter().map(|_| vec![(0.0, None)]).collect();
     };
-    let solutions = GridSolutions::new(arm, gcs, &w.cost);
+    let mut solutions = GridSolutions::default();
+    solutions.fill(arm, gcs, &vec![true; gcs.len()], &w.cost, table);
     (0..gcs.len())
         .map(|n| {
             (0..GRID)
@@ -230,6 +368,7 @@ fn start_nodes(
 
 /// The valid solutions of every configuration of `gcs` at every grid arm
 /// angle of one stage pose, with their costs `c(q)`.
+#[derive(Default)]
 struct GridSolutions {
     /// `[cell · gcs.len() + configuration]`.
     nodes: Vec<Option<(Joints, f64)>>,
@@ -239,15 +378,29 @@ struct GridSolutions {
 impl GridSolutions {
     /// One solve per elbow sign and cell: the other configurations are its
     /// shoulder and wrist flips (2.23), which also share `|sin q2|`, `|sin q6|`.
-    fn new(arm: &ArmPose, gcs: &[GlobalConfig], cost: &ArmAngleCost) -> Self {
-        let mut nodes = Vec::with_capacity(GRID * gcs.len());
-        for g in 0..GRID {
-            let psi = cell_psi(g);
+    /// Configurations not `alive` are left `None`.
+    fn fill(
+        &mut self,
+        arm: &ArmPose,
+        gcs: &[GlobalConfig],
+        alive: &[bool],
+        cost: &ArmAngleCost,
+        table: &GridTrig,
+    ) {
+        self.nodes.clear();
+        self.nodes.reserve(GRID * gcs.len());
+        self.configs = gcs.len();
+        for &(s, c) in &table.0 {
             let mut base: [Option<(Joints, [f64; 2])>; 2] = [None, None];
-            for gc in gcs {
+            for (gc, &on) in gcs.iter().zip(alive) {
+                if !on {
+                    self.nodes.push(None);
+                    continue;
+                }
                 let (q0, sines) = *base[usize::from(gc.elbow < 0)].get_or_insert_with(|| {
-                    let q = arm.solve(
-                        psi,
+                    let q = arm.solve_sin_cos(
+                        s,
+                        c,
                         GlobalConfig {
                             shoulder: 1,
                             elbow: gc.elbow,
@@ -257,16 +410,12 @@ impl GridSolutions {
                     (q, ArmAngleCost::hinge_sines(&q))
                 });
                 let q = flipped(q0, gc.shoulder < 0, gc.wrist < 0);
-                nodes.push(
+                self.nodes.push(
                     arm.check(&q)
                         .ok()
                         .map(|()| (q, cost.of_with_sines(&q, sines))),
                 );
             }
-        }
-        Self {
-            nodes,
-            configs: gcs.len(),
         }
     }
 
@@ -452,7 +601,7 @@ mod tests {
             max_psi_step: 0.01,
             ..PathIkConfig::default()
         };
-        let st = Stages::new(&m, &poses, &cfg);
+        let st = Stages::new(&m, &poses, &cfg, &super::super::Sequential);
         // one 5° cell per stage at a quarter of 0.01 rad per pose: 35 poses
         assert_eq!(st.index, vec![0, 35, 70, 99]);
         assert!((st.reach[1] - 35.0 * 0.0025).abs() < 1e-12);

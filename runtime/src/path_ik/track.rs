@@ -3,11 +3,12 @@
 //! down the cost of eq. C1.
 
 use super::cost::ArmAngleCost;
-use super::{PathIkConfig, PathIkError, PathIkReason, PathIkSolution};
-use crate::ik::{ArmPose, GlobalConfig, wrap};
+use super::{Fork, PathIkConfig, PathIkError, PathIkReason, PathIkSolution, fill};
+use crate::ik::{ArmPose, GlobalConfig, IkError, wrap};
 use crate::model::{Joints, RobotModel};
 use crate::spatial::Transform;
 use crate::urdf::N_JOINTS;
+use std::ops::Range;
 
 /// Relative cost decrease needed for a greedy step to leave ψ.
 const HYSTERESIS: f64 = 1e-4;
@@ -24,40 +25,109 @@ pub(super) struct Course<'a> {
     pub target: Option<&'a [f64]>,
 }
 
-/// Solves every pose of `poses` along `course`.
+/// Poses prepared ahead of the tracker per block (and computed while it
+/// tracks the block before).
+const BLOCK: usize = 8192;
+
+/// Poses per parallel work item when preparing a block.
+const GRAIN: usize = 1024;
+
+/// A prepared pose, or why the pose has none.
+type Prepared = Option<Result<ArmPose, IkError>>;
+
+/// Solves every pose of `poses` along `course`. The poses are prepared
+/// ([`ArmPose`], the costly part) a block ahead, in parallel by `fork`;
+/// the tracking itself is sequential. A pose that repeats the one before
+/// bit for bit (a pen at rest) reuses its preparation.
 pub(super) fn track(
     model: &RobotModel,
     poses: &[Transform],
     course: &Course<'_>,
     cost: &ArmAngleCost,
     cfg: &PathIkConfig,
+    fork: &dyn Fork,
 ) -> Result<PathIkSolution, PathIkError> {
     let gc = course.gc;
-    let mut joints = Vec::with_capacity(poses.len());
-    let mut arm_angles = Vec::with_capacity(poses.len());
+    let n = poses.len();
+    let mut joints = Vec::with_capacity(n);
+    let mut arm_angles = Vec::with_capacity(n);
     let mut psi = course.psi0;
     let mut prev = course.start;
-    for (index, pose) in poses.iter().enumerate() {
-        let fail = |reason: PathIkReason| PathIkError { index, reason };
-        let arm = ArmPose::new(model, pose, &cfg.ik).map_err(|e| fail(e.into()))?;
-        let towards = course.target.map(|t| t[index]);
-        let chosen = towards
-            .and_then(|t| follow(&arm, gc, psi, t, prev.as_ref(), cfg))
-            .or_else(|| descend(&arm, gc, cost, psi, prev.as_ref(), cfg));
-        let (next_psi, q) = match chosen {
-            Some(c) => c,
-            None => relocate(&arm, gc, psi, prev.as_ref(), cfg).map_err(fail)?,
-        };
-        psi = next_psi;
-        prev = Some(q);
-        joints.push(q.into());
-        arm_angles.push(psi);
+    let prepare = |range: Range<usize>, out: &mut Vec<Prepared>| {
+        out.clear();
+        out.resize(range.len(), None);
+        fill(
+            fork,
+            out,
+            range.start,
+            GRAIN,
+            &|first, chunk: &mut [Prepared]| {
+                let mut last: Option<ArmPose> = None;
+                for (i, slot) in chunk.iter_mut().enumerate() {
+                    let k = first + i;
+                    let arm = match last {
+                        Some(a) if same_bits(&poses[k - 1], &poses[k]) => Ok(a),
+                        _ => ArmPose::new_for_elbow(model, &poses[k], &cfg.ik, gc.elbow),
+                    };
+                    last = arm.as_ref().ok().copied();
+                    *slot = Some(arm);
+                }
+            },
+        );
+    };
+    let (mut cur, mut next) = (Vec::new(), Vec::new());
+    prepare(0..n.min(BLOCK), &mut cur);
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        let mut tracked: Result<(), PathIkError> = Ok(());
+        fork.join(
+            &mut || prepare(end..(end + BLOCK).min(n), &mut next),
+            &mut || {
+                tracked = (|| {
+                    for (i, arm) in cur.iter().enumerate() {
+                        let index = start + i;
+                        let fail = |reason: PathIkReason| PathIkError { index, reason };
+                        let arm = match arm.as_ref().expect("every pose of a block is prepared") {
+                            Ok(a) => a,
+                            Err(e) => return Err(fail(e.clone().into())),
+                        };
+                        let towards = course.target.map(|t| t[index]);
+                        let chosen = towards
+                            .and_then(|t| follow(arm, gc, psi, t, prev.as_ref(), cfg))
+                            .or_else(|| descend(arm, gc, cost, psi, prev.as_ref(), cfg));
+                        let (next_psi, q) = match chosen {
+                            Some(c) => c,
+                            None => relocate(arm, gc, psi, prev.as_ref(), cfg).map_err(fail)?,
+                        };
+                        psi = next_psi;
+                        prev = Some(q);
+                        joints.push(q.into());
+                        arm_angles.push(psi);
+                    }
+                    Ok(())
+                })();
+            },
+        );
+        tracked?;
+        std::mem::swap(&mut cur, &mut next);
+        start = end;
     }
     Ok(PathIkSolution {
         joints,
         arm_angles,
         config: gc,
     })
+}
+
+/// Whether two poses are the same bits (not only equal: `-0.0` and `0.0`
+/// can give different angles).
+pub(super) fn same_bits(a: &Transform, b: &Transform) -> bool {
+    a.rotation
+        .iter()
+        .chain(a.translation.iter())
+        .zip(b.rotation.iter().chain(b.translation.iter()))
+        .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// The largest joint step from `prev` to `q`: (1-based joint, step).

@@ -3,9 +3,10 @@
 use rayon::prelude::*;
 use robodraw_path::{MAX_DURATION_S, Sample, TooLong, Trajectory};
 use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
+use robodraw_runtime::path_ik::{Fork, solve_path_with};
 use robodraw_runtime::{
     ArmPose, GlobalConfig, IkConfig, Joints, N_JOINTS, PathIkConfig, RobotModel, Transform,
-    solve_path, unwrap_angles,
+    unwrap_angles,
 };
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -163,6 +164,7 @@ pub fn check(
     model: &RobotModel,
     cfg: &CheckConfig,
 ) -> Result<JointPlan, CheckError> {
+    let t0 = std::time::Instant::now();
     let (times, samples) = sample(traj, cfg.period)?;
     check_mount_side(model, &times, &samples)?;
     check_force(&times, &samples, cfg.force_limit)?;
@@ -186,10 +188,11 @@ pub fn check(
             * cfg.period,
         ..PathIkConfig::default()
     };
-    let solution = solve_path(model, &poses, None, &ik).map_err(|e| CheckError::Unreachable {
-        t: times[e.index],
-        reason: e.reason.to_string(),
-    })?;
+    let solution =
+        solve_path_with(model, &poses, None, &ik, &Rayon).map_err(|e| CheckError::Unreachable {
+            t: times[e.index],
+            reason: e.reason.to_string(),
+        })?;
     let (joints, arm_angles) = smooth_arm_angle(
         model,
         &poses,
@@ -208,7 +211,6 @@ pub fn check(
             solution.arm_angles.clone(),
         )
     });
-    let (qd, qdd) = differentiate(&joints, &times);
     let mut peaks = Peaks {
         velocity: [0.0; N_JOINTS],
         velocity_limit: model.limits().velocity,
@@ -217,16 +219,32 @@ pub fn check(
         position_margin: position_margins(model, &joints),
         force: forces.iter().map(|f| f.abs()).fold(0.0, f64::max),
     };
-    // The torques are independent per sample: computed in parallel (in
-    // index order), then judged in time order, so the first violation and
-    // the peaks are those of a sequential pass for any thread count.
-    let taus: Vec<Joints> = (0..joints.len())
+    // Velocities, accelerations and torques are independent per sample:
+    // computed and judged in parallel chunks, each up to its first
+    // violation; the first chunk with one has the plan's first violation,
+    // and the peaks (maxima) are those of a sequential pass for any
+    // thread count.
+    let n = joints.len();
+    let chunks: Vec<Result<([f64; N_JOINTS], [f64; N_JOINTS]), CheckError>> = (0..n
+        .div_ceil(CHUNK))
         .into_par_iter()
-        .map(|k| torque(model, &joints[k], &qd[k], &qdd[k], &poses[k], forces[k]))
+        .map(|c| {
+            let mut local = peaks.clone();
+            for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let (qd, qdd) = derivatives(&joints, &times, k);
+                check_velocity(model, cfg, times[k], &qd, &mut local)?;
+                let tau = torque(model, &joints[k], &qd, &qdd, &poses[k], forces[k]);
+                check_torque(model, cfg, times[k], &tau, &mut local)?;
+            }
+            Ok((local.velocity, local.torque))
+        })
         .collect();
-    for k in 0..joints.len() {
-        check_velocity(model, cfg, times[k], &qd[k], &mut peaks)?;
-        check_torque(model, cfg, times[k], &taus[k], &mut peaks)?;
+    for chunk in chunks {
+        let (velocity, torque) = chunk?;
+        for j in 0..N_JOINTS {
+            peaks.velocity[j] = peaks.velocity[j].max(velocity[j]);
+            peaks.torque[j] = peaks.torque[j].max(torque[j]);
+        }
     }
     Ok(JointPlan {
         period: cfg.period,
@@ -239,6 +257,15 @@ pub fn check(
         config: solution.config.to_string(),
         peaks,
     })
+}
+
+/// [`Fork`] by `rayon::join`: the path IK's parallel parts on rayon's pool.
+struct Rayon;
+
+impl Fork for Rayon {
+    fn join(&self, a: &mut (dyn FnMut() + Send), b: &mut (dyn FnMut() + Send)) {
+        rayon::join(a, b);
+    }
 }
 
 /// Smoothing windows tried for ψ(t), s, widest first (see [`smooth_arm_angle`]).
@@ -290,7 +317,8 @@ fn smooth_arm_angle(
                 for (pose, &p) in poses.iter().zip(smooth) {
                     let arm = match last {
                         Some((prev, arm)) if same_bits(prev, pose) => arm,
-                        _ => ArmPose::new(model, pose, ik).map_err(|_| Miss::Pose)?,
+                        _ => ArmPose::new_for_elbow(model, pose, ik, gc.elbow)
+                            .map_err(|_| Miss::Pose)?,
                     };
                     last = Some((pose, arm));
                     out.push(arm.solve_checked(p, gc).map_err(|_| Miss::Psi)?);
@@ -435,23 +463,22 @@ fn check_force(times: &[f64], samples: &[Sample], limit: f64) -> Result<(), Chec
     }
 }
 
-/// q̇ and q̈ by central differences on the (non-uniform at the end) grid;
-/// one-sided at the ends, where the trajectory is at rest anyway.
-fn differentiate(q: &[Joints], t: &[f64]) -> (Vec<Joints>, Vec<Joints>) {
+/// q̇ and q̈ of sample `k` by central differences on the (non-uniform at
+/// the end) grid; one-sided at the ends, where the trajectory is at rest
+/// anyway (q̈ = 0 there).
+fn derivatives(q: &[Joints], t: &[f64], k: usize) -> (Joints, Joints) {
     let n = q.len();
-    let mut qd = vec![Joints::zeros(); n];
-    let mut qdd = vec![Joints::zeros(); n];
     if n < 2 {
-        return (qd, qdd);
+        return (Joints::zeros(), Joints::zeros());
     }
-    for (k, v) in qd.iter_mut().enumerate() {
-        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-        *v = (q[b] - q[a]) / (t[b] - t[a]);
-    }
-    for k in 1..n - 1 {
+    let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+    let qd = (q[b] - q[a]) / (t[b] - t[a]);
+    let qdd = if k >= 1 && k + 1 < n {
         let (h0, h1) = (t[k] - t[k - 1], t[k + 1] - t[k]);
-        qdd[k] = ((q[k + 1] - q[k]) / h1 - (q[k] - q[k - 1]) / h0) * (2.0 / (h0 + h1));
-    }
+        ((q[k + 1] - q[k]) / h1 - (q[k] - q[k - 1]) / h0) * (2.0 / (h0 + h1))
+    } else {
+        Joints::zeros()
+    };
     (qd, qdd)
 }
 
