@@ -164,15 +164,12 @@ pub fn check(
     model: &RobotModel,
     cfg: &CheckConfig,
 ) -> Result<JointPlan, CheckError> {
-    let t0 = std::time::Instant::now();
-    let (times, samples) = sample(traj, cfg.period)?;
-    check_mount_side(model, &times, &samples)?;
-    check_force(&times, &samples, cfg.force_limit)?;
-    let poses: Vec<Transform> = samples.par_iter().map(tool_pose).collect();
-    // What the torques need of a sample besides its pose; the samples
-    // themselves (208 bytes each, a gigabyte on a long plan) are dropped.
-    let forces: Vec<f64> = samples.iter().map(|s| s.force).collect();
-    drop(samples);
+    // Each sample is turned into what the check needs of it (its tool
+    // pose and desired force) where it is sampled: the samples themselves
+    // (208 bytes each, a gigabyte on a long plan) are never stored.
+    let (times, poses, forces) = sample(traj, cfg.period)?;
+    check_mount_side(model, &times, &poses)?;
+    check_force(&times, &forces, cfg.force_limit)?;
     let ik = PathIkConfig {
         // ψ may move at up to 2 rad/s, and a joint "jumps" only beyond
         // three times its velocity limit: real speed violations are then
@@ -375,8 +372,12 @@ fn box_filter(x: &[f64], half: usize) -> Vec<f64> {
     out
 }
 
-/// Samples at `k · period` and at the end.
-fn sample(traj: &Trajectory, period: f64) -> Result<(Vec<f64>, Vec<Sample>), CheckError> {
+/// Samples at `k · period` and at the end: the times, the tool poses and
+/// the desired forces.
+fn sample(
+    traj: &Trajectory,
+    period: f64,
+) -> Result<(Vec<f64>, Vec<Transform>, Vec<f64>), CheckError> {
     let duration = traj.duration();
     if !(duration.is_finite() && duration >= 0.0) {
         return Err(CheckError::BadTrajectory { t: 0.0 });
@@ -393,18 +394,23 @@ fn sample(traj: &Trajectory, period: f64) -> Result<(Vec<f64>, Vec<Sample>), Che
     }
     // Chunks in parallel, each with its own cursor (whose first call finds
     // its piece by the index): every sample is the piece's polynomial at
-    // its time, the same for any chunking or thread count.
-    let samples: Vec<Sample> = times
+    // its time, the same for any chunking or thread count. A sample with a
+    // non-finite value is marked by a NaN force.
+    let (poses, forces): (Vec<Transform>, Vec<f64>) = times
         .par_chunks(CHUNK)
         .flat_map_iter(|ts| {
             let mut sampler = traj.sampler();
-            ts.iter().map(move |&t| sampler.sample(t))
+            ts.iter().map(move |&t| {
+                let s = sampler.sample(t);
+                let force = if finite(&s) { s.force } else { f64::NAN };
+                (tool_pose(&s), force)
+            })
         })
-        .collect();
-    if let Some(k) = samples.iter().position(|s| !finite(s)) {
+        .unzip();
+    if let Some(k) = forces.iter().position(|f| f.is_nan()) {
         return Err(CheckError::BadTrajectory { t: times[k] });
     }
-    Ok((times, samples))
+    Ok((times, poses, forces))
 }
 
 fn finite(s: &Sample) -> bool {
@@ -432,19 +438,20 @@ fn rotation(s: &Sample) -> Matrix3<f64> {
 fn check_mount_side(
     model: &RobotModel,
     times: &[f64],
-    samples: &[Sample],
+    poses: &[Transform],
 ) -> Result<(), CheckError> {
     let mount = if model.gravity().z <= 0.0 {
         "floor"
     } else {
         "ceiling"
     };
-    for (k, s) in samples.iter().enumerate() {
-        if s.position[2] < 0.0 {
+    for (k, pose) in poses.iter().enumerate() {
+        let p = pose.translation;
+        if p.z < 0.0 {
             return Err(CheckError::BehindBase {
                 t: times[k],
-                point_mm: s.position.map(|c| c * 1e3),
-                depth_mm: -s.position[2] * 1e3,
+                point_mm: [p.x, p.y, p.z].map(|c| c * 1e3),
+                depth_mm: -p.z * 1e3,
                 mount,
             });
         }
@@ -452,11 +459,11 @@ fn check_mount_side(
     Ok(())
 }
 
-fn check_force(times: &[f64], samples: &[Sample], limit: f64) -> Result<(), CheckError> {
-    match samples.iter().position(|s| s.force.abs() > limit + 1e-9) {
+fn check_force(times: &[f64], forces: &[f64], limit: f64) -> Result<(), CheckError> {
+    match forces.iter().position(|f| f.abs() > limit + 1e-9) {
         Some(k) => Err(CheckError::Force {
             t: times[k],
-            value: samples[k].force.abs(),
+            value: forces[k].abs(),
             limit,
         }),
         None => Ok(()),
