@@ -222,8 +222,7 @@ pub fn check(
     // and the peaks (maxima) are those of a sequential pass for any
     // thread count.
     let n = joints.len();
-    let chunks: Vec<Result<([f64; N_JOINTS], [f64; N_JOINTS]), CheckError>> = (0..n
-        .div_ceil(CHUNK))
+    let chunks: Vec<Result<VelocityTorque, CheckError>> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
             let mut local = peaks.clone();
@@ -372,12 +371,15 @@ fn box_filter(x: &[f64], half: usize) -> Vec<f64> {
     out
 }
 
+/// The sample times, tool poses and desired forces.
+type Sampled = (Vec<f64>, Vec<Transform>, Vec<f64>);
+
+/// Peak |q̇| and |τ| per joint of a stretch of samples.
+type VelocityTorque = ([f64; N_JOINTS], [f64; N_JOINTS]);
+
 /// Samples at `k · period` and at the end: the times, the tool poses and
 /// the desired forces.
-fn sample(
-    traj: &Trajectory,
-    period: f64,
-) -> Result<(Vec<f64>, Vec<Transform>, Vec<f64>), CheckError> {
+fn sample(traj: &Trajectory, period: f64) -> Result<Sampled, CheckError> {
     let duration = traj.duration();
     if !(duration.is_finite() && duration >= 0.0) {
         return Err(CheckError::BadTrajectory { t: 0.0 });
