@@ -856,31 +856,27 @@ impl<P: Reference> Executor<P> {
 
 /// `d` with every rate zeroed and the mode off.
 fn at_rest(d: Desired) -> Desired {
+    still(d.position, d.orientation)
+}
+
+/// The pen held at a pose, free.
+fn still(position: Vector3<f64>, orientation: UnitQuaternion<f64>) -> Desired {
     Desired {
+        position,
+        orientation,
         velocity: Vector3::zeros(),
         angular_velocity: Vector3::zeros(),
         acceleration: Vector3::zeros(),
         angular_acceleration: Vector3::zeros(),
         mode: 0.0,
         press_force: 0.0,
-        ..d
     }
 }
 
 fn pose_of(model: &RobotModel, q: &Joints) -> Desired {
     let pose = model.tool_pose(q);
-    Desired {
-        position: pose.translation,
-        orientation: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-            pose.rotation,
-        )),
-        velocity: Vector3::zeros(),
-        angular_velocity: Vector3::zeros(),
-        acceleration: Vector3::zeros(),
-        angular_acceleration: Vector3::zeros(),
-        mode: 0.0,
-        press_force: 0.0,
-    }
+    let r = Rotation3::from_matrix_unchecked(pose.rotation);
+    still(pose.translation, UnitQuaternion::from_rotation_matrix(&r))
 }
 
 #[cfg(test)]

@@ -268,98 +268,50 @@ pub fn execute(
     ))
 }
 
-fn validate(s: &ExecuteSettings) -> Result<(), ExecuteError> {
-    let positive = |key, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(ExecuteError::BadConfig {
-                key,
-                value: v,
-                requirement: "finite and > 0",
-            })
-        }
-    };
-    let non_negative = |key, v: f64| {
-        if v.is_finite() && v >= 0.0 {
-            Ok(())
-        } else {
-            Err(ExecuteError::BadConfig {
-                key,
-                value: v,
-                requirement: "finite and ≥ 0",
-            })
-        }
-    };
-    positive("observer_gain", s.observer_gain)?;
-    if s.observer_gain * 125e-6 >= 2.0 {
-        return Err(ExecuteError::BadConfig {
-            key: "observer_gain",
-            value: s.observer_gain,
-            requirement: "below 16000 (the discrete observer is unstable above)",
-        });
+/// `Ok` when `ok`, else the key's range error.
+fn require(
+    ok: bool,
+    key: &'static str,
+    value: f64,
+    requirement: &'static str,
+) -> Result<(), ExecuteError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ExecuteError::BadConfig {
+            key,
+            value,
+            requirement,
+        })
     }
+}
+
+fn positive(key: &'static str, v: f64) -> Result<(), ExecuteError> {
+    require(v.is_finite() && v > 0.0, key, v, "finite and > 0")
+}
+
+fn non_negative(key: &'static str, v: f64) -> Result<(), ExecuteError> {
+    require(v.is_finite() && v >= 0.0, key, v, "finite and ≥ 0")
+}
+
+/// Every setting in range (the job model checks types; this, values).
+fn validate(s: &ExecuteSettings) -> Result<(), ExecuteError> {
+    positive("observer_gain", s.observer_gain)?;
+    require(
+        s.observer_gain * 125e-6 < 2.0,
+        "observer_gain",
+        s.observer_gain,
+        "below 16000 (the discrete observer is unstable above)",
+    )?;
     non_negative("friction_gain", s.friction_gain)?;
     positive("log_rate_hz", s.log_rate_hz)?;
-    if s.log_rate_hz > 8000.0 {
-        return Err(ExecuteError::BadConfig {
-            key: "log_rate_hz",
-            value: s.log_rate_hz,
-            requirement: "at most the control rate, 8000",
-        });
-    }
-    let p = &s.sim.pen;
-    positive("sim.pen.stiffness_n_mm", p.stiffness_n_mm)?;
-    non_negative("sim.pen.preload_n", p.preload_n)?;
-    positive("sim.pen.travel_mm", p.travel_mm)?;
-    positive("sim.pen.surface_stiffness_n_mm", p.surface_stiffness_n_mm)?;
-    non_negative("sim.pen.friction", p.friction)?;
-    non_negative("sim.calibration_error_mm", s.sim.calibration_error_mm)?;
-    if s.sim.calibration_error_mm > 50.0 {
-        return Err(ExecuteError::BadConfig {
-            key: "sim.calibration_error_mm",
-            value: s.sim.calibration_error_mm,
-            requirement: "at most 50",
-        });
-    }
-    non_negative("sim.inertia_error", s.sim.inertia_error)?;
-    if s.sim.inertia_error > 0.3 {
-        return Err(ExecuteError::BadConfig {
-            key: "sim.inertia_error",
-            value: s.sim.inertia_error,
-            requirement: "at most 0.3",
-        });
-    }
-    for v in s.sim.object_error_mm.iter().chain(&s.sim.object_error_deg) {
-        if !v.is_finite() {
-            return Err(ExecuteError::BadConfig {
-                key: "sim.object_error_mm/deg",
-                value: *v,
-                requirement: "finite",
-            });
-        }
-    }
-    let o = &s.sim.optical;
-    non_negative("sim.optical.rate_hz", o.rate_hz)?;
-    non_negative("sim.optical.latency_ms", o.latency_ms)?;
-    if o.latency_ms > 200.0 {
-        return Err(ExecuteError::BadConfig {
-            key: "sim.optical.latency_ms",
-            value: o.latency_ms,
-            requirement: "at most 200 (the executor keeps 250 ms of history)",
-        });
-    }
-    non_negative("sim.optical.noise_mm", o.noise_mm)?;
-    non_negative("sim.optical.noise_deg", o.noise_deg)?;
-    non_negative("sim.optical.dropout_rate_hz", o.dropout_rate_hz)?;
-    non_negative("sim.optical.dropout_s", o.dropout_s)?;
-    let j = &s.sim.sensors;
-    non_negative(
-        "sim.sensors.encoder_resolution_rad",
-        j.encoder_resolution_rad,
+    require(
+        s.log_rate_hz <= 8000.0,
+        "log_rate_hz",
+        s.log_rate_hz,
+        "at most the control rate, 8000",
     )?;
-    non_negative("sim.sensors.torque_noise_nm", j.torque_noise_nm)?;
-    non_negative("sim.sensors.torque_bias_nm", j.torque_bias_nm)?;
+    validate_sim(&s.sim)?;
     let v = &s.supervision;
     positive("supervision.contact_threshold_n", v.contact_threshold_n)?;
     positive("supervision.contact_window_s", v.contact_window_s)?;
@@ -368,6 +320,52 @@ fn validate(s: &ExecuteSettings) -> Result<(), ExecuteError> {
     positive("supervision.optical_timeout_s", v.optical_timeout_s)?;
     positive("supervision.retract_mm", v.retract_mm)?;
     positive("supervision.retract_s", v.retract_s)
+}
+
+fn validate_sim(s: &SimConfig) -> Result<(), ExecuteError> {
+    let p = &s.pen;
+    positive("sim.pen.stiffness_n_mm", p.stiffness_n_mm)?;
+    non_negative("sim.pen.preload_n", p.preload_n)?;
+    positive("sim.pen.travel_mm", p.travel_mm)?;
+    positive("sim.pen.surface_stiffness_n_mm", p.surface_stiffness_n_mm)?;
+    non_negative("sim.pen.friction", p.friction)?;
+    non_negative("sim.calibration_error_mm", s.calibration_error_mm)?;
+    require(
+        s.calibration_error_mm <= 50.0,
+        "sim.calibration_error_mm",
+        s.calibration_error_mm,
+        "at most 50",
+    )?;
+    non_negative("sim.inertia_error", s.inertia_error)?;
+    require(
+        s.inertia_error <= 0.3,
+        "sim.inertia_error",
+        s.inertia_error,
+        "at most 0.3",
+    )?;
+    for v in s.object_error_mm.iter().chain(&s.object_error_deg) {
+        require(v.is_finite(), "sim.object_error_mm/deg", *v, "finite")?;
+    }
+    let o = &s.optical;
+    non_negative("sim.optical.rate_hz", o.rate_hz)?;
+    non_negative("sim.optical.latency_ms", o.latency_ms)?;
+    require(
+        o.latency_ms <= 200.0,
+        "sim.optical.latency_ms",
+        o.latency_ms,
+        "at most 200 (the executor keeps 250 ms of history)",
+    )?;
+    non_negative("sim.optical.noise_mm", o.noise_mm)?;
+    non_negative("sim.optical.noise_deg", o.noise_deg)?;
+    non_negative("sim.optical.dropout_rate_hz", o.dropout_rate_hz)?;
+    non_negative("sim.optical.dropout_s", o.dropout_s)?;
+    let j = &s.sensors;
+    non_negative(
+        "sim.sensors.encoder_resolution_rad",
+        j.encoder_resolution_rad,
+    )?;
+    non_negative("sim.sensors.torque_noise_nm", j.torque_noise_nm)?;
+    non_negative("sim.sensors.torque_bias_nm", j.torque_bias_nm)
 }
 
 fn executor_config(inputs: &ExecuteInputs<'_>, s: &ExecuteSettings) -> ExecutorConfig {
