@@ -467,9 +467,16 @@ impl RobotModel {
 
     /// Geometric Jacobian (2.25) of the pen tip.
     pub fn tool_jacobian(&self, q: &Joints) -> Jacobian {
+        self.tool_pose_jacobian(q).1
+    }
+
+    /// The pen-tip pose and its Jacobian from one forward pass (a control
+    /// step needs both).
+    pub fn tool_pose_jacobian(&self, q: &Joints) -> (Transform, Jacobian) {
         let frames = self.link_frames(q);
-        let p = frames[6].transform_point(&self.tool_in_link7.translation);
-        point_jacobian(&frames, N_JOINTS, &p)
+        let pose = frames[6].compose(&self.tool_in_link7);
+        let j = point_jacobian(&frames, N_JOINTS, &pose.translation);
+        (pose, j)
     }
 
     /// Geometric Jacobians (2.25), (2.28) of every link's centre of mass.

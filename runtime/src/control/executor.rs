@@ -504,7 +504,7 @@ impl<P: Reference> Executor<P> {
         let qd = Joints::from(self.velocity.derivative());
         let q = s.q;
         let model = &self.model;
-        let pose = model.tool_pose(&q);
+        let (pose, jacobian) = model.tool_pose_jacobian(&q);
         let p_fk = pose.translation;
         let q_fk =
             UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(pose.rotation));
@@ -515,15 +515,13 @@ impl<P: Reference> Executor<P> {
         // that needs C itself, for a third of the Coriolis matrix's cost;
         // Ṁ's first-order error at 8 kHz is far below the sensors' noise
         let n = model.rnea(&q, &qd, &Joints::zeros());
-        let g = model.gravity_torques(&q);
         let m_dot = match &self.last_mass {
             Some(prev) => (m_rigid - prev) / self.period,
             None => JointMatrix::zeros(),
         };
         self.last_mass = Some(m_rigid);
-        let ct_qd = m_dot * qd - (n - g);
-        let residual = self.observer.step(&m_rigid, &qd, &ct_qd, &g, &s.tau);
-        let jacobian = model.tool_jacobian(&q);
+        // β − τ = Cᵀq̇ − g = Ṁq̇ − (Cq̇ + g) = Ṁq̇ − n: no separate g needed
+        let residual = self.observer.step(&m_rigid, &qd, &(m_dot * qd - n), &s.tau);
         let jd = model.tool_jdot_qdot(&q, &qd);
         let force = self
             .observer
@@ -578,7 +576,7 @@ impl<P: Reference> Executor<P> {
                     Err(_) => {
                         self.fault(t, FaultKind::Singular);
                         self.stop(t);
-                        g - qd * 5.0
+                        n - qd * 5.0
                     }
                 }
             }
@@ -587,7 +585,7 @@ impl<P: Reference> Executor<P> {
                     self.phase = Phase::Done;
                 }
                 let damping = Joints::from_fn(|i, _| 10.0 * m[(i, i)]);
-                g - qd.component_mul(&damping)
+                n - qd.component_mul(&damping)
             }
         };
         let mut tau = tau_d + tau_f;

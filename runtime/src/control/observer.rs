@@ -52,19 +52,18 @@ impl MomentumObserver {
         }
     }
 
-    /// One period: the mass matrix, `Cᵀ q̇` and g at the measured (q, q̇),
+    /// One period: the mass matrix and `Cᵀ q̇ − g` at the measured (q, q̇),
     /// and the measured joint torques τ. Returns r (before the tare offset).
     #[inline]
     pub fn step(
         &mut self,
         m: &JointMatrix,
         qd: &Joints,
-        coriolis_t_qd: &Joints,
-        gravity: &Joints,
+        coriolis_t_qd_minus_g: &Joints,
         tau: &Joints,
     ) -> Joints {
         let p = m * qd;
-        let beta = tau + coriolis_t_qd - gravity;
+        let beta = tau + coriolis_t_qd_minus_g;
         if !self.started {
             self.started = true;
             self.p0 = p;
@@ -126,13 +125,8 @@ mod tests {
             let m = model.mass_matrix(&s.q);
             let tau = model.gravity_torques(&s.q) - m * ((s.q - q0) * 400.0 + s.qd * 40.0);
             let c = model.coriolis_matrix(&s.q, &s.qd);
-            obs.step(
-                &m,
-                &s.qd,
-                &c.tr_mul(&s.qd),
-                &model.gravity_torques(&s.q),
-                &tau,
-            );
+            let known = c.tr_mul(&s.qd) - model.gravity_torques(&s.q);
+            obs.step(&m, &s.qd, &known, &tau);
             plant.step(&tau, &tau_ext);
         }
         let s = *plant.state();

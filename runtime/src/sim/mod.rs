@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::{Robot, Sensors};
 use crate::dynamics::FlexibleJoints;
-use crate::model::{Joints, RobotModel};
+use crate::model::{Jacobian, Joints, RobotModel};
 use crate::plant::{Friction, Integrator, Plant, PlantConfig, PlantError};
 use calibration::true_robot;
 use pen::{Contact, PenConfig};
@@ -139,6 +139,7 @@ pub struct SimCell {
     armature: Joints,
     tau_link: Joints,
     contact: Option<Contact>,
+    contact_jacobian: Option<Jacobian>,
     tip: Vector3<f64>,
     orientation: UnitQuaternion<f64>,
 }
@@ -187,6 +188,7 @@ impl SimCell {
             pen: config.pen,
             tau_link,
             contact: None,
+            contact_jacobian: None,
             tip: Vector3::zeros(),
             orientation: UnitQuaternion::identity(),
         };
@@ -219,13 +221,17 @@ impl SimCell {
         self.orientation =
             UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(pose.rotation));
         let axis = pose.rotation.column(2).into_owned();
-        // the tip's velocity (a Jacobian) only when the pen touches
+        // the tip's velocity (a Jacobian) only when the pen touches; the
+        // Jacobian is kept for the next write's contact torques (same q)
+        let mut jacobian = None;
         let velocity = || {
-            (model.tool_jacobian(&s.q) * s.qd)
-                .fixed_rows::<3>(0)
-                .into_owned()
+            let j = model.tool_jacobian(&s.q);
+            let v = (j * s.qd).fixed_rows::<3>(0).into_owned();
+            jacobian = Some(j);
+            v
         };
         self.contact = pen::contact(&self.pen, &self.surface, &self.tip, &axis, velocity);
+        self.contact_jacobian = jacobian;
     }
 }
 
@@ -247,15 +253,14 @@ impl Robot for SimCell {
 
     fn write(&mut self, tau: &Joints) {
         let before = *self.plant.state();
-        let tau_ext = match &self.contact {
-            Some(c) => {
-                let j = self.plant.model().tool_jacobian(&before.q);
+        let tau_ext = match (&self.contact, &self.contact_jacobian) {
+            (Some(c), Some(j)) => {
                 let mut w = Vector6::zeros();
                 w.fixed_rows_mut::<3>(0).copy_from(&c.wrench_force);
                 w.fixed_rows_mut::<3>(3).copy_from(&c.wrench_moment);
                 j.transpose() * w
             }
-            None => Joints::zeros(),
+            _ => Joints::zeros(),
         };
         let friction = self.plant.config().friction.torque(&before.qd);
         self.plant.step(tau, &tau_ext);
