@@ -521,7 +521,7 @@ impl<P: Reference> Executor<P> {
         };
         self.last_mass = Some(m_rigid);
         // β − τ = Cᵀq̇ − g = Ṁq̇ − (Cq̇ + g) = Ṁq̇ − n: no separate g needed
-        let residual = self.observer.step(&m_rigid, &qd, &(m_dot * qd - n), &s.tau);
+        self.observer.step(&m_rigid, &qd, &(m_dot * qd - n), &s.tau);
         let jd = model.tool_jdot_qdot(&q, &qd);
         let force = self
             .observer
@@ -603,14 +603,7 @@ impl<P: Reference> Executor<P> {
         self.last_tau = tau;
         let e_o = q_ctrl.angle_to(&self.hold_pose.orientation);
         let rec = self.record(s, tau, &p_ctrl, &p_fk, &p_opt, press, e_o);
-        let _ = residual;
-        (
-            tau,
-            StepRecord {
-                residual: self.observer.external_torque().norm(),
-                ..rec
-            },
-        )
+        (tau, rec)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -634,7 +627,7 @@ impl<P: Reference> Executor<P> {
             position_optical: *p_opt,
             orientation_error: e_o,
             press_force: press,
-            residual: 0.0,
+            residual: self.observer.external_torque().norm(),
         }
     }
 
