@@ -304,14 +304,7 @@ fn export_warns_when_it_rebuilds_a_corrupt_entry() {
         std::fs::write(&b, b"garbage").unwrap();
     }
     let out_dir = sb.path().join("out");
-    let out = sb.robodraw(&[
-        "export",
-        job.to_str().unwrap(),
-        "--stage",
-        "pattern",
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let out = sb.export(&job, "pattern", &out_dir, &[]);
     assert_code(&out, 0);
     let err = stderr(&out);
     assert!(

@@ -105,14 +105,7 @@ fn export_writes_files_other_tools_open() {
     let sb = Sandbox::new();
     let job = sb.rabbit_job("");
     let out_dir = sb.path().join("out");
-    let out = sb.robodraw(&[
-        "export",
-        job.to_str().unwrap(),
-        "--stage",
-        "mesh",
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let out = sb.export(&job, "mesh", &out_dir, &[]);
     assert_code(&out, 0);
     let obj = std::fs::read_to_string(out_dir.join("mesh.obj")).unwrap();
     assert!(obj.lines().any(|l| l.starts_with("v ")) && obj.lines().any(|l| l.starts_with("f ")));
@@ -475,16 +468,7 @@ fn a_too_high_export_rate_is_a_usage_error_worded_once() {
     let sb = Sandbox::new();
     let job = sb.rabbit_job("");
     let out_dir = sb.path().join("out");
-    let out = sb.robodraw(&[
-        "export",
-        job.to_str().unwrap(),
-        "--stage",
-        "transform",
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--rate",
-        "1e9",
-    ]);
+    let out = sb.export(&job, "transform", &out_dir, &["--rate", "1e9"]);
     assert_code(&out, 2);
     let err = stderr(&out);
     assert!(err.starts_with("error: --rate must be at most "), "{err}");

@@ -31,14 +31,7 @@ fn metrics(sb: &Sandbox, extra: &str) -> Value {
     assert_eq!(c, 0, "{err}");
     let job = sb.path().join("job.toml");
     let out_dir = sb.path().join("out");
-    let out = sb.robodraw(&[
-        "export",
-        job.to_str().unwrap(),
-        "--stage",
-        "execute",
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let out = sb.export(&job, "execute", &out_dir, &[]);
     assert_eq!(code(&out), 0, "{}", stderr(&out));
     for f in [
         "metrics.json",

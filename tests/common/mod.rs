@@ -60,6 +60,20 @@ impl Sandbox {
         p
     }
 
+    /// `robodraw export JOB --stage STAGE --out OUT [extra…]` in the sandbox's cache.
+    pub fn export(&self, job: &Path, stage: &str, out: &Path, extra: &[&str]) -> Output {
+        let mut args = vec![
+            "export",
+            job.to_str().unwrap(),
+            "--stage",
+            stage,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        self.robodraw(&args)
+    }
+
     /// `robodraw <args> --cache <sandbox cache>`.
     pub fn robodraw(&self, args: &[&str]) -> Output {
         robodraw_cmd(&self.cache()).args(args).output().unwrap()
