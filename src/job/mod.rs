@@ -288,6 +288,18 @@ mod tests {
     }
 
     #[test]
+    fn execute_range_error_points_at_the_nested_value() {
+        let text = format!("{MINIMAL}[execute.sim.pen]\nstiffness_n_mm = -1\n");
+        let d = parse(&text).unwrap_err();
+        assert!(
+            d.message
+                .contains("execute.sim.pen.stiffness_n_mm must be finite and > 0"),
+            "{d}"
+        );
+        assert_eq!(d.line_col(), Some((6, 18)), "{d}");
+    }
+
+    #[test]
     fn two_pose_sources_are_refused() {
         let text = format!(
             "{MINIMAL}[pose.fixed]\nposition_mm = [0, 0, 0]\nquaternion = [1, 0, 0, 0]\n[pose.inline]\nposition_mm = [0, 0, 0]\nquaternion = [1, 0, 0, 0]\n"

@@ -131,6 +131,7 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
     }
 
     validate_pose(file)?;
+    validate_execute(file)?;
     if let Some(urdf) = &j.robot.urdf {
         existing_file(file, &["robot", "urdf"], urdf)?;
     }
@@ -505,5 +506,17 @@ pub fn pattern_format_from_name(name: &str) -> Option<bool> {
         "svg" => Some(true),
         "json" => Some(false),
         _ => None,
+    }
+}
+
+/// `[execute]`: the stage crate owns the ranges; this puts its answer at the
+/// key's line, so a bad gain fails before planning, not after minutes of it.
+fn validate_execute(file: &JobFile) -> Result<(), Diagnostic> {
+    match robodraw_execute::validate_settings(&file.job.execute) {
+        Err(e @ robodraw_execute::ExecuteError::BadConfig { key, .. }) => {
+            let path: Vec<&str> = std::iter::once("execute").chain(key.split('.')).collect();
+            Err(file.error_at(&path, e.to_string()))
+        }
+        _ => Ok(()),
     }
 }

@@ -194,7 +194,7 @@ pub fn execute(
     inputs: &ExecuteInputs<'_>,
     settings: &ExecuteSettings,
 ) -> Result<(Execution, Measured), ExecuteError> {
-    validate(settings)?;
+    validate_settings(settings)?;
     let first = inputs.plan.joints.first().ok_or(ExecuteError::EmptyPlan)?;
     let q_start = Joints::from(*first);
     let q_home = match settings.home_deg {
@@ -295,7 +295,9 @@ fn non_negative(key: &'static str, v: f64) -> Result<(), ExecuteError> {
 }
 
 /// Every setting in range (the job model checks types; this, values).
-fn validate(s: &ExecuteSettings) -> Result<(), ExecuteError> {
+/// Public so the engine can check a job before planning and point at the
+/// offending key's line (the error's `key` is the path below `execute`).
+pub fn validate_settings(s: &ExecuteSettings) -> Result<(), ExecuteError> {
     positive("observer_gain", s.observer_gain)?;
     require(
         s.observer_gain * 125e-6 < 2.0,
