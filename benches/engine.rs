@@ -52,6 +52,7 @@ fn run_with(job: &JobFile, cache: &Cache, until: Option<&str>, force: &[String])
         until,
         force,
         lock_timeout: Duration::from_secs(60),
+        observer: None,
     };
     let out = PIPELINE.run(job, cache, &opts, &mut |_| {}).unwrap();
     assert!(

@@ -81,6 +81,7 @@ fn run(job: &JobFile, cache: &Cache) -> RunOutcome {
         until: None,
         force: &[],
         lock_timeout: Duration::from_secs(60),
+        observer: None,
     };
     PIPELINE.run(job, cache, &opts, &mut |_| {}).unwrap()
 }

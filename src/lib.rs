@@ -6,6 +6,8 @@
 pub mod cache;
 pub mod diag;
 pub mod job;
+pub mod live;
 pub mod pipeline;
 pub mod schema;
 pub mod stages;
+pub mod telemetry;

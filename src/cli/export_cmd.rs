@@ -27,6 +27,7 @@ pub fn export(
         until: Some(stage),
         force: &[],
         lock_timeout: Duration::from_secs(600),
+        observer: None,
     };
     // The same warnings `run` prints: a repaired entry must not go unsaid.
     let outcome = PIPELINE.run(job, &cache, &opts, &mut |event| match event {

@@ -47,6 +47,24 @@ enum Command {
         /// Seconds to wait for another run holding the cache lock.
         #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
         lock_timeout: f64,
+        /// Serve the execute stage's telemetry to Foxglove over WebSocket
+        /// while it runs (or replay it when it is cached).
+        #[arg(long)]
+        live: bool,
+        /// Address of the live view (loopback only).
+        #[arg(
+            long,
+            default_value = "127.0.0.1",
+            value_name = "ADDR",
+            requires = "live"
+        )]
+        live_addr: std::net::IpAddr,
+        /// Port of the live view (0: any free port).
+        #[arg(long, default_value_t = 8765, value_name = "PORT", requires = "live")]
+        live_port: u16,
+        /// Pace of the live view: simulated seconds per wall second.
+        #[arg(long, default_value_t = 1.0, value_name = "FACTOR", requires = "live")]
+        live_speed: f64,
     },
     /// Say, per stage, whether it is cached or why it would run. Runs nothing.
     Plan {
@@ -228,10 +246,29 @@ fn dispatch(command: Command, cache: &std::path::Path) -> Result<u8, Failure> {
             force,
             json,
             lock_timeout,
+            live,
+            live_addr,
+            live_port,
+            live_speed,
         } => {
+            let live = live
+                .then_some(robodraw::live::LiveOptions {
+                    addr: live_addr,
+                    port: live_port,
+                    speed: live_speed,
+                })
+                .map(|o| o.validate().map(|()| o))
+                .transpose()
+                .map_err(|e| Failure::usage(format!("error: {e}")))?;
             let job = JobFile::load(&job)?;
-            let timeout = Duration::from_secs_f64(lock_timeout.max(0.0));
-            run_cmd::run(&job, cache, until.as_deref(), &force, json, timeout)
+            let opts = run_cmd::RunArgs {
+                until: until.as_deref(),
+                force: &force,
+                json,
+                lock_timeout: Duration::from_secs_f64(lock_timeout.max(0.0)),
+                live,
+            };
+            run_cmd::run(&job, cache, &opts)
         }
         Command::Plan { job, until, json } => {
             run_cmd::plan(&JobFile::load(&job)?, cache, until.as_deref(), json)

@@ -1,5 +1,6 @@
 //! `run`, `plan` and `status`.
 
+use std::cell::RefCell;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -7,39 +8,54 @@ use serde_json::json;
 
 use robodraw::cache::Cache;
 use robodraw::job::JobFile;
-use robodraw::pipeline::{Event, RunOptions, Status};
+use robodraw::live::{LiveOptions, LiveView};
+use robodraw::pipeline::{Event, RunOptions, RunOutcome, Status};
 use robodraw::stages::PIPELINE;
 
 use super::Failure;
 use super::output::{Output, round6};
 
+/// The options of `robodraw run`.
+pub struct RunArgs<'a> {
+    /// Stop after this stage.
+    pub until: Option<&'a str>,
+    /// Stages to recompute.
+    pub force: &'a [String],
+    /// JSON lines on stdout.
+    pub json: bool,
+    /// How long to wait for the cache lock.
+    pub lock_timeout: Duration,
+    /// The live view, if asked for (already validated).
+    pub live: Option<LiveOptions>,
+}
+
 /// `robodraw run`.
-pub fn run(
-    job: &JobFile,
-    cache_dir: &Path,
-    until: Option<&str>,
-    force: &[String],
-    json: bool,
-    lock_timeout: Duration,
-) -> Result<u8, Failure> {
+pub fn run(job: &JobFile, cache_dir: &Path, args: &RunArgs<'_>) -> Result<u8, Failure> {
     let start = Instant::now();
     let cache = Cache::create(cache_dir)?;
-    let mut out = Output::new(json);
+    let mut out = Output::new(args.json);
     out.human(&format!(
         "robodraw run {} (cache {})",
         job.display,
         cache_dir.display()
     ));
+    let live = args.live.as_ref().map(start_live).transpose()?;
     let opts = RunOptions {
-        until,
-        force,
-        lock_timeout,
+        until: args.until,
+        force: args.force,
+        lock_timeout: args.lock_timeout,
+        observer: live
+            .as_ref()
+            .map(|v| v as &RefCell<dyn robodraw_execute::Observer>),
     };
     let outcome = {
         let out = &mut out;
         PIPELINE.run(job, &cache, &opts, &mut |event| on_event(out, event))?
     };
     out.finish();
+    if let (Some(view), Some(o)) = (live, &args.live) {
+        finish_live(view.into_inner(), o, job, &outcome)?;
+    }
     let ok = outcome.ok();
     let ran = outcome
         .reports
@@ -59,6 +75,49 @@ pub fn run(
     }
     out.done(ok, seconds);
     Ok(if ok { 0 } else { 1 })
+}
+
+/// Starts the live view's server and says where to point Foxglove.
+fn start_live(o: &LiveOptions) -> Result<RefCell<LiveView>, Failure> {
+    let view = LiveView::start(o).map_err(|e| Failure::environment(format!("error: {e}")))?;
+    eprintln!(
+        "live view: open {} in Foxglove (Open connection → Foxglove WebSocket); paced at {}× real time",
+        view.url(o.addr),
+        o.speed
+    );
+    Ok(RefCell::new(view))
+}
+
+/// After the run: replays a cached execute, then serves until the last
+/// client has gone.
+fn finish_live(
+    mut view: LiveView,
+    o: &LiveOptions,
+    job: &JobFile,
+    outcome: &RunOutcome,
+) -> Result<(), Failure> {
+    let execute = outcome.reports.iter().find(|r| r.stage == "execute");
+    match execute.map(|r| r.status) {
+        Some(Status::Cached) => {
+            eprintln!(
+                "live view: execute is cached; replaying the recorded run at {}× real time",
+                o.speed
+            );
+            let messages = robodraw::stages::telemetry_messages(&outcome.artifacts, job)
+                .map_err(|e| Failure::failed(format!("error: live view: {e}")))?;
+            view.replay(&messages);
+        }
+        Some(_) => {}
+        None => eprintln!("live view: the run stopped before execute; nothing to show"),
+    }
+    if view.clients() > 0 {
+        eprintln!("live view: the run is over; serving until the Foxglove client disconnects");
+        while view.clients() > 0 {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+    view.stop();
+    Ok(())
 }
 
 fn on_event(out: &mut Output, event: Event<'_>) {

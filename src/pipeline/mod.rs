@@ -276,6 +276,14 @@ pub struct StageCtx<'a> {
     sources: &'a Sources,
     artifacts: &'a Artifacts,
     notes: Vec<String>,
+    observer: Option<&'a RefCell<dyn robodraw_execute::Observer>>,
+}
+
+impl<'a> StageCtx<'a> {
+    /// The observer of the run, if one watches (the live view).
+    pub fn observer(&self) -> Option<&'a RefCell<dyn robodraw_execute::Observer>> {
+        self.observer
+    }
 }
 
 impl StageCtx<'_> {
@@ -370,6 +378,8 @@ pub struct RunOptions<'a> {
     pub force: &'a [String],
     /// How long to wait for another run's lock.
     pub lock_timeout: Duration,
+    /// Watches the execute stage as it runs (the live view), if any.
+    pub observer: Option<&'a RefCell<dyn robodraw_execute::Observer>>,
 }
 
 /// The outcome of a run.
@@ -469,14 +479,13 @@ impl Pipeline {
         let artifacts = Artifacts::default();
         let mut reports = Vec::new();
         for stage in selection {
-            let forced = opts.force.iter().any(|f| f == stage.name);
             let (report, components) = self.run_stage(
                 stage,
                 job,
                 cache,
                 &artifacts,
                 previous.stages.get(stage.name),
-                forced,
+                opts,
                 on_event,
             )?;
             let failed = report.status == Status::Failed;
@@ -506,9 +515,10 @@ impl Pipeline {
         cache: &Cache,
         artifacts: &Artifacts,
         previous: Option<&StageRecord>,
-        forced: bool,
+        opts: &RunOptions<'_>,
         on_event: &mut dyn FnMut(Event<'_>),
     ) -> Result<(StageReport, KeyComponents), EngineError> {
+        let forced = opts.force.iter().any(|f| f == stage.name);
         let start = Instant::now();
         let sources = read_sources(stage, job)?;
         let components = components(stage, job, &sources, artifacts);
@@ -553,6 +563,7 @@ impl Pipeline {
             sources: &sources,
             artifacts,
             notes: Vec::new(),
+            observer: opts.observer,
         };
         let result = (stage.run)(&mut ctx);
         let notes = std::mem::take(&mut ctx.notes);

@@ -105,6 +105,7 @@ impl World {
             until: None,
             force,
             lock_timeout: Duration::from_secs(5),
+            observer: None,
         };
         let out = PIPE.run(job, &self.cache(), &opts, &mut |_| {}).unwrap();
         out.reports.iter().map(|r| (r.stage, r.status)).collect()
@@ -213,6 +214,7 @@ fn until_runs_only_the_needed_stages() {
         until: Some("b"),
         force: &[],
         lock_timeout: Duration::from_secs(5),
+        observer: None,
     };
     let out = PIPE
         .run(&w.job(""), &w.cache(), &opts, &mut |_| {})
@@ -236,6 +238,7 @@ fn a_corrupt_blob_is_rebuilt() {
         until: None,
         force: &[],
         lock_timeout: Duration::from_secs(5),
+        observer: None,
     };
     let out = PIPE
         .run(&job, &w.cache(), &opts, &mut |e| {

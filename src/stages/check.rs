@@ -39,11 +39,22 @@ pub fn sources(job: &JobFile) -> Vec<SourceSpec> {
 /// The robot model the job names (the built-in iiwa 14, or `robot.urdf`)
 /// with the job's pen and mounting.
 pub fn robot_model(ctx: &StageCtx<'_>) -> Result<RobotModel, StageError> {
-    let r = &ctx.job.job.robot;
-    let base = match &r.urdf {
+    let urdf = match &ctx.job.job.robot.urdf {
+        None => None,
+        Some(_) => Some(ctx.source("robot.urdf")?),
+    };
+    robot_model_from(ctx.job, urdf)
+}
+
+/// [`robot_model`] from the URDF's path and bytes (when the job names one).
+pub fn robot_model_from(
+    job: &JobFile,
+    urdf: Option<(&str, &[u8])>,
+) -> Result<RobotModel, StageError> {
+    let r = &job.job.robot;
+    let base = match urdf {
         None => RobotModel::iiwa14(),
-        Some(_) => {
-            let (path, bytes) = ctx.source("robot.urdf")?;
+        Some((path, bytes)) => {
             let text = std::str::from_utf8(bytes)
                 .map_err(|e| StageError::new(format!("{path}: not UTF-8 text ({e})")))?;
             RobotModel::from_urdf(text).map_err(|e| StageError::new(format!("{path}: {e}")))?

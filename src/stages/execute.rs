@@ -4,12 +4,13 @@
 use serde_json::{Value, json};
 
 use robodraw_check::JointPlan;
+use robodraw_execute::telemetry::{self, Message, ObjectPoses};
 use robodraw_execute::{ExecuteInputs, Execution, Measured};
 use robodraw_mesh::MeshArtifact;
 use robodraw_path::Trajectory;
 
 use super::artifact_json;
-use super::check::robot_model;
+use super::check::{robot_model, robot_model_from};
 use crate::job::JobFile;
 use crate::pipeline::{
     Artifacts, ExportFile, ExportOptions, SourceSpec, StageCtx, StageError, StageOutput,
@@ -47,8 +48,13 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         target_force_n: job.force.target_n,
         force_limit_n: job.force.limit_n,
     };
-    let (exec, measured) = robodraw_execute::execute(&inputs, &job.execute)
+    let mut observer = ctx.observer().map(|o| o.borrow_mut());
+    let watching = observer
+        .as_deref_mut()
+        .map(|o| o as &mut dyn robodraw_execute::Observer);
+    let (exec, measured) = robodraw_execute::execute_observed(&inputs, &job.execute, watching)
         .map_err(|e| StageError::new(format!("execute: {e}")))?;
+    drop(observer);
     let m = &exec.metrics;
     ctx.note(format!(
         "{}: ink p95 {:.2} mm (coverage {:.1} %), force RMS error {:.2} N, peak {:.2} N (target {:.1} N), absolute error {:.2} mm (encoders {:.2} mm)",
@@ -98,9 +104,36 @@ pub fn metrics_json(e: &Execution, measured: &Measured) -> Value {
     })
 }
 
+/// The telemetry of the recorded run (`telemetry.mcap`, the live replay):
+/// the execution with the mesh, the object's measured and true poses and
+/// the robot model the job names (its URDF read again, if it names one).
+pub fn telemetry_messages(
+    artifacts: &Artifacts,
+    job: &JobFile,
+) -> Result<Vec<Message>, StageError> {
+    let e = artifacts.get::<Execution>("execute")?;
+    let mesh = artifacts.get::<MeshArtifact>("mesh")?;
+    let traj = artifacts.get::<Trajectory>("transform")?;
+    let urdf = match &job.job.robot.urdf {
+        None => None,
+        Some(path) => {
+            let bytes = std::fs::read(job.resolve(path))
+                .map_err(|err| StageError::new(format!("{path}: cannot read the URDF: {err}")))?;
+            Some((path.clone(), bytes))
+        }
+    };
+    let model = robot_model_from(job, urdf.as_ref().map(|(p, b)| (p.as_str(), b.as_slice())))?;
+    let measured = traj.t_0_j.isometry();
+    let poses = ObjectPoses {
+        measured,
+        truth: robodraw_execute::true_object_pose(&measured, &job.job.execute.sim),
+    };
+    Ok(telemetry::messages(&e, &mesh.mesh, &model, poses))
+}
+
 pub fn export(
     artifacts: &Artifacts,
-    _job: &JobFile,
+    job: &JobFile,
     _opts: &ExportOptions,
 ) -> Result<Vec<ExportFile>, StageError> {
     let e = artifacts.get::<Execution>("execute")?;
@@ -112,6 +145,8 @@ pub fn export(
         .map_err(|err| StageError::new(format!("cannot write JSON: {err}")))?;
     let png =
         robodraw_execute::ink_png(&e).map_err(|err| StageError::new(format!("ink.png: {err}")))?;
+    let mcap = crate::telemetry::mcap_bytes(&telemetry_messages(artifacts, job)?)
+        .map_err(|err| StageError::new(format!("telemetry.mcap: {err}")))?;
     Ok(vec![
         ExportFile::text("metrics.json", metrics + "\n"),
         ExportFile::text("ink.obj", robodraw_execute::ink_obj(&e)),
@@ -121,6 +156,10 @@ pub fn export(
             bytes: png,
         },
         ExportFile::text("joints.csv", robodraw_execute::joints_csv(&e)),
+        ExportFile {
+            name: "telemetry.mcap".into(),
+            bytes: mcap,
+        },
         artifact_json::<Execution>(artifacts, "execute")?,
     ])
 }

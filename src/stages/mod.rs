@@ -20,6 +20,8 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
 
+pub use execute::telemetry_messages;
+
 use crate::pipeline::{Artifacts, CachePolicy, ExportFile, Pipeline, StageDef, StageError};
 
 /// Every stage, in topological order.

@@ -19,11 +19,18 @@
 //!   its hashed bytes.
 //! - A fatal fault fails the stage with the time and the likely cause; the
 //!   optical dropout fault is recorded and the drawing goes on.
+//! - An [`Observer`] may watch the run as it goes (the engine's live view):
+//!   it is handed the scene before the first tick, every log row as it is
+//!   logged and every fault as it is raised. It only reads; its time is
+//!   not counted in [`Measured`]; the artifact does not depend on it.
+//! - [`telemetry`] turns the recording (or the rows as they come) into
+//!   Foxglove messages: the file export and the live view share it.
 
 mod metrics;
 mod picture;
 mod record;
 mod reference;
+pub mod telemetry;
 
 use std::time::Instant;
 
@@ -45,12 +52,15 @@ use serde::{Deserialize, Serialize};
 
 pub use metrics::{AbsoluteError, ForceMetrics, InkMetrics, Metrics, Spread, TrackingMetrics};
 pub use picture::{ink_obj, ink_png, ink_svg, joints_csv};
-pub use record::{LogRow, Recorder};
+pub use record::{LogRow, LoggedPose, Recorder};
 pub use reference::PlanReference;
 
 /// Bumped whenever the same inputs and settings would give different
 /// artifact bytes.
-pub const VERSION: u32 = 1;
+///
+/// 2: the log keeps the pen's true, desired and estimated poses, the
+/// observer residual and the ink count (for the telemetry).
+pub const VERSION: u32 = 2;
 
 /// The job's `[execute]` section, in job units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -189,10 +199,45 @@ pub struct ExecuteInputs<'a> {
     pub force_limit_n: f64,
 }
 
+/// What an [`Observer`] is told before the first tick.
+pub struct RunStart<'a> {
+    /// The control mode.
+    pub mode: ControlMode,
+    /// The planned pen-down path, polylines in the object frame, m.
+    pub planned: &'a [Vec<Vector3<f64>>],
+    /// `T_0^j` of the object as measured (the plan's).
+    pub object_measured: Isometry3<f64>,
+    /// `T_0^j` of the object as it truly is in the cell.
+    pub object_true: Isometry3<f64>,
+    /// The object mesh (object frame, m).
+    pub mesh: &'a Mesh,
+    /// The nominal robot model the controller uses.
+    pub model: &'a RobotModel,
+}
+
+/// Watches a run as it goes; every method only reads.
+pub trait Observer {
+    /// Before the first tick.
+    fn started(&mut self, start: &RunStart<'_>);
+    /// A log row, with the ink trace so far (object frame, m).
+    fn logged(&mut self, row: &LogRow, ink: &[Vec<Vector3<f64>>]);
+    /// A fault, when it is raised.
+    fn fault(&mut self, fault: &FaultRecord);
+}
+
 /// Runs the plan on the simulated cell.
 pub fn execute(
     inputs: &ExecuteInputs<'_>,
     settings: &ExecuteSettings,
+) -> Result<(Execution, Measured), ExecuteError> {
+    execute_observed(inputs, settings, None)
+}
+
+/// [`execute`] with an observer watching the run.
+pub fn execute_observed(
+    inputs: &ExecuteInputs<'_>,
+    settings: &ExecuteSettings,
+    mut observer: Option<&mut dyn Observer>,
 ) -> Result<(Execution, Measured), ExecuteError> {
     validate(settings)?;
     let first = inputs.plan.joints.first().ok_or(ExecuteError::EmptyPlan)?;
@@ -220,7 +265,18 @@ pub fn execute(
     let (planned, pen_axis) = planned_path(inputs.trajectory, &t_0_j);
     let mut rec = Recorder::new(settings, inputs.target_force_n, period, t_true.inverse());
     let limit_s = exec.approach_duration() + inputs.trajectory.duration() + 30.0;
+    if let Some(o) = observer.as_deref_mut() {
+        o.started(&RunStart {
+            mode: settings.mode,
+            planned: &planned,
+            object_measured: t_0_j,
+            object_true: t_true,
+            mesh: inputs.mesh,
+            model: inputs.model,
+        });
+    }
     let mut timing = StepTiming::default();
+    let mut observed = ObserverTime::default();
     let wall = Instant::now();
     while exec.phase() != Phase::Done {
         let s = cell.read();
@@ -234,9 +290,20 @@ pub fn execute(
         let (tau, step) = exec.step(&s);
         timing.add(t0.elapsed().as_secs_f64());
         cell.write(&tau);
-        rec.record(&s, &step, &cell.truth());
+        let logged = rec.record(&s, &step, &cell.truth());
+        if let Some(o) = observer.as_deref_mut() {
+            let t0 = Instant::now();
+            if let Some(row) = rec.last_row().filter(|_| logged) {
+                o.logged(row, rec.ink_so_far());
+            }
+            for f in &exec.faults()[observed.faults..] {
+                o.fault(&describe(f, exec.plan_start()));
+            }
+            observed.faults = exec.faults().len();
+            observed.seconds += t0.elapsed().as_secs_f64();
+        }
     }
-    let sim_wall_s = wall.elapsed().as_secs_f64();
+    let sim_wall_s = (wall.elapsed().as_secs_f64() - observed.seconds).max(0.0);
     let duration_s = cell.truth().time;
     let faults: Vec<FaultRecord> = exec
         .faults()
@@ -517,6 +584,14 @@ fn describe(f: &Fault, plan_start: f64) -> FaultRecord {
         kind: kind.into(),
         message,
     }
+}
+
+/// The time spent in the observer (kept out of the measured wall time) and
+/// how many faults it has been told of.
+#[derive(Default)]
+struct ObserverTime {
+    seconds: f64,
+    faults: usize,
 }
 
 /// Control-step durations: mean, and a histogram of 0.05 µs bins for the p99.

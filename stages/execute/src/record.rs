@@ -1,7 +1,11 @@
 //! The recorder: per tick, the executor's record and the cell's truth into
-//! the metrics accumulators, the ink trace and the decimated joint log.
+//! the metrics accumulators, the ink trace and the decimated log. The log
+//! keeps what the telemetry (`telemetry.mcap`, the live view) draws beside
+//! `joints.csv`: the pen's true, desired and estimated poses, the observer
+//! residual and how much ink had been laid, so that the file and the live
+//! view are built from the same rows.
 
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use robodraw_runtime::control::executor::{Phase, StepRecord};
 use robodraw_runtime::control::{ControlMode, Sensors};
 use robodraw_runtime::sim::Truth;
@@ -11,7 +15,25 @@ use serde::{Deserialize, Serialize};
 use crate::ExecuteSettings;
 use crate::metrics::{AbsoluteError, ForceMetrics, Metrics, Rms, TrackingMetrics, judge_ink};
 
-/// One row of `joints.csv`.
+/// A pose in the base frame: position, m, and quaternion `(w, x, y, z)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LoggedPose {
+    /// Position, m.
+    pub p: [f64; 3],
+    /// Orientation `(w, x, y, z)`.
+    pub q: [f64; 4],
+}
+
+impl LoggedPose {
+    fn new(p: &Vector3<f64>, q: &UnitQuaternion<f64>) -> Self {
+        Self {
+            p: [p.x, p.y, p.z],
+            q: [q.w, q.i, q.j, q.k],
+        }
+    }
+}
+
+/// One row of the log (`joints.csv`, the telemetry).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct LogRow {
     /// Run time, s.
@@ -30,6 +52,20 @@ pub struct LogRow {
     pub force_desired: f64,
     /// Planned contact mode.
     pub mode: f64,
+    /// Momentum-observer residual norm, N m.
+    pub residual_nm: f64,
+    /// The true pen tip, base frame.
+    pub pen_true: LoggedPose,
+    /// The desired pen tip (the held pose outside the drawing).
+    pub pen_desired: LoggedPose,
+    /// The pen position the controller used, base frame, m.
+    pub pen_controlled: [f64; 3],
+    /// The encoder-only pen position, base frame, m.
+    pub pen_encoder: [f64; 3],
+    /// The encoder position corrected by the optical offset, base frame, m.
+    pub pen_optical: [f64; 3],
+    /// Ink points laid so far (over all lines of the trace).
+    pub ink_points: u32,
 }
 
 /// Ink points closer than this to the previous one are not kept, m.
@@ -47,6 +83,7 @@ pub struct Recorder {
     ticks: u64,
     log: Vec<LogRow>,
     ink: Vec<Vec<Vector3<f64>>>,
+    ink_points: u32,
     inking: bool,
     force_error: Rms,
     estimate_error: Rms,
@@ -76,6 +113,7 @@ impl Recorder {
             ticks: 0,
             log: Vec::new(),
             ink: Vec::new(),
+            ink_points: 0,
             inking: false,
             force_error: Rms::default(),
             estimate_error: Rms::default(),
@@ -89,8 +127,8 @@ impl Recorder {
         }
     }
 
-    /// One tick.
-    pub fn record(&mut self, s: &Sensors, step: &StepRecord, truth: &Truth) {
+    /// One tick; whether it was logged (the row is then [`Recorder::last_row`]).
+    pub fn record(&mut self, s: &Sensors, step: &StepRecord, truth: &Truth) -> bool {
         let force = truth.contact.map_or(0.0, |c| c.force);
         let d = &step.desired;
         self.force_max = self.force_max.max(force);
@@ -120,19 +158,40 @@ impl Recorder {
             self.orientation.add(step.orientation_error.to_degrees());
         }
         self.ink(truth, force);
-        if self.ticks.is_multiple_of(self.log_every) {
-            self.log.push(LogRow {
-                t: s.time,
-                q: s.q.into(),
-                tau_measured: s.tau.into(),
-                tau_commanded: step.tau.into(),
-                force_true: force,
-                force_estimated: step.press_force,
-                force_desired: if drawing { d.press_force } else { 0.0 },
-                mode: if drawing { d.mode } else { 0.0 },
-            });
-        }
+        let logged = self.ticks.is_multiple_of(self.log_every);
         self.ticks += 1;
+        if !logged {
+            return false;
+        }
+        let v = |p: &Vector3<f64>| [p.x, p.y, p.z];
+        self.log.push(LogRow {
+            t: s.time,
+            q: s.q.into(),
+            tau_measured: s.tau.into(),
+            tau_commanded: step.tau.into(),
+            force_true: force,
+            force_estimated: step.press_force,
+            force_desired: if drawing { d.press_force } else { 0.0 },
+            mode: if drawing { d.mode } else { 0.0 },
+            residual_nm: step.residual,
+            pen_true: LoggedPose::new(&truth.tip, &truth.orientation),
+            pen_desired: LoggedPose::new(&d.position, &d.orientation),
+            pen_controlled: v(&step.position),
+            pen_encoder: v(&step.position_encoder),
+            pen_optical: v(&step.position_optical),
+            ink_points: self.ink_points,
+        });
+        true
+    }
+
+    /// The last log row.
+    pub fn last_row(&self) -> Option<&LogRow> {
+        self.log.last()
+    }
+
+    /// The ink trace so far (object frame, m).
+    pub fn ink_so_far(&self) -> &[Vec<Vector3<f64>>] {
+        &self.ink
     }
 
     fn ink(&mut self, truth: &Truth, force: f64) {
@@ -143,12 +202,14 @@ impl Recorder {
         let p = (self.object_from_base * Point3::from(c.point)).coords;
         if !self.inking {
             self.ink.push(vec![p]);
+            self.ink_points += 1;
             self.inking = true;
             return;
         }
         let line = self.ink.last_mut().expect("inking has a line");
         if (line.last().expect("lines are not empty") - p).norm() >= INK_STEP {
             line.push(p);
+            self.ink_points += 1;
         }
     }
 
