@@ -17,6 +17,7 @@
 //!   second of wall time, so a client that connects late still sees it.
 
 use std::net::IpAddr;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use foxglove::WebSocketServerHandle;
@@ -97,6 +98,8 @@ impl Pace {
 
 /// The WebSocket server and the channels, watching a run.
 pub struct LiveView {
+    /// The channels and the server hang off it; it must outlive them.
+    _ctx: Arc<foxglove::Context>,
     server: WebSocketServerHandle,
     publisher: Publisher,
     telemetry: Option<Telemetry>,
@@ -126,6 +129,7 @@ impl LiveView {
                 message: e.to_string(),
             })?;
         Ok(Self {
+            _ctx: ctx,
             server,
             publisher,
             telemetry: None,
