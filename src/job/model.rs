@@ -209,16 +209,29 @@ pub struct Flatten {
 #[serde(deny_unknown_fields)]
 pub struct Placement {
     /// The point on the object where the pattern's centre goes; without it,
-    /// the centre of the largest chart (3.22).
+    /// the pattern goes where it fits largest (or, with `size_mm`, where that
+    /// size has the most room) on any chart.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub anchor: Option<Anchor>,
-    /// Width of the pattern on the surface, mm; without it, the pattern is
-    /// fitted to the chart by `gamma` (3.25).
+    /// Width of the pattern on the surface, mm; without it, the largest
+    /// pattern that fits inside the chart with `margin`, at most the γ fit
+    /// of (3.25).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub size_mm: Option<f64>,
-    /// Scale coefficient γ of (3.25), used when `size_mm` is not given.
+    /// Scale coefficient γ of (3.25): without `size_mm` the pattern is at
+    /// most γ times the fit of its bounding box into the chart's.
     #[serde(default = "default_gamma")]
     pub gamma: f64,
+    /// Least distance from every pattern point to the chart's boundary, as a
+    /// fraction of the pattern's larger side, where robodraw chooses the size
+    /// or the place (no anchor, no size, the hints, `fit = "shrink"`).
+    #[serde(default = "default_margin")]
+    pub margin: f64,
+    /// When `size_mm` does not fit: `"refuse"` (name the largest size that
+    /// fits and where the size fits) or `"shrink"` (the largest that fits,
+    /// with a warning).
+    #[serde(default)]
+    pub fit: Fit,
     /// Rotation of the pattern about the surface normal (3.26), degrees.
     #[serde(default)]
     pub rotation_deg: f64,
@@ -237,12 +250,30 @@ fn default_gamma() -> f64 {
     0.8
 }
 
+fn default_margin() -> f64 {
+    0.02
+}
+
+/// What `map` does when `placement.size_mm` does not fit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Fit {
+    /// Refuse the job, naming the largest size that fits and the nearest
+    /// anchor at which the size fits.
+    #[default]
+    Refuse,
+    /// Shrink the pattern to the largest size that fits, with a warning.
+    Shrink,
+}
+
 impl Default for Placement {
     fn default() -> Self {
         Placement {
             anchor: None,
             size_mm: None,
             gamma: default_gamma(),
+            margin: default_margin(),
+            fit: Fit::default(),
             rotation_deg: 0.0,
             up: None,
             clip: false,

@@ -221,6 +221,16 @@ fn validate_placement(file: &JobFile) -> Result<(), Diagnostic> {
             )
             .with_hint("γ scales the fitted pattern (3.25); 0.8 leaves a margin"));
     }
+    if !(0.0..0.5).contains(&pl.margin) {
+        return Err(file
+            .error_at(
+                &["placement", "margin"],
+                format!("margin must be in [0, 0.5), got {}", pl.margin),
+            )
+            .with_hint(
+                "a fraction of the pattern's size kept clear of the chart's edge; 0.02 is 2 %",
+            ));
+    }
     finite(file, &["placement", "rotation_deg"], pl.rotation_deg)?;
     if let Some(up) = pl.up
         && (!up.iter().all(|c| c.is_finite()) || up.iter().all(|&c| c == 0.0))

@@ -2,7 +2,10 @@
 
 use serde_json::{Value, json};
 
-use robodraw_chart::{Anchor, Atlas, Charts, Footprint, NormalMode, Placement, SurfaceStrokes};
+use robodraw_chart::{
+    Anchor, Atlas, Charts, FitMode, FitReport, FitRule, Footprint, NormalMode, Placement,
+    SurfaceStrokes,
+};
 use robodraw_mesh::MeshArtifact;
 use robodraw_pattern::Strokes;
 
@@ -203,6 +206,11 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         anchor: p.anchor.as_ref().map(anchor),
         size: p.size_mm.map(|s| s * 1e-3),
         gamma: p.gamma,
+        margin: p.margin,
+        fit: match p.fit {
+            job::Fit::Refuse => FitMode::Refuse,
+            job::Fit::Shrink => FitMode::Shrink,
+        },
         rotation: p.rotation_deg.to_radians(),
         up: p.up,
         clip: p.clip,
@@ -230,6 +238,8 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         surface.chart,
         100.0 * worst_len
     ));
+    ctx.note(fit_note(&surface.fit, surface.chart, p.margin));
+    ctx.note_opt(shrink_warning(&surface.fit));
     let pl = &surface.placement;
     ctx.note(format!(
         "placed at {:.4} surface mm per pattern mm, turned {:.1}° in the chart{}",
@@ -242,6 +252,47 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         }
     ));
     Ok(StageOutput::new(surface))
+}
+
+/// Which chart, how large and why (issue 11: "largest that fits: 0.62 of
+/// the γ fit").
+fn fit_note(fit: &FitReport, chart: u32, margin: f64) -> String {
+    let why = match fit.rule {
+        FitRule::Largest => format!(
+            "largest that fits on any chart: {:.2} of the γ fit, {:.0} % margin",
+            fit.of_gamma_fit,
+            margin * 100.0
+        ),
+        FitRule::Sized => format!(
+            "placement.size_mm, where it has the most room ({:.0} % margin at least)",
+            margin * 100.0
+        ),
+        FitRule::LargestAtAnchor => format!(
+            "largest that fits at the anchor: {:.2} of the γ fit, {:.0} % margin",
+            fit.of_gamma_fit,
+            margin * 100.0
+        ),
+        FitRule::AtAnchor => "placement.size_mm at the anchor".into(),
+        FitRule::Shrunk => format!(
+            "shrunk to the largest that fits ({:.0} % margin)",
+            margin * 100.0
+        ),
+        FitRule::Clipped => "placement.size_mm at the anchor, clipped to the chart".into(),
+    };
+    format!(
+        "chart {chart}, {:.1} mm wide ({why})",
+        fit.width * 1e3
+    )
+}
+
+/// The warning `placement.fit = "shrink"` owes the user.
+fn shrink_warning(fit: &FitReport) -> Option<String> {
+    let requested = fit.requested?;
+    Some(format!(
+        "warning: placement.size_mm = {:.1} does not fit; shrunk to {:.1} mm (placement.fit = \"shrink\")",
+        requested * 1e3,
+        fit.width * 1e3
+    ))
 }
 
 pub fn map_export(

@@ -1,5 +1,11 @@
-//! Benchmark of the `map` stage: 10,000 pattern points onto the bunny's
-//! anchor chart (the issue's ≤ 5 ms, single thread).
+//! Benchmarks of the `map` stage on the Stanford bunny, single thread:
+//! - `bunny/map_10000_points`: 10,000 pattern points onto the anchor chart
+//!   at a given size (issue 4's ≤ 5 ms);
+//! - `bunny/search_largest_chart_10000_points`: the fit-inside placement
+//!   search (issue 11's ≤ 20 ms) for the same pattern with no anchor and no
+//!   size on the bunny's largest chart, the lift included;
+//! - `bunny/map_no_anchor_10000_points`: the same over the whole atlas (all
+//!   the candidate charts the search looks at).
 //!
 //! `cargo bench -p robodraw-chart --bench map`; the mesh folder is
 //! `ROBODRAW_EXTRA_MESHES` (default `../shared/meshes` next to the repo).
@@ -10,7 +16,8 @@ use std::path::PathBuf;
 use criterion::{Criterion, criterion_group, criterion_main};
 use robodraw_chart::anchor::closest_point_on_mesh;
 use robodraw_chart::{
-    Anchor, FlattenConfig, Footprint, Placement, SegmentConfig, flatten, map, segment,
+    Anchor, Atlas, ChartUv, FlattenConfig, Footprint, Placement, SegmentConfig, flatten, map,
+    segment,
 };
 use robodraw_mesh::{LoadOptions, Mesh, MeshFormat, load};
 use robodraw_pattern::{Stroke, Strokes};
@@ -91,6 +98,35 @@ fn bench(c: &mut Criterion) {
     // map is sequential.
     c.bench_function("bunny/map_10000_points", |b| {
         b.iter(|| map(black_box(&mesh), &atlas, &strokes, &placement).unwrap())
+    });
+    let whole = flatten(
+        &mesh,
+        &segment(&mesh, &SegmentConfig::default()).unwrap(),
+        &FlattenConfig::default(),
+    )
+    .unwrap();
+    let largest = whole
+        .charts
+        .iter()
+        .max_by(|a, b| a.metrics.area.total_cmp(&b.metrics.area))
+        .unwrap();
+    let one = Atlas {
+        charts: vec![ChartUv {
+            id: 0,
+            ..largest.clone()
+        }],
+    };
+    let free = Placement::default();
+    eprintln!(
+        "largest chart: {} faces; {} charts in the atlas",
+        largest.faces.len(),
+        whole.charts.len()
+    );
+    c.bench_function("bunny/search_largest_chart_10000_points", |b| {
+        b.iter(|| map(black_box(&mesh), &one, &strokes, &free).unwrap())
+    });
+    c.bench_function("bunny/map_no_anchor_10000_points", |b| {
+        b.iter(|| map(black_box(&mesh), &whole, &strokes, &free).unwrap())
     });
 }
 

@@ -18,6 +18,6 @@ pub use anchor::{Anchor, AnchorError, SnappedAnchor};
 pub use atlas::{Atlas, ChartMetrics, ChartUv};
 pub use charts::Charts;
 pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
-pub use map::{MapError, NormalMode, Placement, map};
+pub use map::{FitMode, MapError, NearestAnchor, NormalMode, Outside, Placement, map};
 pub use segment::{Footprint, SegmentConfig, SegmentError, segment};
-pub use surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};
+pub use surface::{FitReport, FitRule, SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};

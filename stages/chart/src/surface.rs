@@ -13,6 +13,58 @@ pub struct SurfaceStrokes {
     /// Strokes on the surface, in drawing order. With `placement.clip`, one
     /// pattern stroke may become several.
     pub strokes: Vec<SurfaceStroke>,
+    /// Why the pattern has this place and size.
+    pub fit: FitReport,
+}
+
+/// How the placement was chosen (issue 11): the rule, the scale against the
+/// thesis's γ fit (3.25), and the margin kept from the chart's boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct FitReport {
+    /// Which rule placed the pattern.
+    pub rule: FitRule,
+    /// The UV scale over the chart's γ-fit scale (3.25) at the same angle.
+    pub of_gamma_fit: f64,
+    /// Least distance kept from the chart's boundary in UV, metres (0 when
+    /// the pattern was placed where the job put it).
+    pub margin: f64,
+    /// Width of the placed pattern on the surface, metres (the dimension
+    /// `placement.size_mm` sets).
+    pub width: f64,
+    /// `placement.size_mm` in metres when the placed width differs from it
+    /// (it did not fit and `placement.fit = "shrink"`).
+    pub requested: Option<f64>,
+}
+
+impl FitReport {
+    /// For strokes made without `map` (test fixtures): placed as given.
+    pub const AS_GIVEN: FitReport = FitReport {
+        rule: FitRule::AtAnchor,
+        of_gamma_fit: 1.0,
+        margin: 0.0,
+        width: 0.0,
+        requested: None,
+    };
+}
+
+/// The rule that placed the pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub enum FitRule {
+    /// No anchor, no size: the largest pattern that fits inside a chart with
+    /// the margin, at most the γ fit.
+    Largest,
+    /// No anchor: `size_mm`, placed where it has the most room.
+    Sized,
+    /// An anchor, no size: the largest pattern that fits around the anchor,
+    /// at most the γ fit.
+    LargestAtAnchor,
+    /// An anchor and a size, as given.
+    AtAnchor,
+    /// `size_mm` did not fit and `placement.fit = "shrink"` made it the
+    /// largest that does.
+    Shrunk,
+    /// `placement.clip`: strokes are cut where they leave the chart.
+    Clipped,
 }
 
 /// One stroke lifted onto the surface.

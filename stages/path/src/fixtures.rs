@@ -93,6 +93,7 @@ impl Body {
             chart: 0,
             placement: UvPlacement::IDENTITY,
             strokes,
+            fit: robodraw_chart::FitReport::AS_GIVEN,
         }
     }
 }
@@ -162,6 +163,7 @@ pub fn cast(mesh: &Mesh, strokes: &[Vec<[f64; 2]>], cast: Cast) -> SurfaceStroke
         chart: 0,
         placement: UvPlacement::IDENTITY,
         strokes,
+        fit: robodraw_chart::FitReport::AS_GIVEN,
     }
 }
 

@@ -2,10 +2,15 @@
 //! (Blender, MeshLab and libigl open it), the chart's UV triangles with the
 //! placed pattern as SVG and PNG, and the surface strokes as OBJ polylines.
 //!
+//! The chart pictures mark the margin the placement kept from the chart's
+//! boundary (`margin`): the boundary inset by it, dashed orange.
+//!
 //! Units: OBJ `v` in metres (the mesh's frame); `vt` is the chart's UV in
 //! metres, unnormalised, so distances measured in a UV editor are surface
 //! distances. SVG and PNG show the chart with +v up, in millimetres (SVG
 //! user units = mm).
+
+mod margin;
 
 use std::fmt::Write;
 
@@ -123,6 +128,27 @@ pub fn chart_svg(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {
         );
     }
     let _ = writeln!(s, r#""/>"#);
+    let inset = margin::inset_boundary(chart, strokes);
+    if !inset.is_empty() {
+        let _ = write!(
+            s,
+            r##"<path fill="none" stroke="#e07b00" stroke-width="{:.4}" stroke-dasharray="{:.4}" d=""##,
+            line,
+            line * 4.0
+        );
+        for [a, b] in &inset {
+            let (a, b) = (placement.upright(*a), placement.upright(*b));
+            let _ = write!(
+                s,
+                "M{:.4} {:.4}L{:.4} {:.4}",
+                x(a[0]),
+                y(a[1]),
+                x(b[0]),
+                y(b[1])
+            );
+        }
+        let _ = writeln!(s, r#""><title>margin</title></path>"#);
+    }
     for st in strokes.map(|s| s.strokes.as_slice()).unwrap_or(&[]) {
         let pts: Vec<String> = st
             .points
@@ -190,6 +216,23 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
             ..Stroke::default()
         };
         pixmap.stroke_path(&path, &paint, &edge, Transform::identity(), None);
+    }
+    let inset = margin::inset_boundary(chart, strokes);
+    if !inset.is_empty() {
+        let mut pb = PathBuilder::new();
+        for [a, b] in &inset {
+            let (a, b) = (to(placement.upright(*a)), to(placement.upright(*b)));
+            pb.move_to(a.0, a.1);
+            pb.line_to(b.0, b.1);
+        }
+        if let Some(path) = pb.finish() {
+            paint.set_color_rgba8(0xe0, 0x7b, 0x00, 0xff);
+            let dashed = Stroke {
+                width: (px as f32 / 600.0).max(1.0),
+                ..Stroke::default()
+            };
+            pixmap.stroke_path(&path, &paint, &dashed, Transform::identity(), None);
+        }
     }
     let pen = Stroke {
         width: (px as f32 / 300.0).max(1.5),
@@ -263,6 +306,7 @@ mod tests {
                 length_ratio: 1.0,
                 max_corner_angle_error_deg: 0.0,
             }],
+            fit: crate::surface::FitReport::AS_GIVEN,
         };
         (mesh, chart, strokes)
     }
@@ -296,5 +340,17 @@ mod tests {
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
         let plain = chart_png(&chart, None, 200);
         assert_ne!(png, plain, "the stroke is drawn");
+        assert!(!svg.contains("<title>margin</title>"), "no margin was kept");
+    }
+
+    #[test]
+    fn the_margin_is_drawn_inside_the_chart() {
+        let (_, chart, mut strokes) = square();
+        strokes.fit.margin = 0.01;
+        let svg = chart_svg(&chart, Some(&strokes));
+        assert!(svg.contains("<title>margin</title>"), "{svg}");
+        let png = chart_png(&chart, Some(&strokes), 200);
+        strokes.fit.margin = 0.0;
+        assert_ne!(png, chart_png(&chart, Some(&strokes), 200), "the margin is drawn");
     }
 }

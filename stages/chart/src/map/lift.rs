@@ -160,7 +160,7 @@ impl<'a> ChartView<'a> {
         edges
             .iter()
             .map(|&[a, b]| {
-                segment_distance(h, self.chart.uv[a as usize], self.chart.uv[b as usize])
+                super::field::segment_distance(h, self.chart.uv[a as usize], self.chart.uv[b as usize])
             })
             .fold(f64::INFINITY, f64::min)
     }
@@ -193,7 +193,7 @@ fn vertex_normals(mesh: &Mesh, chart: &ChartUv) -> Vec<[f64; 3]> {
 }
 
 /// Edges of exactly one triangle, as local vertex pairs.
-fn boundary_edges(tris: &[[u32; 3]]) -> Vec<[u32; 2]> {
+pub(crate) fn boundary_edges(tris: &[[u32; 3]]) -> Vec<[u32; 2]> {
     let mut all: Vec<[u32; 2]> = tris
         .iter()
         .flat_map(|t| (0..3).map(move |k| [t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])]))
@@ -203,17 +203,4 @@ fn boundary_edges(tris: &[[u32; 3]]) -> Vec<[u32; 2]> {
         .filter(|run| run.len() == 1)
         .map(|run| run[0])
         .collect()
-}
-
-/// Distance from `p` to segment `a b` in the plane.
-fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let ab = [b[0] - a[0], b[1] - a[1]];
-    let ap = [p[0] - a[0], p[1] - a[1]];
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    let t = if len2 > 0.0 {
-        ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    ((ap[0] - t * ab[0]).powi(2) + (ap[1] - t * ab[1]).powi(2)).sqrt()
 }

@@ -1,27 +1,43 @@
 //! The `map` stage (thesis 3.3): place the 2D pattern on a flattened chart
 //! and lift every pattern point onto the object surface.
 //!
-//! 1. Choose the chart: the atlas chart that holds the anchor's face, or,
-//!    without an anchor, the chart of largest area (the thesis flattens one
-//!    chart; this is the natural reading for an atlas).
-//! 2. Place (`placement`): a similarity from the pattern plane into the
-//!    chart's UV plane, (3.22)–(3.27), with the anchor, size, rotation and
-//!    up direction users need on top.
-//! 3. Locate every placed point in a UV triangle (`locate`, 3.3.1) and lift
+//! 1. Place (`placement`, `search`): a similarity from the pattern plane
+//!    into a chart's UV plane, (3.22)–(3.27), with the anchor, size,
+//!    rotation and up direction users need on top. Which chart and where:
+//!    - no anchor, no size: over every chart that can be drawn on, the
+//!      largest pattern whose every point lies inside the chart with
+//!      `placement.margin`, never larger than the γ fit of (3.25) — the
+//!      thesis's bounding-box centre (3.22) and fit (3.25) assume a
+//!      rectangular chart, and real charts are not (issue 11);
+//!    - no anchor, a size: the same search decides which chart has room,
+//!      and the pattern goes where it has the most; a size that fits
+//!      nowhere is refused naming the largest that does (or shrunk to it
+//!      with `placement.fit = "shrink"`);
+//!    - an anchor, no size: the largest pattern that fits around the
+//!      anchor, at most the γ fit;
+//!    - an anchor and a size: placed as given; when a point falls outside,
+//!      the refusal names the largest `size_mm` that fits at the anchor and
+//!      the nearest anchor at which the size fits (or, with `fit =
+//!      "shrink"`, the pattern is shrunk to that size).
+//! 2. Locate every placed point in a UV triangle (`locate`, 3.3.1) and lift
 //!    it by barycentric interpolation (`lift`, (3.29)–(3.31)), with the face
 //!    normal (thesis) or interpolated vertex normals (default: the pen's
-//!    orientation does not jump at triangle edges).
-//! 4. Points outside the chart are an error naming stroke, point and
-//!    distance, or with `clip` the stroke is cut where it leaves the chart.
-//! 5. Report the distortion of every stroke (`distortion`).
+//!    orientation does not jump at triangle edges). With `clip` a stroke is
+//!    cut where it leaves the chart.
+//! 3. Report the distortion of every stroke (`distortion`).
 //!
-//! UV is in metres with UV area = 3D area (flatten's contract), so a size in
-//! the pattern plane is a size on the surface.
+//! UV is in metres with UV area = 3D area (flatten's contract), but a
+//! conformal map's scale varies over a curved chart: a UV scale s is s·ℓ on
+//! the surface, ℓ the chart's local length scale under the pattern
+//! ([`lift::ChartView::local_length_scale`]). Searches run in UV; sizes the
+//! user gives or is told are surface sizes (ℓ at the pattern's centre).
 
 mod distortion;
+pub(crate) mod field;
 mod lift;
 mod locate;
 mod placement;
+mod search;
 #[cfg(test)]
 mod tests;
 
@@ -31,12 +47,14 @@ use robodraw_pattern::Strokes;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::anchor::{Anchor, AnchorError, snap};
-use crate::atlas::Atlas;
-use crate::surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};
+use crate::anchor::{Anchor, AnchorError, SnappedAnchor, snap};
+use crate::atlas::{Atlas, ChartUv};
+use crate::surface::{FitReport, FitRule, SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};
+use field::boundary_segments;
 use lift::ChartView;
 use locate::{Hit, bbox};
 use placement::{Similarity, fit_scale, rotated_extent};
+use search::{Fit, Fitter, Shape, Turned};
 
 /// Which normal a surface point carries.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
@@ -49,20 +67,37 @@ pub enum NormalMode {
     Face,
 }
 
+/// What to do when the pattern does not fit at the size asked for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub enum FitMode {
+    /// Refuse, naming the largest size that fits and where the size fits.
+    #[default]
+    Refuse,
+    /// Shrink the pattern to the largest size that fits, with a warning.
+    Shrink,
+}
+
 /// Where and how the pattern goes on the surface (job keys `placement.*`,
 /// converted to SI by the engine).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Placement {
-    /// Where the pattern's bounding-box centre goes; `None`: the centre of
-    /// the largest chart's UV bounding box (3.22).
+    /// Where the pattern's bounding-box centre goes; `None`: where the
+    /// search finds the most room.
     pub anchor: Option<Anchor>,
     /// Width of the pattern's bounding box on the surface, metres; `None`:
-    /// the γ-fit (3.25). The UV scale is corrected by the chart's local
-    /// length scale under the pattern (a conformal map's scale varies over a
-    /// curved chart), so this is the width on the surface, not in UV.
+    /// the largest that fits, at most the γ fit (3.25). The UV scale is
+    /// corrected by the chart's local length scale under the pattern, so
+    /// this is the width on the surface, not in UV.
     pub size: Option<f64>,
-    /// γ of (3.25), used when `size` is `None`. Default 0.8.
+    /// γ of (3.25): the largest size chosen without `size` is at most γ
+    /// times the fit of the pattern's box into the chart's. Default 0.8.
     pub gamma: f64,
+    /// Least distance from every placed point to the chart's boundary, as
+    /// a fraction of the placed pattern's larger side (rotated bounding
+    /// box), where robodraw chooses the size or the place. Default 0.02.
+    pub margin: f64,
+    /// What to do when `size` does not fit.
+    pub fit: FitMode,
     /// Rotation of the pattern about the surface normal, radians,
     /// counter-clockwise seen from outside (3.26).
     pub rotation: f64,
@@ -81,12 +116,36 @@ impl Default for Placement {
             anchor: None,
             size: None,
             gamma: 0.8,
+            margin: 0.02,
+            fit: FitMode::Refuse,
             rotation: 0.0,
             up: None,
             clip: false,
             normals: NormalMode::Interpolated,
         }
     }
+}
+
+/// The nearest anchor at which the requested size fits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NearestAnchor {
+    /// The surface point, object frame, metres.
+    pub point: [f64; 3],
+    /// How far it is from the given anchor across the chart, metres.
+    pub distance: f64,
+}
+
+/// The first pattern point that falls outside the chart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outside {
+    /// Stroke index.
+    pub stroke: usize,
+    /// Where the stroke came from.
+    pub source_name: String,
+    /// Point index.
+    pub point: usize,
+    /// Distance from the chart in the UV plane (≈ on the surface), m.
+    pub distance: f64,
 }
 
 /// Why `map` failed.
@@ -152,26 +211,54 @@ pub enum MapError {
         /// The normal at the pattern centre.
         normal: [f64; 3],
     },
-    /// The placed pattern does not fit the chart.
-    #[error(
-        "the pattern ({:.1} × {:.1} mm as placed) is larger than chart {chart} ({:.1} × {:.1} mm); \
-         {}make the pattern smaller (placement.size_mm), move the anchor, or set placement.clip = true",
-        .pattern[0] * 1e3, .pattern[1] * 1e3, .chart_size[0] * 1e3, .chart_size[1] * 1e3,
-        largest_elsewhere(*.chart, *.largest, *.largest_size)
-    )]
-    PatternLargerThanChart {
-        /// The chart chosen.
+    /// With an anchor, the pattern does not fit the anchor's chart.
+    #[error("{}", does_not_fit(self))]
+    DoesNotFitAtAnchor {
+        /// The anchor's chart.
         chart: u32,
-        /// Its UV bounding box, m.
-        chart_size: [f64; 2],
-        /// The placed pattern's bounding box in the chart's axes, m.
-        pattern: [f64; 2],
-        /// The atlas chart of largest area.
-        largest: u32,
-        /// Its UV bounding box, m.
-        largest_size: [f64; 2],
+        /// `placement.size_mm` in metres (`None`: the largest was asked for).
+        requested: Option<f64>,
+        /// The first point that falls outside at the requested size.
+        outside: Option<Outside>,
+        /// The largest width (m, on the surface) that fits at the anchor
+        /// with the margin; 0 when none does (the anchor is on the boundary).
+        largest: f64,
+        /// `placement.margin`.
+        margin: f64,
+        /// The nearest anchor at which the requested size fits.
+        nearest: Option<NearestAnchor>,
+        /// The segment chart the anchor's chart came from, and into how many
+        /// charts flatten split it (> 1: it did not flatten in one piece).
+        split: (u32, usize),
     },
-    /// A pattern point falls outside the chart.
+    /// Without an anchor, the requested size fits on no chart.
+    #[error(
+        "placement.size_mm = {:.1} fits on no chart: the largest size that fits anywhere \
+         (inside chart {chart}, with the {:.0} % margin) is {:.1} mm; set placement.size_mm to at most that, \
+         leave it out for the largest, or set placement.fit = \"shrink\"",
+        .requested * 1e3, .margin * 100.0, floor_tenth_mm(*.largest)
+    )]
+    FitsNowhere {
+        /// `placement.size_mm` in metres.
+        requested: f64,
+        /// The largest width (m) that fits anywhere.
+        largest: f64,
+        /// The chart where it does.
+        chart: u32,
+        /// `placement.margin`.
+        margin: f64,
+    },
+    /// No chart can take even a small pattern (every chart is a sliver).
+    #[error(
+        "no chart has room for the pattern: every one of the {charts} charts is too thin or \
+         cannot be drawn on; set placement.anchor and placement.size_mm with placement.clip = true"
+    )]
+    NoRoom {
+        /// Charts of the atlas.
+        charts: usize,
+    },
+    /// A pattern point falls outside the chart (after a placement that was
+    /// checked to fit: the chart's point location disagrees with itself).
     #[error(
         "pattern stroke {stroke} ({source_name}) point {point} falls {:.2} mm outside chart {chart}; {hint}",
         .distance * 1e3
@@ -192,6 +279,182 @@ pub enum MapError {
     },
 }
 
+/// A width in mm, rounded down to 0.1 mm: a size the user copies from a
+/// message must fit.
+fn floor_tenth_mm(metres: f64) -> f64 {
+    (metres * 1e4).floor() / 10.0
+}
+
+fn does_not_fit(e: &MapError) -> String {
+    let MapError::DoesNotFitAtAnchor {
+        chart,
+        requested,
+        outside,
+        largest,
+        margin,
+        nearest,
+        split: (source, parts),
+    } = e
+    else {
+        return String::new();
+    };
+    let mut s = match (requested, outside) {
+        (Some(w), Some(o)) => format!(
+            "at placement.size_mm = {:.1} pattern stroke {} ({}) point {} falls {:.2} mm outside chart {chart}",
+            w * 1e3,
+            o.stroke,
+            o.source_name,
+            o.point,
+            o.distance * 1e3
+        ),
+        _ => format!("the pattern does not fit chart {chart} at the anchor"),
+    };
+    if *parts > 1 {
+        s += &format!(
+            " (segment chart {source} was split by flatten into {parts} parts: it did not flatten \
+             in one piece, so the pattern straddles a chart boundary; a flatter area holds more)"
+        );
+    }
+    if *largest > 0.0 {
+        s += &format!(
+            "; the largest size that fits at this anchor (with the {:.0} % margin) is placement.size_mm = {:.1}",
+            margin * 100.0,
+            floor_tenth_mm(*largest)
+        );
+    } else {
+        s += "; the anchor lies on the chart's boundary, so nothing fits around it";
+    }
+    match (requested, nearest) {
+        (Some(w), Some(n)) => {
+            s += &format!(
+                "; at size_mm = {:.1} it fits with the anchor at point_mm = [{:.1}, {:.1}, {:.1}] \
+                 (object frame, {:.1} mm away)",
+                w * 1e3,
+                n.point[0] * 1e3,
+                n.point[1] * 1e3,
+                n.point[2] * 1e3,
+                n.distance * 1e3
+            )
+        }
+        (Some(w), None) => {
+            s += &format!(
+                "; at size_mm = {:.1} it fits nowhere on this chart",
+                w * 1e3
+            )
+        }
+        _ => {}
+    }
+    s + "; or set placement.fit = \"shrink\" or placement.clip = true"
+}
+
+/// The pattern's points and box.
+struct PatternGeom {
+    lo: [f64; 2],
+    hi: [f64; 2],
+    /// p_cent (3.23).
+    centre: [f64; 2],
+    /// The dimension `size` sets: the width, or the height of a pattern of
+    /// no width (a vertical line's width is rounding noise, 1e-17 m for a
+    /// line at x = 100 mm: widths below 1e-9 of the height count as 0).
+    width: f64,
+    shape: Shape,
+}
+
+impl PatternGeom {
+    fn new(strokes: &Strokes) -> Result<PatternGeom, MapError> {
+        let points = pattern_points(strokes)?;
+        let (lo, hi) = bbox(&points);
+        let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+        let (w0, h0) = (hi[0] - lo[0], hi[1] - lo[1]);
+        Ok(PatternGeom {
+            lo,
+            hi,
+            centre,
+            width: if w0 > 1e-9 * h0 { w0 } else { h0 },
+            shape: Shape::new(&points, centre),
+        })
+    }
+
+    /// Pattern scale that makes the pattern `w` wide (1 for a point).
+    fn scale_for_width(&self, w: f64) -> f64 {
+        if self.width > 0.0 { w / self.width } else { 1.0 }
+    }
+}
+
+/// One chart turned for the pattern: the view, the angle and what follows.
+struct Oriented<'a> {
+    index: usize,
+    view: ChartView<'a>,
+    /// θ: rotation plus the angle that turns +y onto `up`.
+    theta: f64,
+    mirror: f64,
+    /// Extent of the turned pattern box, pattern units.
+    extent: [f64; 2],
+    /// The chart's UV bounding box size.
+    chart_size: [f64; 2],
+}
+
+impl<'a> Oriented<'a> {
+    /// `chart`, turned by `p` with `up` taken at UV point `at` (in triangle
+    /// `tri`, or the one holding `at`).
+    fn new(
+        mesh: &'a Mesh,
+        atlas: &'a Atlas,
+        index: usize,
+        p: &Placement,
+        normals: NormalMode,
+        pat: &PatternGeom,
+        at: impl FnOnce(&ChartView) -> ([f64; 2], u32),
+    ) -> Result<Oriented<'a>, MapError> {
+        let chart = &atlas.charts[index];
+        let view = ChartView::new(mesh, chart, normals);
+        let mirror = view.orientation();
+        let (_, tri) = at(&view);
+        let theta = p.rotation + up_angle(mesh, &view, chart, tri, p.up, mirror)?;
+        let (clo, chi) = bbox(&chart.uv);
+        Ok(Oriented {
+            index,
+            view,
+            theta,
+            mirror,
+            extent: rotated_extent(pat.lo, pat.hi, theta),
+            chart_size: [chi[0] - clo[0], chi[1] - clo[1]],
+        })
+    }
+
+    fn half_diagonal(&self) -> f64 {
+        0.5 * self.extent[0].hypot(self.extent[1])
+    }
+
+    /// The turned shape with the job's margin.
+    fn turned(&self, pat: &PatternGeom, margin: f64) -> Turned {
+        let m = Similarity::new(1.0, self.theta, self.mirror, [0.0; 2], [0.0; 2]).m;
+        Turned::new(&pat.shape, m, margin * self.extent[0].max(self.extent[1]))
+    }
+
+    /// Surface metres per UV metre around `centre` for a pattern at UV
+    /// scale `s`.
+    fn length_scale(&self, centre: [f64; 2], s: f64) -> f64 {
+        let tri = nearest_triangle(&self.view, centre);
+        self.view
+            .local_length_scale(centre, s * self.half_diagonal(), tri)
+    }
+
+    /// The γ-fit scale (3.25) with coefficient `gamma`.
+    fn gamma_fit(&self, gamma: f64) -> f64 {
+        fit_scale(gamma, self.chart_size, self.extent)
+    }
+}
+
+/// A chosen placement.
+struct Placed<'a> {
+    chart: Oriented<'a>,
+    centre: [f64; 2],
+    scale: f64,
+    surface_scale: f64,
+    fit: FitReport,
+}
+
 /// Maps `strokes` onto the surface (thesis 3.3).
 ///
 /// The result's points carry position, normal, face, barycentric
@@ -207,112 +470,338 @@ pub fn map(
     if atlas.charts.is_empty() {
         return Err(MapError::EmptyAtlas);
     }
-    let (plo, phi) = pattern_bbox(strokes)?;
-    let anchor = p.anchor.as_ref().map(|a| snap(mesh, a)).transpose()?;
-    let chart_index = match &anchor {
-        Some(s) => {
-            chart_of_face(atlas, s.face).ok_or(MapError::AnchorNotInAtlas { face: s.face })?
-        }
-        None => largest_chart(mesh, atlas),
+    let pat = PatternGeom::new(strokes)?;
+    let placed = match &p.anchor {
+        Some(a) => at_anchor(mesh, atlas, strokes, &pat, &snap(mesh, a)?, p)?,
+        None => search_charts(mesh, atlas, &pat, p)?,
     };
-    let chart = &atlas.charts[chart_index];
-    check_chart(chart)?;
-    let view = ChartView::new(mesh, chart, p.normals);
-    let (clo, chi) = bbox(&chart.uv);
-    let chart_size = [chi[0] - clo[0], chi[1] - clo[1]];
-
-    // Centre and the triangle whose tangent plane defines `up`.
-    let (centre, centre_tri) = match &anchor {
-        Some(s) => {
-            let t = view
-                .local_triangle(s.face)
-                .expect("the chart holds the anchor face");
-            (view.uv_at(t, s.bary), t)
-        }
-        None => {
-            let c = [(clo[0] + chi[0]) / 2.0, (clo[1] + chi[1]) / 2.0];
-            (c, nearest_triangle(&view, c))
-        }
+    let Placed {
+        chart: o,
+        centre,
+        scale,
+        surface_scale,
+        fit,
+    } = placed;
+    // The search looks at charts with face normals (vertex normals cost a
+    // pass over the mesh); the chart chosen is lifted with the job's.
+    let view = if p.anchor.is_none() && p.normals != NormalMode::Face {
+        ChartView::new(mesh, &atlas.charts[o.index], p.normals)
+    } else {
+        o.view
     };
-    let mirror = view.orientation();
-    let theta = p.rotation + up_angle(mesh, &view, chart, centre_tri, p.up, mirror)?;
-    let extent = rotated_extent(plo, phi, theta);
-    let half_diagonal = 0.5 * (extent[0].powi(2) + extent[1].powi(2)).sqrt();
-    // `surface_scale`: pattern metres → surface metres; `scale`: → UV metres.
-    let (scale, surface_scale) = match p.size {
-        Some(w) => {
-            // A vertical line's width is rounding noise (1e-17 m for a line
-            // at x = 100 mm): widths below 1e-9 of the height count as 0,
-            // and the height is sized instead.
-            let (w0, h0) = (phi[0] - plo[0], phi[1] - plo[1]);
-            let width = if w0 > 1e-9 * h0 { w0 } else { h0 };
-            let s = if width > 0.0 { w / width } else { 1.0 };
-            (
-                s / view.local_length_scale(centre, s * half_diagonal, centre_tri),
-                s,
-            )
-        }
-        None => {
-            let s = fit_scale(p.gamma, chart_size, extent);
-            (
-                s,
-                s * view.local_length_scale(centre, s * half_diagonal, centre_tri),
-            )
-        }
-    };
-    let pattern_centre = [(plo[0] + phi[0]) / 2.0, (plo[1] + phi[1]) / 2.0];
-    let sim = Similarity::new(scale, theta, mirror, pattern_centre, centre);
-    let placed = [extent[0] * scale, extent[1] * scale];
-    let tolerance = 1e-9 * chart_size[0].max(chart_size[1]);
-    if !p.clip && (placed[0] > chart_size[0] + tolerance || placed[1] > chart_size[1] + tolerance) {
-        let largest = largest_chart(mesh, atlas);
-        let (llo, lhi) = bbox(&atlas.charts[largest].uv);
-        return Err(MapError::PatternLargerThanChart {
-            chart: chart.id,
-            chart_size,
-            pattern: placed,
-            largest: atlas.charts[largest].id,
-            largest_size: [lhi[0] - llo[0], lhi[1] - llo[1]],
-        });
-    }
-
+    let sim = Similarity::new(scale, o.theta, o.mirror, pat.centre, centre);
     let lifter = Lifter {
         view: &view,
         sim,
         surface_scale,
         clip: p.clip,
-        anchored: p.anchor.is_some(),
         atlas,
-        chart_index,
+        chart_index: o.index,
     };
     let mut out = Vec::new();
     for (si, stroke) in strokes.strokes.iter().enumerate() {
         lifter.stroke(si, stroke, &mut out)?;
     }
     Ok(SurfaceStrokes {
-        chart: chart.id,
+        chart: atlas.charts[o.index].id,
         placement: UvPlacement {
             scale,
             surface_scale,
-            rotation_deg: theta.to_degrees(),
-            mirrored: mirror < 0.0,
-            pattern_centre,
+            rotation_deg: o.theta.to_degrees(),
+            mirrored: o.mirror < 0.0,
+            pattern_centre: pat.centre,
             uv_centre: centre,
         },
         strokes: out,
+        fit,
     })
 }
 
-/// The clause naming the largest chart, when it is not the one chosen.
-fn largest_elsewhere(chart: u32, largest: u32, size: [f64; 2]) -> String {
-    if chart == largest {
-        return String::new();
+/// No anchor: the chart and placement with the largest pattern that fits
+/// (at most the γ fit), or, with `size`, where that size has most room.
+///
+/// Candidates are every chart that can be drawn on (not only the largest:
+/// a large chart can be a thin band, and a smaller, rounder one hold a
+/// larger pattern). They are searched in order of their bound — the fit of
+/// the pattern's box into the chart's box, in surface units at the chart's
+/// mean length scale (1: flatten makes the UV area the surface area) — and
+/// a chart whose bound is below the best width found is skipped. `up` is
+/// taken at each chart's deepest point; a chart along which `up` gives no
+/// direction is no candidate.
+fn search_charts<'a>(
+    mesh: &'a Mesh,
+    atlas: &'a Atlas,
+    pat: &PatternGeom,
+    p: &Placement,
+) -> Result<Placed<'a>, MapError> {
+    let mut order = Vec::new();
+    let mut first_err = None;
+    for i in 0..atlas.charts.len() {
+        if check_chart(&atlas.charts[i]).is_err() {
+            continue;
+        }
+        let centre_of_box = |v: &ChartView| {
+            let (lo, hi) = bbox(&atlas.charts[i].uv);
+            let c = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+            (c, nearest_triangle(v, c))
+        };
+        match Oriented::new(mesh, atlas, i, p, NormalMode::Face, pat, centre_of_box) {
+            Ok(o) => {
+                let bound = o.gamma_fit(1.0) * pat.width;
+                order.push((bound, o));
+            }
+            Err(e) => first_err = first_err.or(Some(e)),
+        }
     }
-    format!(
-        "the largest chart, {largest}, is {:.1} × {:.1} mm: ",
-        size[0] * 1e3,
-        size[1] * 1e3
-    )
+    if order.is_empty() {
+        return Err(first_err.unwrap_or(MapError::NoRoom {
+            charts: atlas.charts.len(),
+        }));
+    }
+    order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.index.cmp(&b.1.index)));
+    // The largest that fits: capped by γ without a size, by the box fit
+    // (nothing larger can fit) with one.
+    let gamma = if p.size.is_some() { 1.0 } else { p.gamma };
+    let mut best: Option<(f64, Oriented, Fit, f64)> = None;
+    for (bound, o) in order {
+        if best.as_ref().is_some_and(|b| bound <= b.0) {
+            break;
+        }
+        let chart = &atlas.charts[o.index];
+        let edges = boundary_segments(&chart.uv, &chart.triangles);
+        let fitter = Fitter::new(&edges, &o.view.loc);
+        let turned = o.turned(pat, p.margin);
+        let Some(fit) = fitter.largest(&turned, o.gamma_fit(gamma)) else {
+            continue;
+        };
+        let ell = o.length_scale(fit.centre, fit.scale);
+        let width = fit.scale * ell * pat.width;
+        if best.as_ref().is_none_or(|b| width > b.0) {
+            best = Some((width, o, fit, turned.margin()));
+        }
+    }
+    let Some((width, o, fit, margin_unit)) = best else {
+        return Err(MapError::NoRoom {
+            charts: atlas.charts.len(),
+        });
+    };
+    let report = |rule, fit: Fit, requested| FitReport {
+        rule,
+        of_gamma_fit: fit.scale / o.gamma_fit(p.gamma),
+        margin: fit.scale * margin_unit,
+        width: fit.scale * o.length_scale(fit.centre, fit.scale) * pat.width,
+        requested,
+    };
+    let Some(w) = p.size else {
+        let fit_report = report(FitRule::Largest, fit, None);
+        return Ok(placed(o, fit, fit_report));
+    };
+    if w > width {
+        if p.fit == FitMode::Refuse {
+            return Err(MapError::FitsNowhere {
+                requested: w,
+                largest: width,
+                chart: atlas.charts[o.index].id,
+                margin: p.margin,
+            });
+        }
+        let fit_report = report(FitRule::Shrunk, fit, Some(w));
+        return Ok(placed(o, fit, fit_report));
+    }
+    // The size fits on this chart: put it where it has most room, its UV
+    // scale corrected by the length scale there.
+    let chart = &atlas.charts[o.index];
+    let edges = boundary_segments(&chart.uv, &chart.triangles);
+    let fitter = Fitter::new(&edges, &o.view.loc);
+    let turned = o.turned(pat, p.margin);
+    let s_pattern = pat.scale_for_width(w);
+    let mut at = Fit {
+        centre: fit.centre,
+        scale: s_pattern / o.length_scale(fit.centre, fit.scale),
+    };
+    for _ in 0..2 {
+        let Some(f) = fitter.at_scale(&turned, at.scale) else {
+            break;
+        };
+        let s = s_pattern / o.length_scale(f.centre, f.scale);
+        let f = Fit { scale: s, ..f };
+        if !fitter.fits_exactly(&turned, f) {
+            break;
+        }
+        at = f;
+    }
+    let surface_scale = s_pattern;
+    let fit_report = FitReport {
+        width: w,
+        ..report(FitRule::Sized, at, None)
+    };
+    drop(fitter);
+    Ok(Placed {
+        centre: at.centre,
+        scale: at.scale,
+        surface_scale,
+        fit: fit_report,
+        chart: o,
+    })
+}
+
+/// A searched placement as [`Placed`], its surface scale at its centre.
+fn placed(o: Oriented<'_>, fit: Fit, report: FitReport) -> Placed<'_> {
+    let surface_scale = fit.scale * o.length_scale(fit.centre, fit.scale);
+    Placed {
+        chart: o,
+        centre: fit.centre,
+        scale: fit.scale,
+        surface_scale,
+        fit: report,
+    }
+}
+
+/// With an anchor: the anchor's chart, the pattern centred on the anchor;
+/// the largest that fits without a size, the size checked with one.
+fn at_anchor<'a>(
+    mesh: &'a Mesh,
+    atlas: &'a Atlas,
+    strokes: &Strokes,
+    pat: &PatternGeom,
+    s: &SnappedAnchor,
+    p: &Placement,
+) -> Result<Placed<'a>, MapError> {
+    let index = chart_of_face(atlas, s.face).ok_or(MapError::AnchorNotInAtlas { face: s.face })?;
+    check_chart(&atlas.charts[index])?;
+    let mut centre = [0.0; 2];
+    let o = Oriented::new(mesh, atlas, index, p, p.normals, pat, |v| {
+        let t = v
+            .local_triangle(s.face)
+            .expect("the chart holds the anchor face");
+        centre = v.uv_at(t, s.bary);
+        (centre, t)
+    })?;
+    let chart = &atlas.charts[index];
+    let chart_id = chart.id;
+    let parts = atlas
+        .charts
+        .iter()
+        .filter(|c| c.source_chart == chart.source_chart)
+        .count();
+    let split = (chart.source_chart, parts);
+    let report = |rule, scale: f64, margin: f64, width: f64, requested| FitReport {
+        rule,
+        of_gamma_fit: scale / o.gamma_fit(p.gamma),
+        margin,
+        width,
+        requested,
+    };
+    if let Some(w) = p.size {
+        let s_pattern = pat.scale_for_width(w);
+        let scale = s_pattern / o.length_scale(centre, s_pattern);
+        let sim = Similarity::new(scale, o.theta, o.mirror, pat.centre, centre);
+        let outside = if p.clip {
+            None
+        } else {
+            first_outside(&o.view, &sim, strokes)
+        };
+        let Some(outside) = outside else {
+            let rule = if p.clip { FitRule::Clipped } else { FitRule::AtAnchor };
+            let fit = report(rule, scale, 0.0, w, None);
+            return Ok(Placed {
+                chart: o,
+                centre,
+                scale,
+                surface_scale: s_pattern,
+                fit,
+            });
+        };
+        let edges = boundary_segments(&chart.uv, &chart.triangles);
+        let fitter = Fitter::new(&edges, &o.view.loc);
+        let turned = o.turned(pat, p.margin);
+        let largest = fitter.largest_at(&turned, centre, o.gamma_fit(1.0));
+        let width_of = |f: &Fit| f.scale * o.length_scale(f.centre, f.scale) * pat.width;
+        if p.fit == FitMode::Shrink
+            && let Some(f) = largest
+        {
+            let fit = report(FitRule::Shrunk, f.scale, f.scale * turned.margin(), width_of(&f), Some(w));
+            let surface_scale = f.scale * o.length_scale(centre, f.scale);
+            drop(fitter);
+            return Ok(Placed {
+                chart: o,
+                centre,
+                scale: f.scale,
+                surface_scale,
+                fit,
+            });
+        }
+        let nearest = fitter.nearest(&turned, centre, scale).and_then(|f| {
+            let hit = o.view.loc.locate(f.centre)?;
+            let point = o.view.lift(f.centre, hit).position;
+            let d = (f.centre[0] - centre[0]).hypot(f.centre[1] - centre[1]);
+            Some(NearestAnchor {
+                point,
+                distance: d * o.length_scale(centre, d),
+            })
+        });
+        return Err(MapError::DoesNotFitAtAnchor {
+            chart: chart_id,
+            requested: Some(w),
+            outside: Some(outside),
+            largest: largest.map_or(0.0, |f| width_of(&f)),
+            margin: p.margin,
+            nearest,
+            split,
+        });
+    }
+    let edges = boundary_segments(&chart.uv, &chart.triangles);
+    let fitter = Fitter::new(&edges, &o.view.loc);
+    let turned = o.turned(pat, p.margin);
+    let Some(f) = fitter.largest_at(&turned, centre, o.gamma_fit(p.gamma)) else {
+        return Err(MapError::DoesNotFitAtAnchor {
+            chart: chart_id,
+            requested: None,
+            outside: None,
+            largest: 0.0,
+            margin: p.margin,
+            nearest: None,
+            split,
+        });
+    };
+    let surface_scale = f.scale * o.length_scale(centre, f.scale);
+    let fit = report(
+        FitRule::LargestAtAnchor,
+        f.scale,
+        f.scale * turned.margin(),
+        surface_scale * pat.width,
+        None,
+    );
+    drop(fitter);
+    Ok(Placed {
+        chart: o,
+        centre,
+        scale: f.scale,
+        surface_scale,
+        fit,
+    })
+}
+
+/// The first pattern point (stroke order) that `sim` puts outside the chart.
+fn first_outside(view: &ChartView, sim: &Similarity, strokes: &Strokes) -> Option<Outside> {
+    for (si, stroke) in strokes.strokes.iter().enumerate() {
+        let mut hint = None;
+        for (pi, &q) in stroke.points.iter().enumerate() {
+            let h = sim.apply(q);
+            match view.loc.locate_near(h, hint) {
+                Some(hit) => hint = Some(hit.tri),
+                None => {
+                    return Some(Outside {
+                        stroke: si,
+                        source_name: stroke.source.clone(),
+                        point: pi,
+                        distance: view.distance_outside(h),
+                    });
+                }
+            }
+        }
+    }
+    None
 }
 
 fn validate(p: &Placement) -> Result<(), MapError> {
@@ -335,6 +824,13 @@ fn validate(p: &Placement) -> Result<(), MapError> {
     {
         return bad("size_mm", s * 1e3, "a length > 0");
     }
+    if !(p.margin.is_finite() && (0.0..0.5).contains(&p.margin)) {
+        return bad(
+            "margin",
+            p.margin,
+            "a fraction of the pattern's size in [0, 0.5), e.g. 0.02",
+        );
+    }
     if !p.rotation.is_finite() {
         return bad("rotation_deg", p.rotation.to_degrees(), "a finite angle");
     }
@@ -346,8 +842,8 @@ fn validate(p: &Placement) -> Result<(), MapError> {
     Ok(())
 }
 
-/// Bounding box of all pattern points (3.23).
-fn pattern_bbox(strokes: &Strokes) -> Result<([f64; 2], [f64; 2]), MapError> {
+/// Every pattern point, checked finite.
+fn pattern_points(strokes: &Strokes) -> Result<Vec<[f64; 2]>, MapError> {
     let mut all = Vec::new();
     for (si, s) in strokes.strokes.iter().enumerate() {
         for (pi, &q) in s.points.iter().enumerate() {
@@ -365,7 +861,7 @@ fn pattern_bbox(strokes: &Strokes) -> Result<([f64; 2], [f64; 2]), MapError> {
     if all.is_empty() {
         return Err(MapError::EmptyPattern);
     }
-    Ok(bbox(&all))
+    Ok(all)
 }
 
 /// Index of the atlas chart holding mesh face `face`.
@@ -376,20 +872,7 @@ fn chart_of_face(atlas: &Atlas, face: u32) -> Option<usize> {
         .position(|c| c.faces.binary_search(&face).is_ok())
 }
 
-/// Index of the chart of largest 3D area (ties to the lowest index).
-fn largest_chart(mesh: &Mesh, atlas: &Atlas) -> usize {
-    let area = |i: usize| {
-        let c = &atlas.charts[i];
-        if c.metrics.area > 0.0 {
-            c.metrics.area
-        } else {
-            c.faces.iter().map(|&f| mesh.face_area(f as usize)).sum()
-        }
-    };
-    (0..atlas.charts.len()).fold(0, |best, i| if area(i) > area(best) { i } else { best })
-}
-
-fn check_chart(chart: &crate::atlas::ChartUv) -> Result<(), MapError> {
+fn check_chart(chart: &ChartUv) -> Result<(), MapError> {
     let fail = |reason: String| {
         Err(MapError::ChartNotFlat {
             chart: chart.id,
@@ -431,7 +914,7 @@ fn nearest_triangle(view: &ChartView, c: [f64; 2]) -> u32 {
 fn up_angle(
     mesh: &Mesh,
     view: &ChartView,
-    chart: &crate::atlas::ChartUv,
+    chart: &ChartUv,
     tri: u32,
     up: Option<[f64; 3]>,
     mirror: f64,
@@ -457,8 +940,6 @@ struct Lifter<'v, 'a> {
     sim: Similarity,
     surface_scale: f64,
     clip: bool,
-    /// Whether the job named an anchor (else the thesis's bounding-box fit).
-    anchored: bool,
     atlas: &'a Atlas,
     chart_index: usize,
 }
@@ -577,29 +1058,9 @@ impl Lifter<'_, '_> {
         h: [f64; 2],
     ) -> MapError {
         let chart = &self.atlas.charts[self.chart_index];
-        let parts = self
-            .atlas
-            .charts
-            .iter()
-            .filter(|c| c.source_chart == chart.source_chart)
-            .count();
-        let hint = if parts > 1 {
-            format!(
-                "segment chart {} was split by flatten into {parts} parts (it did not flatten in one piece), \
-                 so the pattern straddles a chart boundary: make the pattern smaller, move the anchor to a \
-                 flatter area, or set placement.clip = true",
-                chart.source_chart
-            )
-        } else if !self.anchored {
-            format!(
-                "without placement.anchor the pattern is fitted into the bounding box of chart {} \
-                 (thesis 3.25), which this chart does not fill: set placement.anchor (a point on the \
-                 object) and placement.size_mm, or set placement.clip = true",
-                chart.id
-            )
-        } else {
-            "make the pattern smaller (placement.size_mm), move the anchor, or set placement.clip = true".into()
-        };
+        let hint = "the placement was checked to fit, so this is a bug in robodraw's point location: \
+                    please report it with the job; placement.clip = true draws what lies inside"
+            .to_string();
         MapError::PointOutside {
             stroke: si,
             source_name: stroke.source.clone(),

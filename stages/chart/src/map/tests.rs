@@ -238,12 +238,14 @@ fn up_aligns_the_pattern_and_a_mirrored_chart_is_not_mirrored() {
 }
 
 #[test]
-fn the_thesis_default_centres_and_fits_the_pattern() {
+fn on_a_rectangle_the_default_is_the_gamma_fit_centred() {
+    // On a rectangular chart the γ fit (3.25) fits with room to spare:
+    // γ = 0.8 of min(0.2 / 0.04, 0.1 / 0.02) = 4, so the 40 × 20 mm zig-zag
+    // becomes 160 × 80 mm, centred on the chart (3.22) to the search's
+    // resolution (1/16 of a distance-field cell, 0.1 mm here).
     let mesh = testmesh::grid(10, 10, 0.2, 0.1);
     let atlas = atlas_with(&mesh, |p| [p[0], p[1]]);
     let out = map(&mesh, &atlas, &zigzag(), &Placement::default()).unwrap();
-    // γ = 0.8 of min(0.2 / 0.04, 0.1 / 0.02) = 4: the 40 × 20 mm zig-zag
-    // becomes 160 × 80 mm around (0.1, 0.05).
     let xs: Vec<f64> = out
         .strokes
         .iter()
@@ -263,7 +265,13 @@ fn the_thesis_default_centres_and_fits_the_pattern() {
         ys.iter().cloned().fold(-1.0, f64::max),
     );
     assert!((xhi - xlo - 0.16).abs() < 1e-12 && (yhi - ylo - 0.08).abs() < 1e-12);
-    assert!(((xhi + xlo) / 2.0 - 0.1).abs() < 1e-12 && ((yhi + ylo) / 2.0 - 0.05).abs() < 1e-12);
+    let cell = 0.2 / field::FIELD_CELLS as f64;
+    assert!(((xhi + xlo) / 2.0 - 0.1).abs() <= cell / 8.0, "{xlo} {xhi}");
+    assert!(((yhi + ylo) / 2.0 - 0.05).abs() <= cell / 8.0, "{ylo} {yhi}");
+    assert_eq!(out.fit.rule, FitRule::Largest);
+    assert!((out.fit.of_gamma_fit - 1.0).abs() < 1e-12);
+    assert!((out.fit.width - 0.16).abs() < 1e-9);
+    assert!((out.fit.margin - 0.02 * 0.16).abs() < 1e-12);
 }
 
 /// An L-shaped plane: the square [0, 0.1]² without [0.05, 0.1]².
@@ -283,18 +291,69 @@ fn l_shape() -> (Mesh, Atlas) {
 }
 
 #[test]
-fn the_default_fit_on_a_non_convex_chart_says_to_set_an_anchor() {
-    // The bounding-box fit (3.25) puts a square pattern over the L's
-    // missing quarter.
+fn the_default_on_a_non_convex_chart_lands_inside_it() {
+    // The bounding-box fit (3.25) would put a square pattern over the L's
+    // missing quarter; the search puts it into an arm, as large as fits.
     let (mesh, atlas) = l_shape();
     let square = strokes(vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]);
-    let err = map(&mesh, &atlas, &square, &Placement::default()).unwrap_err();
-    assert!(matches!(err, MapError::PointOutside { .. }), "{err}");
-    assert!(
-        err.to_string().contains("without placement.anchor")
-            && err.to_string().contains("set placement.anchor"),
-        "{err}"
-    );
+    let out = map(&mesh, &atlas, &dense(&square, 50), &Placement::default()).unwrap();
+    let margin = out.fit.margin;
+    for p in out.strokes.iter().flat_map(|s| &s.points) {
+        let [x, y, _] = p.position;
+        let clearance = if x <= 0.05 || y <= 0.05 {
+            let to_l = if x <= 0.05 && y <= 0.05 {
+                x.min(y)
+            } else if x <= 0.05 {
+                x.min(0.05 - x).min(0.1 - y)
+            } else {
+                y.min(0.05 - y).min(0.1 - x)
+            };
+            to_l.min(0.1 - x.max(y))
+        } else {
+            -1.0
+        };
+        assert!(clearance >= margin - 1e-12, "{x} {y}: {clearance} < {margin}");
+    }
+    // An arm is 50 mm wide: the square is at most 50 / 1.04 mm, and the
+    // search comes within the field's resolution of it.
+    assert!(out.fit.width <= 0.05 / 1.04 + 1e-9, "{:?}", out.fit);
+    assert!(out.fit.width >= 0.045, "{:?}", out.fit);
+    assert!(out.fit.of_gamma_fit < 1.0);
+}
+
+#[test]
+fn a_size_without_an_anchor_goes_where_it_has_most_room_or_names_the_largest() {
+    let (mesh, atlas) = l_shape();
+    let square = dense(&strokes(vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]), 50);
+    let sized = Placement {
+        size: Some(0.03),
+        ..Default::default()
+    };
+    let out = map(&mesh, &atlas, &square, &sized).unwrap();
+    assert_eq!(out.fit.rule, FitRule::Sized);
+    assert!((out.fit.width - 0.03).abs() < 1e-12);
+    let big = Placement {
+        size: Some(0.06),
+        ..Default::default()
+    };
+    let err = map(&mesh, &atlas, &square, &big).unwrap_err();
+    let MapError::FitsNowhere { largest, .. } = err else {
+        panic!("{err}")
+    };
+    assert!((0.045..=0.05).contains(&largest), "{largest}");
+    let shrunk = map(
+        &mesh,
+        &atlas,
+        &square,
+        &Placement {
+            fit: FitMode::Shrink,
+            ..big
+        },
+    )
+    .unwrap();
+    assert_eq!(shrunk.fit.rule, FitRule::Shrunk);
+    assert_eq!(shrunk.fit.requested, Some(0.06));
+    assert!((shrunk.fit.width - largest).abs() < 1e-12);
 }
 
 #[test]
@@ -309,22 +368,55 @@ fn points_outside_the_chart_are_named_or_clipped() {
         ..Default::default()
     };
     let err = map(&mesh, &atlas, &line, &placement).unwrap_err();
-    match &err {
-        MapError::PointOutside {
-            stroke: 0,
-            point: 2,
-            distance,
-            ..
-        } => {
-            assert!((distance - 0.01).abs() < 1e-12, "{distance}");
-        }
-        other => panic!("unexpected {other}"),
-    }
+    let MapError::DoesNotFitAtAnchor {
+        outside: Some(outside),
+        largest,
+        nearest: Some(nearest),
+        ..
+    } = &err
+    else {
+        panic!("unexpected {err}")
+    };
+    assert_eq!((outside.stroke, outside.point), (0, 2));
+    assert!((outside.distance - 0.01).abs() < 1e-12, "{}", outside.distance);
+    // Centred at (40, 40) mm the diagonal line reaches the missing quarter
+    // at 10 mm from the centre: at most 20 mm wide, less the margin.
+    assert!((0.019..=0.02 / 1.02 + 1e-9).contains(largest), "{largest}");
+    // At 40 mm it fits 10.8 mm away (the line's end 0.8 mm inside the
+    // left arm's edge x = 50 mm, or the lower arm's y = 50 mm).
+    assert!((0.0105..0.0125).contains(&nearest.distance), "{nearest:?}");
+    let msg = err.to_string();
     assert!(
-        err.to_string()
-            .contains("stroke 0 (strokes[0]) point 2 falls 10.00 mm outside chart 0"),
-        "{err}"
+        msg.contains("at placement.size_mm = 40.0 pattern stroke 0 (strokes[0]) point 2 falls 10.00 mm outside chart 0"),
+        "{msg}"
     );
+    assert!(msg.contains("the largest size that fits at this anchor (with the 2 % margin) is placement.size_mm = 19."), "{msg}");
+    assert!(msg.contains("at size_mm = 40.0 it fits with the anchor at point_mm = ["), "{msg}");
+    let shrunk = map(
+        &mesh,
+        &atlas,
+        &line,
+        &Placement {
+            fit: FitMode::Shrink,
+            ..placement.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(shrunk.fit.rule, FitRule::Shrunk);
+    assert!((shrunk.fit.width - largest).abs() < 1e-12);
+    // Without a size the largest that fits at the anchor is drawn.
+    let at = map(
+        &mesh,
+        &atlas,
+        &line,
+        &Placement {
+            size: None,
+            ..placement.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(at.fit.rule, FitRule::LargestAtAnchor);
+    assert!((at.fit.width - largest).abs() < 1e-6, "{:?} vs {largest}", at.fit);
 
     let out = map(
         &mesh,
@@ -380,11 +472,15 @@ fn bad_placements_get_clear_messages() {
     };
     let msg = map(&mesh, &atlas, &zigzag(), &big).unwrap_err().to_string();
     assert!(
-        msg.contains("(300.0 × 150.0 mm as placed) is larger than chart 0 (100.0 × 100.0 mm)"),
+        msg.contains("placement.size_mm = 300.0 fits on no chart: the largest size that fits anywhere (inside chart 0, with the 2 % margin) is 9"),
         "{msg}"
     );
-    // The only chart is the largest: it is not named twice.
-    assert!(!msg.contains("the largest chart"), "{msg}");
+    let margin = Placement {
+        margin: 0.5,
+        ..Default::default()
+    };
+    let msg = map(&mesh, &atlas, &zigzag(), &margin).unwrap_err().to_string();
+    assert!(msg.contains("placement.margin = 0.5 is invalid"), "{msg}");
     let up = Placement {
         up: Some([0.0, 0.0, 1.0]),
         ..Default::default()
@@ -414,10 +510,19 @@ fn bad_placements_get_clear_messages() {
     );
     let mut folded = atlas.clone();
     folded.charts[0].metrics.flipped = 3;
-    let msg = map(&mesh, &folded, &zigzag(), &Placement::default())
+    let anchored = Placement {
+        anchor: Some(Anchor::Point([0.05, 0.05, 0.0])),
+        ..Default::default()
+    };
+    let msg = map(&mesh, &folded, &zigzag(), &anchored)
         .unwrap_err()
         .to_string();
     assert!(msg.contains("3 of its triangles are flipped"), "{msg}");
+    // Without an anchor a chart that cannot be drawn on is no candidate.
+    let msg = map(&mesh, &folded, &zigzag(), &Placement::default())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("no chart has room for the pattern"), "{msg}");
 }
 
 /// segment → flatten → map on the real meshes: no flipped triangle in any
