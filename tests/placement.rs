@@ -144,8 +144,9 @@ fn a_size_that_does_not_fit_at_the_anchor_names_the_largest_and_the_nearest_anch
     common::assert_code(&out, 0);
     // 200 mm is larger than the rabbit's any chart: no anchor fits it.
     assert!(err.contains("it fits nowhere on this chart"), "{err}");
-    // A size that fits elsewhere on the chart gets the nearest anchor.
-    let job = rabbit_with(&sb, &format!("size_mm = {}\n", (largest * 1.3).round()));
+    // A size that fits elsewhere on the chart gets the nearest anchor (the
+    // chart is the one segment cut for this size: its footprint is merged).
+    let job = rabbit_with(&sb, "size_mm = 130\n");
     let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map"]);
     common::assert_code(&out, 1);
     let err = common::stderr(&out);

@@ -38,7 +38,7 @@ fn anchor(a: &job::Anchor) -> Anchor {
 
 /// The disc the placed pattern covers: the anchor and half the diagonal of
 /// the pattern's bounding box at `size_mm` width. Without an anchor or a
-/// size the pattern is fitted into one chart (3.25) and nothing is merged.
+/// size the placement search (map) chooses the chart and nothing is merged.
 fn footprint(job: &JobFile, strokes: &Strokes) -> Option<Footprint> {
     let p = &job.job.placement;
     let (a, size) = (p.anchor.as_ref()?, p.size_mm? * 1e-3);

@@ -79,7 +79,8 @@ static STAGES: [StageDef; 10] = [
     StageDef {
         name: "map",
         // 2: the artifact records the UV placement (scale, angle, mirror).
-        version: 2,
+        // 3: the fit-inside placement (issue 11) and the artifact's `fit`.
+        version: 3,
         inputs: &["mesh", "flatten", "pattern"],
         summary: "place the pattern on a chart and lift it onto the surface (3.3)",
         artifact: "SurfaceStrokes",
