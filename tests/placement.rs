@@ -35,7 +35,10 @@ const UNSEEN_SVG: &str = r#"<svg xmlns="http://www.w3.org/2000/svg" width="70mm"
 /// The meshes: the generated examples, then the real ones when present.
 fn meshes() -> Vec<(PathBuf, &'static str)> {
     let ex = common::repo().join("examples");
-    let mut out = vec![(ex.join("rabbit.obj"), "mm"), (ex.join("whiteboard.obj"), "mm")];
+    let mut out = vec![
+        (ex.join("rabbit.obj"), "mm"),
+        (ex.join("whiteboard.obj"), "mm"),
+    ];
     match std::env::var_os("ROBODRAW_EXTRA_MESHES") {
         Some(d) => {
             let d = PathBuf::from(d);
@@ -63,7 +66,11 @@ fn run_until_map(job: &std::path::Path, cache: &std::path::Path) -> SurfaceStrok
     if let Some(r) = out.reports.iter().find(|r| r.error.is_some()) {
         panic!("stage {} failed: {}", r.stage, r.error.as_ref().unwrap());
     }
-    out.artifacts.get::<SurfaceStrokes>("map").unwrap().as_ref().clone()
+    out.artifacts
+        .get::<SurfaceStrokes>("map")
+        .unwrap()
+        .as_ref()
+        .clone()
 }
 
 #[test]
@@ -126,7 +133,10 @@ fn a_size_that_does_not_fit_at_the_anchor_names_the_largest_and_the_nearest_anch
     let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map"]);
     common::assert_code(&out, 1);
     let err = common::stderr(&out);
-    assert!(err.contains("at placement.size_mm = 200.0 pattern stroke"), "{err}");
+    assert!(
+        err.contains("at placement.size_mm = 200.0 pattern stroke"),
+        "{err}"
+    );
     assert!(
         err.contains("the largest size that fits at this anchor (with the 2 % margin) is placement.size_mm = "),
         "{err}"
@@ -150,7 +160,10 @@ fn a_size_that_does_not_fit_at_the_anchor_names_the_largest_and_the_nearest_anch
     let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map"]);
     common::assert_code(&out, 1);
     let err = common::stderr(&out);
-    assert!(err.contains("it fits with the anchor at point_mm = ["), "{err}");
+    assert!(
+        err.contains("it fits with the anchor at point_mm = ["),
+        "{err}"
+    );
     assert!(err.contains("mm away)"), "{err}");
     assert!(err.contains("placement.fit = \"shrink\""), "{err}");
 }
@@ -161,7 +174,11 @@ fn fit_shrink_draws_the_largest_that_fits_with_a_warning() {
     let job = rabbit_with(&sb, "size_mm = 200\nfit = \"shrink\"\n");
     let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map"]);
     common::assert_code(&out, 0);
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), common::stderr(&out));
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        common::stderr(&out)
+    );
     assert!(
         text.contains("warning: placement.size_mm = 200.0 does not fit; shrunk to "),
         "{text}"
@@ -173,7 +190,9 @@ fn fit_shrink_draws_the_largest_that_fits_with_a_warning() {
     common::assert_code(&out, 1);
     let err = common::stderr(&out);
     assert!(
-        err.contains("placement.size_mm = 500.0 fits on no chart: the largest size that fits anywhere"),
+        err.contains(
+            "placement.size_mm = 500.0 fits on no chart: the largest size that fits anywhere"
+        ),
         "{err}"
     );
     let job = sb.rabbit_job("[placement]\nsize_mm = 500\nfit = \"shrink\"\n");
@@ -186,5 +205,9 @@ fn fit_shrink_draws_the_largest_that_fits_with_a_warning() {
     let job = sb.rabbit_job("[placement]\nmargin = 0.7\n");
     let out = sb.robodraw(&["run", job.to_str().unwrap()]);
     common::assert_code(&out, 2);
-    assert!(common::stderr(&out).contains("margin must be in [0, 0.5)"), "{}", common::stderr(&out));
+    assert!(
+        common::stderr(&out).contains("margin must be in [0, 0.5)"),
+        "{}",
+        common::stderr(&out)
+    );
 }

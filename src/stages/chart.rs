@@ -279,10 +279,7 @@ fn fit_note(fit: &FitReport, chart: u32, margin: f64) -> String {
         ),
         FitRule::Clipped => "placement.size_mm at the anchor, clipped to the chart".into(),
     };
-    format!(
-        "chart {chart}, {:.1} mm wide ({why})",
-        fit.width * 1e3
-    )
+    format!("chart {chart}, {:.1} mm wide ({why})", fit.width * 1e3)
 }
 
 /// The warning `placement.fit = "shrink"` owes the user.

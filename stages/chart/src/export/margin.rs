@@ -8,7 +8,10 @@ use crate::surface::SurfaceStrokes;
 
 /// The inset boundary as UV segments: empty when the placement kept no
 /// margin (the pattern was placed where the job put it).
-pub(crate) fn inset_boundary(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> Vec<[[f64; 2]; 2]> {
+pub(crate) fn inset_boundary(
+    chart: &ChartUv,
+    strokes: Option<&SurfaceStrokes>,
+) -> Vec<[[f64; 2]; 2]> {
     let Some(margin) = strokes.map(|s| s.fit.margin).filter(|&m| m > 0.0) else {
         return Vec::new();
     };

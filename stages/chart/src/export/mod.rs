@@ -351,6 +351,10 @@ mod tests {
         assert!(svg.contains("<title>margin</title>"), "{svg}");
         let png = chart_png(&chart, Some(&strokes), 200);
         strokes.fit.margin = 0.0;
-        assert_ne!(png, chart_png(&chart, Some(&strokes), 200), "the margin is drawn");
+        assert_ne!(
+            png,
+            chart_png(&chart, Some(&strokes), 200),
+            "the margin is drawn"
+        );
     }
 }

@@ -184,7 +184,8 @@ impl DistanceField {
 
     /// Column and row of the cell holding `(u, v)`, clamped to the grid.
     fn cell(&self, u: f64, v: f64) -> (usize, usize) {
-        let f = |x: f64, lo: f64, n: usize| (((x - lo) / self.h).floor().max(0.0) as usize).min(n - 2);
+        let f =
+            |x: f64, lo: f64, n: usize| (((x - lo) / self.h).floor().max(0.0) as usize).min(n - 2);
         (f(u, self.lo[0], self.nx), f(v, self.lo[1], self.ny))
     }
 
@@ -412,7 +413,10 @@ mod tests {
         let f = DistanceField::new(&edges);
         for k in 0..=200 {
             for l in 0..=200 {
-                let p = [-0.05 + 1.1 * k as f64 / 200.0, -0.05 + 1.1 * l as f64 / 200.0];
+                let p = [
+                    -0.05 + 1.1 * k as f64 / 200.0,
+                    -0.05 + 1.1 * l as f64 / 200.0,
+                ];
                 let inside = (0.0..=1.0).contains(&p[0])
                     && (0.0..=1.0).contains(&p[1])
                     && !((0.4..=0.6).contains(&p[0]) && (0.4..=0.6).contains(&p[1]));
@@ -439,13 +443,24 @@ mod tests {
         for seg in &inset {
             for p in seg {
                 let d = exact(&edges, *p);
-                assert!((d - 0.05).abs() <= f.slack(), "{p:?} is {d} from the boundary");
+                assert!(
+                    (d - 0.05).abs() <= f.slack(),
+                    "{p:?} is {d} from the boundary"
+                );
             }
         }
         // Both the outline and the hole have an inset: points near u = 0.05
         // and near u = 0.35 (the hole's left side at 0.4).
-        assert!(inset.iter().any(|s| (s[0][0] - 0.05).abs() < 0.01 && (s[0][1] - 0.5).abs() < 0.02));
-        assert!(inset.iter().any(|s| (s[0][0] - 0.35).abs() < 0.01 && (s[0][1] - 0.5).abs() < 0.02));
+        assert!(
+            inset
+                .iter()
+                .any(|s| (s[0][0] - 0.05).abs() < 0.01 && (s[0][1] - 0.5).abs() < 0.02)
+        );
+        assert!(
+            inset
+                .iter()
+                .any(|s| (s[0][0] - 0.35).abs() < 0.01 && (s[0][1] - 0.5).abs() < 0.02)
+        );
     }
 
     #[test]

@@ -160,7 +160,11 @@ impl<'a> ChartView<'a> {
         edges
             .iter()
             .map(|&[a, b]| {
-                super::field::segment_distance(h, self.chart.uv[a as usize], self.chart.uv[b as usize])
+                super::field::segment_distance(
+                    h,
+                    self.chart.uv[a as usize],
+                    self.chart.uv[b as usize],
+                )
             })
             .fold(f64::INFINITY, f64::min)
     }

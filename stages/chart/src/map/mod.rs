@@ -49,7 +49,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::anchor::{Anchor, AnchorError, SnappedAnchor, snap};
 use crate::atlas::{Atlas, ChartUv};
-use crate::surface::{FitReport, FitRule, SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};
+use crate::surface::{
+    FitReport, FitRule, SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement,
+};
 use field::boundary_segments;
 use lift::ChartView;
 use locate::{Hit, bbox};
@@ -377,7 +379,11 @@ impl PatternGeom {
 
     /// Pattern scale that makes the pattern `w` wide (1 for a point).
     fn scale_for_width(&self, w: f64) -> f64 {
-        if self.width > 0.0 { w / self.width } else { 1.0 }
+        if self.width > 0.0 {
+            w / self.width
+        } else {
+            1.0
+        }
     }
 }
 
@@ -702,7 +708,11 @@ fn at_anchor<'a>(
             first_outside(&o.view, &sim, strokes)
         };
         let Some(outside) = outside else {
-            let rule = if p.clip { FitRule::Clipped } else { FitRule::AtAnchor };
+            let rule = if p.clip {
+                FitRule::Clipped
+            } else {
+                FitRule::AtAnchor
+            };
             let fit = report(rule, scale, 0.0, w, None);
             return Ok(Placed {
                 chart: o,
@@ -720,7 +730,13 @@ fn at_anchor<'a>(
         if p.fit == FitMode::Shrink
             && let Some(f) = largest
         {
-            let fit = report(FitRule::Shrunk, f.scale, f.scale * turned.margin(), width_of(&f), Some(w));
+            let fit = report(
+                FitRule::Shrunk,
+                f.scale,
+                f.scale * turned.margin(),
+                width_of(&f),
+                Some(w),
+            );
             let surface_scale = f.scale * o.length_scale(centre, f.scale);
             drop(fitter);
             return Ok(Placed {
@@ -1058,9 +1074,10 @@ impl Lifter<'_, '_> {
         h: [f64; 2],
     ) -> MapError {
         let chart = &self.atlas.charts[self.chart_index];
-        let hint = "the placement was checked to fit, so this is a bug in robodraw's point location: \
+        let hint =
+            "the placement was checked to fit, so this is a bug in robodraw's point location: \
                     please report it with the job; placement.clip = true draws what lies inside"
-            .to_string();
+                .to_string();
         MapError::PointOutside {
             stroke: si,
             source_name: stroke.source.clone(),

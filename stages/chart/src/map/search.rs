@@ -406,10 +406,13 @@ impl<'a> Fitter<'a> {
         if lo == 0.0 {
             return None;
         }
-        let fit = self.verified(t, Fit {
-            centre: c,
-            scale: lo,
-        })?;
+        let fit = self.verified(
+            t,
+            Fit {
+                centre: c,
+                scale: lo,
+            },
+        )?;
         Some(self.grow(t, fit, s_max))
     }
 
@@ -481,7 +484,11 @@ mod tests {
 
     /// A `n × n` grid of squares over `[0, size]²` without the faces whose
     /// centre `drop` rejects.
-    fn chart(n: usize, size: f64, drop: impl Fn([f64; 2]) -> bool) -> (Vec<[f64; 2]>, Vec<[u32; 3]>) {
+    fn chart(
+        n: usize,
+        size: f64,
+        drop: impl Fn([f64; 2]) -> bool,
+    ) -> (Vec<[f64; 2]>, Vec<[u32; 3]>) {
         let mut uv = Vec::new();
         for j in 0..=n {
             for i in 0..=n {
@@ -492,7 +499,10 @@ mod tests {
         let mut tris = Vec::new();
         for j in 0..n {
             for i in 0..n {
-                let c = [size * (i as f64 + 0.5) / n as f64, size * (j as f64 + 0.5) / n as f64];
+                let c = [
+                    size * (i as f64 + 0.5) / n as f64,
+                    size * (j as f64 + 0.5) / n as f64,
+                ];
                 if !drop(c) {
                     tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
                     tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
@@ -531,8 +541,14 @@ mod tests {
         assert!(f.fits_exactly(&t, fit));
         // Every point of the placed square is inside the L.
         for q in &t.ordered {
-            let p = [fit.centre[0] + fit.scale * q[0], fit.centre[1] + fit.scale * q[1]];
-            assert!(!(p[0] > 0.5 + 1e-9 && p[1] > 0.5 + 1e-9), "{p:?} in the missing quarter");
+            let p = [
+                fit.centre[0] + fit.scale * q[0],
+                fit.centre[1] + fit.scale * q[1],
+            ];
+            assert!(
+                !(p[0] > 0.5 + 1e-9 && p[1] > 0.5 + 1e-9),
+                "{p:?} in the missing quarter"
+            );
         }
         // The convex hull of the pattern would have said the same here; an
         // L-shaped pattern shows that the real points are tested: it fits
@@ -552,7 +568,9 @@ mod tests {
         // The square [0, 1]² with the hole [0.4, 0.6]²: a circle of
         // radius 0.3 around the hole fits (its centre is in the hole), a
         // disc of that size would not.
-        let (uv, tris) = chart(20, 1.0, |c| (0.4..0.6).contains(&c[0]) && (0.4..0.6).contains(&c[1]));
+        let (uv, tris) = chart(20, 1.0, |c| {
+            (0.4..0.6).contains(&c[0]) && (0.4..0.6).contains(&c[1])
+        });
         let edges = boundary_segments(&uv, &tris);
         let loc = Locator::new(&uv, &tris);
         let f = Fitter::new(&edges, &loc);
@@ -577,7 +595,10 @@ mod tests {
         let t = Turned::new(&Shape::new(&disc, [0.0, 0.0]), IDENTITY, 0.02);
         assert!(f.at_scale(&t, 0.3).is_none());
         let fit = f.largest(&t, 1.0).unwrap();
-        assert!(fit.scale < 0.25 && fit.scale > 0.18 && f.fits_exactly(&t, fit), "{fit:?}");
+        assert!(
+            fit.scale < 0.25 && fit.scale > 0.18 && f.fits_exactly(&t, fit),
+            "{fit:?}"
+        );
     }
 
     #[test]
@@ -594,12 +615,21 @@ mod tests {
             scale: 1.0,
         };
         assert!(f.fits_exactly(&t, fit));
-        assert!(!f.fits_exactly(&t, Fit { scale: 1.0 + 1e-6, ..fit }));
+        assert!(!f.fits_exactly(
+            &t,
+            Fit {
+                scale: 1.0 + 1e-6,
+                ..fit
+            }
+        ));
         // With a margin it does not, and the largest that does leaves it.
         let t = Turned::new(&Shape::new(&square_outline(), [0.5, 0.5]), IDENTITY, 0.02);
         assert!(!f.fits_exactly(&t, fit));
         let best = f.largest(&t, 1.0).unwrap();
-        assert!(best.scale <= 1.0 / 1.04 + 1e-9 && best.scale > 0.9, "{best:?}");
+        assert!(
+            best.scale <= 1.0 / 1.04 + 1e-9 && best.scale > 0.9,
+            "{best:?}"
+        );
     }
 
     #[test]
@@ -612,7 +642,10 @@ mod tests {
         // A 0.4 square centred at (0.1, 0.5) sticks out; the nearest centre
         // where it fits is (0.2, 0.5).
         let near = f.nearest(&t, [0.1, 0.5], 0.4).unwrap();
-        assert!((near.centre[0] - 0.2).abs() < 0.02 && (near.centre[1] - 0.5).abs() < 0.02, "{near:?}");
+        assert!(
+            (near.centre[0] - 0.2).abs() < 0.02 && (near.centre[1] - 0.5).abs() < 0.02,
+            "{near:?}"
+        );
         // Centred at (0.1, 0.5) the largest that fits is 0.2 wide.
         let at = f.largest_at(&t, [0.1, 0.5], 1.0).unwrap();
         assert!(at.scale <= 0.2 + 1e-9 && at.scale > 0.18, "{at:?}");

@@ -267,7 +267,10 @@ fn on_a_rectangle_the_default_is_the_gamma_fit_centred() {
     assert!((xhi - xlo - 0.16).abs() < 1e-12 && (yhi - ylo - 0.08).abs() < 1e-12);
     let cell = 0.2 / field::FIELD_CELLS as f64;
     assert!(((xhi + xlo) / 2.0 - 0.1).abs() <= cell / 8.0, "{xlo} {xhi}");
-    assert!(((yhi + ylo) / 2.0 - 0.05).abs() <= cell / 8.0, "{ylo} {yhi}");
+    assert!(
+        ((yhi + ylo) / 2.0 - 0.05).abs() <= cell / 8.0,
+        "{ylo} {yhi}"
+    );
     assert_eq!(out.fit.rule, FitRule::Largest);
     assert!((out.fit.of_gamma_fit - 1.0).abs() < 1e-12);
     assert!((out.fit.width - 0.16).abs() < 1e-9);
@@ -312,7 +315,10 @@ fn the_default_on_a_non_convex_chart_lands_inside_it() {
         } else {
             -1.0
         };
-        assert!(clearance >= margin - 1e-12, "{x} {y}: {clearance} < {margin}");
+        assert!(
+            clearance >= margin - 1e-12,
+            "{x} {y}: {clearance} < {margin}"
+        );
     }
     // An arm is 50 mm wide: the square is at most 50 / 1.04 mm, and the
     // search comes within the field's resolution of it.
@@ -324,7 +330,10 @@ fn the_default_on_a_non_convex_chart_lands_inside_it() {
 #[test]
 fn a_size_without_an_anchor_goes_where_it_has_most_room_or_names_the_largest() {
     let (mesh, atlas) = l_shape();
-    let square = dense(&strokes(vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]), 50);
+    let square = dense(
+        &strokes(vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]),
+        50,
+    );
     let sized = Placement {
         size: Some(0.03),
         ..Default::default()
@@ -378,7 +387,11 @@ fn points_outside_the_chart_are_named_or_clipped() {
         panic!("unexpected {err}")
     };
     assert_eq!((outside.stroke, outside.point), (0, 2));
-    assert!((outside.distance - 0.01).abs() < 1e-12, "{}", outside.distance);
+    assert!(
+        (outside.distance - 0.01).abs() < 1e-12,
+        "{}",
+        outside.distance
+    );
     // Centred at (40, 40) mm the diagonal line reaches the missing quarter
     // at 10 mm from the centre: at most 20 mm wide, less the margin.
     assert!((0.019..=0.02 / 1.02 + 1e-9).contains(largest), "{largest}");
@@ -391,7 +404,10 @@ fn points_outside_the_chart_are_named_or_clipped() {
         "{msg}"
     );
     assert!(msg.contains("the largest size that fits at this anchor (with the 2 % margin) is placement.size_mm = 19."), "{msg}");
-    assert!(msg.contains("at size_mm = 40.0 it fits with the anchor at point_mm = ["), "{msg}");
+    assert!(
+        msg.contains("at size_mm = 40.0 it fits with the anchor at point_mm = ["),
+        "{msg}"
+    );
     let shrunk = map(
         &mesh,
         &atlas,
@@ -416,7 +432,11 @@ fn points_outside_the_chart_are_named_or_clipped() {
     )
     .unwrap();
     assert_eq!(at.fit.rule, FitRule::LargestAtAnchor);
-    assert!((at.fit.width - largest).abs() < 1e-6, "{:?} vs {largest}", at.fit);
+    assert!(
+        (at.fit.width - largest).abs() < 1e-6,
+        "{:?} vs {largest}",
+        at.fit
+    );
 
     let out = map(
         &mesh,
@@ -479,7 +499,9 @@ fn bad_placements_get_clear_messages() {
         margin: 0.5,
         ..Default::default()
     };
-    let msg = map(&mesh, &atlas, &zigzag(), &margin).unwrap_err().to_string();
+    let msg = map(&mesh, &atlas, &zigzag(), &margin)
+        .unwrap_err()
+        .to_string();
     assert!(msg.contains("placement.margin = 0.5 is invalid"), "{msg}");
     let up = Placement {
         up: Some([0.0, 0.0, 1.0]),
