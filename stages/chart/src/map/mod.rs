@@ -213,26 +213,10 @@ pub enum MapError {
         /// The normal at the pattern centre.
         normal: [f64; 3],
     },
-    /// With an anchor, the pattern does not fit the anchor's chart.
-    #[error("{}", does_not_fit(self))]
-    DoesNotFitAtAnchor {
-        /// The anchor's chart.
-        chart: u32,
-        /// `placement.size_mm` in metres (`None`: the largest was asked for).
-        requested: Option<f64>,
-        /// The first point that falls outside at the requested size.
-        outside: Option<Outside>,
-        /// The largest width (m, on the surface) that fits at the anchor
-        /// with the margin; 0 when none does (the anchor is on the boundary).
-        largest: f64,
-        /// `placement.margin`.
-        margin: f64,
-        /// The nearest anchor at which the requested size fits.
-        nearest: Option<NearestAnchor>,
-        /// The segment chart the anchor's chart came from, and into how many
-        /// charts flatten split it (> 1: it did not flatten in one piece).
-        split: (u32, usize),
-    },
+    /// With an anchor, the pattern does not fit the anchor's chart (boxed:
+    /// the hints make it the largest error by far).
+    #[error("{0}")]
+    DoesNotFitAtAnchor(Box<NotFitAtAnchor>),
     /// Without an anchor, the requested size fits on no chart.
     #[error(
         "placement.size_mm = {:.1} fits on no chart: the largest size that fits anywhere \
@@ -287,8 +271,35 @@ fn floor_tenth_mm(metres: f64) -> f64 {
     (metres * 1e4).floor() / 10.0
 }
 
-fn does_not_fit(e: &MapError) -> String {
-    let MapError::DoesNotFitAtAnchor {
+/// Why a pattern does not fit at its anchor, with the hints that help.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NotFitAtAnchor {
+    /// The anchor's chart.
+    pub chart: u32,
+    /// `placement.size_mm` in metres (`None`: the largest was asked for).
+    pub requested: Option<f64>,
+    /// The first point that falls outside at the requested size.
+    pub outside: Option<Outside>,
+    /// The largest width (m, on the surface) that fits at the anchor
+    /// with the margin; 0 when none does (the anchor is on the boundary).
+    pub largest: f64,
+    /// `placement.margin`.
+    pub margin: f64,
+    /// The nearest anchor at which the requested size fits.
+    pub nearest: Option<NearestAnchor>,
+    /// The segment chart the anchor's chart came from, and into how many
+    /// charts flatten split it (> 1: it did not flatten in one piece).
+    pub split: (u32, usize),
+}
+
+impl std::fmt::Display for NotFitAtAnchor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&does_not_fit(self))
+    }
+}
+
+fn does_not_fit(e: &NotFitAtAnchor) -> String {
+    let NotFitAtAnchor {
         chart,
         requested,
         outside,
@@ -296,10 +307,7 @@ fn does_not_fit(e: &MapError) -> String {
         margin,
         nearest,
         split: (source, parts),
-    } = e
-    else {
-        return String::new();
-    };
+    } = e;
     let mut s = match (requested, outside) {
         (Some(w), Some(o)) => format!(
             "at placement.size_mm = {:.1} pattern stroke {} ({}) point {} falls {:.2} mm outside chart {chart}",
@@ -756,7 +764,7 @@ fn at_anchor<'a>(
                 distance: d * o.length_scale(centre, d),
             })
         });
-        return Err(MapError::DoesNotFitAtAnchor {
+        return Err(MapError::DoesNotFitAtAnchor(Box::new(NotFitAtAnchor {
             chart: chart_id,
             requested: Some(w),
             outside: Some(outside),
@@ -764,13 +772,13 @@ fn at_anchor<'a>(
             margin: p.margin,
             nearest,
             split,
-        });
+        })));
     }
     let edges = boundary_segments(&chart.uv, &chart.triangles);
     let fitter = Fitter::new(&edges, &o.view.loc);
     let turned = o.turned(pat, p.margin);
     let Some(f) = fitter.largest_at(&turned, centre, o.gamma_fit(p.gamma)) else {
-        return Err(MapError::DoesNotFitAtAnchor {
+        return Err(MapError::DoesNotFitAtAnchor(Box::new(NotFitAtAnchor {
             chart: chart_id,
             requested: None,
             outside: None,
@@ -778,7 +786,7 @@ fn at_anchor<'a>(
             margin: p.margin,
             nearest: None,
             split,
-        });
+        })));
     };
     let surface_scale = f.scale * o.length_scale(centre, f.scale);
     let fit = report(

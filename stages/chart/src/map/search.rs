@@ -241,15 +241,16 @@ impl<'a> Fitter<'a> {
             return best;
         }
         let mut step = self.field.spacing();
+        const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
         let dirs = [
             [1.0, 0.0],
             [-1.0, 0.0],
             [0.0, 1.0],
             [0.0, -1.0],
-            [0.7071, 0.7071],
-            [-0.7071, 0.7071],
-            [0.7071, -0.7071],
-            [-0.7071, -0.7071],
+            [H, H],
+            [-H, H],
+            [H, -H],
+            [-H, -H],
         ];
         while step > self.field.spacing() / 16.0 && best.1 < enough {
             let from = best.0;

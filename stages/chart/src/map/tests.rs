@@ -377,12 +377,15 @@ fn points_outside_the_chart_are_named_or_clipped() {
         ..Default::default()
     };
     let err = map(&mesh, &atlas, &line, &placement).unwrap_err();
-    let MapError::DoesNotFitAtAnchor {
+    let MapError::DoesNotFitAtAnchor(e) = &err else {
+        panic!("unexpected {err}")
+    };
+    let NotFitAtAnchor {
         outside: Some(outside),
         largest,
         nearest: Some(nearest),
         ..
-    } = &err
+    } = &**e
     else {
         panic!("unexpected {err}")
     };
