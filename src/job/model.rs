@@ -188,12 +188,22 @@ impl Default for Segment {
     }
 }
 
-/// `[flatten]`: LSCM parameterisation (thesis 3.1). Charts that fold
-/// (flipped or overlapping triangles) are always split and flattened again;
-/// these keys add optional quality limits that split too.
+/// `[flatten]`: LSCM parameterisation (thesis 3.1), refined as rigid as
+/// possible by default. Charts that fold (flipped or overlapping
+/// triangles) are always split and flattened again; the limits add
+/// optional quality limits that split too.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Flatten {
+    /// `"arap"` (default): the LSCM refined as rigid as possible (Liu et
+    /// al. 2008), so a stroke is drawn as long as it was asked for — on the
+    /// shared meshes' curved charts LSCM draws strokes up to about 30 %
+    /// long, ARAP within a few percent, with corner angles still within a
+    /// few degrees. `"lscm"`: least-squares conformal maps only (thesis
+    /// 3.1), angles best, lengths drift where the chart curves. Both are
+    /// computed; `map` reports every stroke under each.
+    #[serde(default)]
+    pub method: FlattenMethod,
     /// Split a chart whose area-weighted mean quasi-conformal error σ1/σ2
     /// exceeds this (off by default: splitting shrinks the chart the
     /// pattern lands on; segmentation keeps charts flat enough).
@@ -264,6 +274,17 @@ pub enum Anchor {
         /// Barycentric coordinates, summing to 1.
         bary: [f64; 3],
     },
+}
+
+/// How `flatten` maps a chart to the plane.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum FlattenMethod {
+    /// Least-squares conformal maps (thesis 3.1).
+    Lscm,
+    /// LSCM refined as rigid as possible (lengths kept).
+    #[default]
+    Arap,
 }
 
 /// Where pen normals come from.

@@ -130,6 +130,10 @@ pub fn flatten_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     let charts = ctx.input::<Charts>("segment")?;
     let f = &ctx.job.job.flatten;
     let cfg = robodraw_chart::FlattenConfig {
+        method: match f.method {
+            job::FlattenMethod::Lscm => robodraw_chart::FlattenMethod::Lscm,
+            job::FlattenMethod::Arap => robodraw_chart::FlattenMethod::Arap,
+        },
         max_qc_mean: f.max_qc_mean,
         max_area_p99: f.max_area_p99,
         ..Default::default()
@@ -147,6 +151,7 @@ pub fn flatten_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         atlas.charts.len(),
         charts.chart_count
     ));
+    ctx.note(arap_note(&atlas));
     if let Some(a) = charts.anchor_chart
         && let Some(c) = atlas.charts.iter().find(|c| c.source_chart == a)
     {
@@ -165,6 +170,29 @@ pub fn flatten_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         ));
     }
     Ok(StageOutput::new(atlas))
+}
+
+/// What the ARAP refinement did over the atlas.
+fn arap_note(atlas: &Atlas) -> String {
+    use robodraw_chart::ArapOutcome;
+    let mut iterations: Vec<u32> = atlas.charts.iter().map(|c| c.arap.iterations).collect();
+    iterations.sort_unstable();
+    let count = |o| atlas.charts.iter().filter(|c| c.arap.outcome == o).count();
+    let used = atlas
+        .charts
+        .iter()
+        .filter(|c| c.method == robodraw_chart::FlattenMethod::Arap)
+        .count();
+    format!(
+        "ARAP: {} charts converged, {} stopped at the iteration cap, {} folded (LSCM kept); \
+         iterations median {}, most {}; {used} of {} charts use ARAP",
+        count(ArapOutcome::Converged),
+        count(ArapOutcome::IterationCap),
+        count(ArapOutcome::Folded),
+        iterations.get(iterations.len() / 2).copied().unwrap_or(0),
+        iterations.last().copied().unwrap_or(0),
+        atlas.charts.len()
+    )
 }
 
 pub fn flatten_export(
@@ -230,6 +258,9 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         surface.chart,
         100.0 * worst_len
     ));
+    for line in distortion_notes(&surface, &strokes) {
+        ctx.note(line);
+    }
     let pl = &surface.placement;
     ctx.note(format!(
         "placed at {:.4} surface mm per pattern mm, turned {:.1}° in the chart{}",
@@ -244,11 +275,60 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     Ok(StageOutput::new(surface))
 }
 
+/// Strokes listed one by one in the summary; the artifact has them all.
+const LISTED_STROKES: usize = 12;
+
+/// Every stroke's length error and worst corner under both flattenings
+/// (the first [`LISTED_STROKES`] one by one, then the worst of all).
+fn distortion_notes(surface: &SurfaceStrokes, strokes: &Strokes) -> Vec<String> {
+    use robodraw_chart::MethodDistortion;
+    let fmt = |d: Option<MethodDistortion>| match d {
+        Some(d) => format!(
+            "{:+.1} % {:.1}°",
+            d.length_error_pct, d.max_corner_angle_error_deg
+        ),
+        None => "—".to_string(),
+    };
+    let mut out = vec![format!(
+        "distortion per stroke (length error, worst corner), lscm | arap; the chart uses {}:",
+        surface.method.name()
+    )];
+    for (i, d) in surface.distortion.iter().enumerate().take(LISTED_STROKES) {
+        let source = strokes.strokes.get(i).map_or("", |s| s.source.as_str());
+        out.push(format!(
+            "  stroke {i} ({source}): {} | {}",
+            fmt(d.lscm),
+            fmt(d.arap)
+        ));
+    }
+    let worst = |pick: fn(&robodraw_chart::StrokeDistortion) -> Option<MethodDistortion>| {
+        let all: Vec<MethodDistortion> = surface.distortion.iter().filter_map(pick).collect();
+        (!all.is_empty()).then(|| MethodDistortion {
+            length_error_pct: all
+                .iter()
+                .map(|d| d.length_error_pct)
+                .fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a }),
+            max_corner_angle_error_deg: all
+                .iter()
+                .map(|d| d.max_corner_angle_error_deg)
+                .fold(0.0, f64::max),
+        })
+    };
+    out.push(format!(
+        "  worst of {} strokes: {} | {}",
+        surface.distortion.len(),
+        fmt(worst(|d| d.lscm)),
+        fmt(worst(|d| d.arap))
+    ));
+    out
+}
+
 pub fn map_export(
     artifacts: &Artifacts,
     _job: &JobFile,
     _opts: &ExportOptions,
 ) -> Result<Vec<ExportFile>, StageError> {
+    let mesh = artifacts.get::<MeshArtifact>("mesh")?;
     let atlas = artifacts.get::<Atlas>("flatten")?;
     let surface = artifacts.get::<SurfaceStrokes>("map")?;
     let chart = atlas.charts.get(surface.chart as usize).ok_or_else(|| {
@@ -262,11 +342,11 @@ pub fn map_export(
         ExportFile::text("strokes.obj", robodraw_chart::export::strokes_obj(&surface)),
         ExportFile::text(
             "placed.svg",
-            robodraw_chart::export::chart_svg(chart, Some(&surface)),
+            robodraw_chart::export::chart_svg(&mesh.mesh, chart, Some(&surface)),
         ),
         ExportFile {
             name: "placed.png".into(),
-            bytes: robodraw_chart::export::chart_png(chart, Some(&surface), 1024),
+            bytes: robodraw_chart::export::chart_png(&mesh.mesh, chart, Some(&surface), 1024),
         },
         artifact_json::<SurfaceStrokes>(artifacts, "map")?,
     ])

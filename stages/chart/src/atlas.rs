@@ -29,8 +29,89 @@ pub struct ChartUv {
     pub uv: Vec<[f64; 2]>,
     /// The two pinned local vertices (farthest boundary pair).
     pub pins: [u32; 2],
-    /// Distortion figures.
+    /// Distortion figures of `uv`.
     pub metrics: ChartMetrics,
+    /// The flattening `uv` holds: `flatten.method`, or LSCM where the ARAP
+    /// refinement folded the chart (see `arap`).
+    pub method: FlattenMethod,
+    /// The other method's flattening of the same triangles, when it is a
+    /// valid map: `map` reports every stroke's distortion under both.
+    pub alternative: Option<AlternativeUv>,
+    /// What the ARAP refinement did on this chart.
+    pub arap: ArapReport,
+}
+
+/// How a chart is flattened (job key `flatten.method`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum FlattenMethod {
+    /// Least-squares conformal maps (thesis 3.1): angles kept, lengths
+    /// drift where the chart curves.
+    Lscm,
+    /// LSCM refined as-rigid-as-possible (Liu et al. 2008): lengths kept
+    /// as well as the surface allows, angles close.
+    #[default]
+    Arap,
+}
+
+impl FlattenMethod {
+    /// The job file's name of the method.
+    pub fn name(self) -> &'static str {
+        match self {
+            FlattenMethod::Lscm => "lscm",
+            FlattenMethod::Arap => "arap",
+        }
+    }
+
+    /// The other method.
+    pub fn other(self) -> FlattenMethod {
+        match self {
+            FlattenMethod::Lscm => FlattenMethod::Arap,
+            FlattenMethod::Arap => FlattenMethod::Lscm,
+        }
+    }
+}
+
+/// A second flattening of a chart's triangles (same vertices, same order).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct AlternativeUv {
+    /// The method that made it.
+    pub method: FlattenMethod,
+    /// UV of each local vertex, metres, normalised as `ChartUv::uv`.
+    pub uv: Vec<[f64; 2]>,
+    /// Its distortion figures.
+    pub metrics: ChartMetrics,
+}
+
+/// How the ARAP refinement of a chart went.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ArapReport {
+    /// Local/global iterations run.
+    pub iterations: u32,
+    /// ARAP energy per unit area of the LSCM start.
+    pub energy_start: f64,
+    /// ARAP energy per unit area at the end.
+    pub energy_end: f64,
+    /// How it ended.
+    pub outcome: ArapOutcome,
+}
+
+/// How an ARAP refinement ended.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ArapOutcome {
+    /// Not run: the chart's LSCM itself is not a valid map (a chart that
+    /// `flatten` splits, seen by `solve_chart` alone).
+    #[default]
+    NotRun,
+    /// The relative energy change fell below the tolerance.
+    Converged,
+    /// The iteration cap stopped it first; the result is used all the same
+    /// (every iteration lowers the energy).
+    IterationCap,
+    /// The refined map had a flipped or collapsed triangle or a boundary
+    /// crossing, so the chart keeps its LSCM map and has no ARAP one.
+    Folded,
 }
 
 /// Distortion of a flattened chart (notes/mesh.md §2).

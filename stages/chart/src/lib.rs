@@ -15,9 +15,11 @@ pub mod segment;
 pub mod surface;
 
 pub use anchor::{Anchor, AnchorError, SnappedAnchor};
-pub use atlas::{Atlas, ChartMetrics, ChartUv};
+pub use atlas::{AlternativeUv, ArapOutcome, ArapReport, Atlas, ChartMetrics, ChartUv, FlattenMethod};
 pub use charts::Charts;
 pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
 pub use map::{MapError, NormalMode, Placement, map};
 pub use segment::{Footprint, SegmentConfig, SegmentError, segment};
-pub use surface::{SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement};
+pub use surface::{
+    MethodDistortion, StrokeDistortion, SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement,
+};

@@ -3,6 +3,8 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::atlas::FlattenMethod;
+
 /// Artifact of `map` (3.3): the pattern on the surface.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct SurfaceStrokes {
@@ -13,6 +15,35 @@ pub struct SurfaceStrokes {
     /// Strokes on the surface, in drawing order. With `placement.clip`, one
     /// pattern stroke may become several.
     pub strokes: Vec<SurfaceStroke>,
+    /// The flattening of the chart the pattern was placed on (the chart's
+    /// `method`).
+    pub method: FlattenMethod,
+    /// Every pattern stroke's distortion under both flattening methods
+    /// (index = pattern stroke), so that the choice of `flatten.method` is
+    /// visible.
+    pub distortion: Vec<StrokeDistortion>,
+}
+
+/// One pattern stroke's distortion under each flattening method: the
+/// pattern placed by the same `placement.*` keys on the chart's LSCM and
+/// on its ARAP map. `None` where that method's map of the chart is not
+/// available (ARAP folded the chart) or the stroke did not land on it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct StrokeDistortion {
+    /// Under least-squares conformal maps.
+    pub lscm: Option<MethodDistortion>,
+    /// Under the ARAP refinement.
+    pub arap: Option<MethodDistortion>,
+}
+
+/// A stroke's distortion under one flattening.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct MethodDistortion {
+    /// (surface length / drawn length − 1) · 100, over all of the stroke's
+    /// pieces: + is drawn longer than asked.
+    pub length_error_pct: f64,
+    /// Largest change of a corner's turning angle, degrees.
+    pub max_corner_angle_error_deg: f64,
 }
 
 /// One stroke lifted onto the surface.

@@ -93,6 +93,8 @@ impl Body {
             chart: 0,
             placement: UvPlacement::IDENTITY,
             strokes,
+            method: robodraw_chart::FlattenMethod::Lscm,
+            distortion: Vec::new(),
         }
     }
 }
@@ -162,6 +164,8 @@ pub fn cast(mesh: &Mesh, strokes: &[Vec<[f64; 2]>], cast: Cast) -> SurfaceStroke
         chart: 0,
         placement: UvPlacement::IDENTITY,
         strokes,
+        method: robodraw_chart::FlattenMethod::Lscm,
+        distortion: Vec::new(),
     }
 }
 

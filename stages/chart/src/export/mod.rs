@@ -5,13 +5,17 @@
 //! Units: OBJ `v` in metres (the mesh's frame); `vt` is the chart's UV in
 //! metres, unnormalised, so distances measured in a UV editor are surface
 //! distances. SVG and PNG show the chart with +v up, in millimetres (SVG
-//! user units = mm).
+//! user units = mm), each triangle coloured by the length error it gives
+//! the drawing ([`scale`]), with a legend below.
+
+mod scale;
 
 use std::fmt::Write;
 
 use robodraw_mesh::Mesh;
 
 use crate::atlas::ChartUv;
+use scale::{colour, hex, length_scale};
 use crate::surface::{SurfaceStrokes, UvPlacement};
 
 /// The chart as an OBJ: its vertices (`v`), their UV (`vt`, metres) and its
@@ -84,35 +88,41 @@ fn frame(uv: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
     )
 }
 
-/// The chart's UV triangles (grey) with the placed strokes (blue), as SVG
-/// in millimetres with +v up; with strokes, turned so that the pattern's +y
-/// is up (see [`UvPlacement::upright`]).
-pub fn chart_svg(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {
+/// The chart's UV triangles, coloured by their length error
+/// ([`scale`]), with the placed strokes (black) and the colour legend
+/// below, as SVG in millimetres with +v up; with strokes, turned so that
+/// the pattern's +y is up (see [`UvPlacement::upright`]).
+pub fn chart_svg(mesh: &Mesh, chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {
     let (uv, placement) = view_uv(chart, strokes);
+    let scale = length_scale(mesh, chart, &placement);
     let (lo, size) = frame(&uv);
     let (w, h) = (size[0] * 1e3, size[1] * 1e3);
+    let fs = 0.03 * w.max(h);
+    let band = 4.0 * fs;
     let x = |u: f64| (u - lo[0]) * 1e3;
     let y = |v: f64| h - (v - lo[1]) * 1e3;
     let line = 0.002 * w.max(h);
     let mut s = String::new();
     let _ = writeln!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.3}mm" height="{h:.3}mm" viewBox="0 0 {w:.3} {h:.3}">"#
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.3}mm" height="{:.3}mm" viewBox="0 0 {w:.3} {:.3}">"#,
+        h + band,
+        h + band
     );
     let _ = writeln!(
         s,
-        r#"<title>robodraw chart {} (segment chart {})</title>"#,
-        chart.id, chart.source_chart
+        r#"<title>robodraw chart {} (segment chart {}, {})</title>"#,
+        chart.id,
+        chart.source_chart,
+        chart.method.name()
     );
-    let _ = write!(
-        s,
-        r##"<path fill="#eeeeee" stroke="#888888" stroke-width="{:.4}" stroke-linejoin="round" d=""##,
-        line * 0.5
-    );
-    for t in &chart.triangles {
+    // One path per colour keeps the file small (colours are quantised to bytes).
+    let mut by_colour: std::collections::BTreeMap<[u8; 3], String> = Default::default();
+    for (t, e) in chart.triangles.iter().zip(&scale.error) {
         let [a, b, c] = t.map(|i| uv[i as usize]);
+        let d = by_colour.entry(colour(*e, scale.range)).or_default();
         let _ = write!(
-            s,
+            d,
             "M{:.4} {:.4}L{:.4} {:.4}L{:.4} {:.4}Z",
             x(a[0]),
             y(a[1]),
@@ -122,7 +132,14 @@ pub fn chart_svg(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {
             y(c[1])
         );
     }
-    let _ = writeln!(s, r#""/>"#);
+    for (c, d) in &by_colour {
+        let _ = writeln!(
+            s,
+            r##"<path fill="{}" stroke="#aaaaaa" stroke-width="{:.4}" stroke-linejoin="round" d="{d}"/>"##,
+            hex(*c),
+            line * 0.25
+        );
+    }
     for st in strokes.map(|s| s.strokes.as_slice()).unwrap_or(&[]) {
         let pts: Vec<String> = st
             .points
@@ -132,22 +149,24 @@ pub fn chart_svg(chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {
             .collect();
         let _ = writeln!(
             s,
-            r##"<polyline fill="none" stroke="#1f5fbf" stroke-width="{:.4}" stroke-linecap="round" stroke-linejoin="round" points="{}"/>"##,
+            r##"<polyline fill="none" stroke="#202020" stroke-width="{:.4}" stroke-linecap="round" stroke-linejoin="round" points="{}"/>"##,
             line * 2.0,
             pts.join(" ")
         );
     }
+    scale::svg_legend(&mut s, 0.1 * w, h + 0.5 * fs, 0.8 * w, fs, scale.range);
     s.push_str("</svg>\n");
     s
 }
 
 /// The same picture as [`chart_svg`] as a PNG whose longer side is `px`
 /// pixels (at least 16).
-pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> Vec<u8> {
+pub fn chart_png(mesh: &Mesh, chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> Vec<u8> {
     use tiny_skia::{
         Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Stroke, Transform,
     };
     let (uv, placement) = view_uv(chart, strokes);
+    let scale = length_scale(mesh, chart, &placement);
     let (lo, size) = frame(&uv);
     let px = px.max(16);
     let k = px as f64 / size[0].max(size[1]);
@@ -155,7 +174,9 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
         ((size[0] * k).ceil() as u32).max(1),
         ((size[1] * k).ceil() as u32).max(1),
     );
-    let mut pixmap = Pixmap::new(w, h).expect("non-zero size");
+    let cell = (px as f32 / 200.0).max(1.0).round();
+    let band = (12.0 * cell) as u32;
+    let mut pixmap = Pixmap::new(w, h + band).expect("non-zero size");
     pixmap.fill(Color::WHITE);
     let to = |p: [f64; 2]| {
         (
@@ -163,32 +184,34 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
             (h as f64 - (p[1] - lo[1]) * k) as f32,
         )
     };
-    let mut tris = PathBuilder::new();
-    for t in &chart.triangles {
-        let [a, b, c] = t.map(|i| to(uv[i as usize]));
-        tris.move_to(a.0, a.1);
-        tris.line_to(b.0, b.1);
-        tris.line_to(c.0, c.1);
-        tris.close();
-    }
     let mut paint = Paint {
         anti_alias: true,
         ..Paint::default()
     };
-    if let Some(path) = tris.finish() {
-        paint.set_color_rgba8(0xee, 0xee, 0xee, 0xff);
-        pixmap.fill_path(
-            &path,
-            &paint,
-            FillRule::Winding,
-            Transform::identity(),
-            None,
-        );
-        paint.set_color_rgba8(0x88, 0x88, 0x88, 0xff);
-        let edge = Stroke {
-            width: 0.5,
-            ..Stroke::default()
-        };
+    let edge = Stroke {
+        width: 0.5,
+        ..Stroke::default()
+    };
+    let mut edges = PathBuilder::new();
+    for (t, e) in chart.triangles.iter().zip(&scale.error) {
+        let [a, b, c] = t.map(|i| to(uv[i as usize]));
+        let mut tri = PathBuilder::new();
+        for pb in [&mut tri, &mut edges] {
+            pb.move_to(a.0, a.1);
+            pb.line_to(b.0, b.1);
+            pb.line_to(c.0, c.1);
+            pb.close();
+        }
+        let [r, g, bl] = colour(*e, scale.range);
+        paint.set_color_rgba8(r, g, bl, 0xff);
+        if let Some(path) = tri.finish() {
+            pixmap.fill_path(&path, &paint, FillRule::Winding, Transform::identity(), None);
+            // The fill's own edge, so that anti-aliasing leaves no seams.
+            pixmap.stroke_path(&path, &paint, &edge, Transform::identity(), None);
+        }
+    }
+    if let Some(path) = edges.finish() {
+        paint.set_color_rgba8(0xaa, 0xaa, 0xaa, 0x60);
         pixmap.stroke_path(&path, &paint, &edge, Transform::identity(), None);
     }
     let pen = Stroke {
@@ -197,7 +220,7 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
         line_join: LineJoin::Round,
         ..Stroke::default()
     };
-    paint.set_color_rgba8(0x1f, 0x5f, 0xbf, 0xff);
+    paint.set_color_rgba8(0x20, 0x20, 0x20, 0xff);
     for st in strokes.map(|s| s.strokes.as_slice()).unwrap_or(&[]) {
         let mut pb = PathBuilder::new();
         for (i, p) in st.points.iter().enumerate() {
@@ -216,6 +239,8 @@ pub fn chart_png(chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> 
             pixmap.stroke_path(&path, &paint, &pen, Transform::identity(), None);
         }
     }
+    let wf = w as f32;
+    scale::png_legend(&mut pixmap, 0.1 * wf, h as f32 + cell, 0.8 * wf, cell, scale.range);
     pixmap
         .encode_png()
         .expect("PNG encoding of an in-memory pixmap")
@@ -246,6 +271,9 @@ mod tests {
             uv: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]],
             pins: [0, 2],
             metrics: ChartMetrics::default(),
+            method: crate::atlas::FlattenMethod::Lscm,
+            alternative: None,
+            arap: Default::default(),
         };
         let pt = |x: f64, y: f64| SurfacePoint {
             position: [x, y, 0.0],
@@ -263,6 +291,8 @@ mod tests {
                 length_ratio: 1.0,
                 max_corner_angle_error_deg: 0.0,
             }],
+            method: crate::atlas::FlattenMethod::Lscm,
+            distortion: Vec::new(),
         };
         (mesh, chart, strokes)
     }
@@ -285,16 +315,17 @@ mod tests {
 
     #[test]
     fn svg_and_png_show_the_chart_and_strokes() {
-        let (_, chart, strokes) = square();
-        let svg = chart_svg(&chart, Some(&strokes));
+        let (mesh, chart, strokes) = square();
+        let svg = chart_svg(&mesh, &chart, Some(&strokes));
         assert!(
             svg.starts_with("<svg")
                 && svg.contains("<polyline")
                 && svg.trim_end().ends_with("</svg>")
         );
-        let png = chart_png(&chart, Some(&strokes), 200);
+        assert!(svg.contains("length-scale") && svg.contains("+2%"), "the legend");
+        let png = chart_png(&mesh, &chart, Some(&strokes), 200);
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-        let plain = chart_png(&chart, None, 200);
+        let plain = chart_png(&mesh, &chart, None, 200);
         assert_ne!(png, plain, "the stroke is drawn");
     }
 }

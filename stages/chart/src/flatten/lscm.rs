@@ -342,6 +342,23 @@ impl LscmSymbolic {
         Ok(())
     }
 
+    /// Numeric LLᵀ of a real symmetric positive definite matrix on this
+    /// pattern (lower triangle in the chart's slot order): the ARAP
+    /// refinement's pinned cotangent Laplacian, which is Re C with other
+    /// pins, so the ordering and symbolic analysis of the LSCM are reused.
+    pub fn factorize_real(
+        &self,
+        chart: &ChartMesh,
+        val: &[f64],
+    ) -> Result<RealFactor<'_>, FlattenError> {
+        let mut l_val = vec![0.0; self.inner.len_val()];
+        self.numeric_llt(chart, val, &mut l_val)?;
+        Ok(RealFactor {
+            symbolic: self,
+            l_val,
+        })
+    }
+
     fn supernodal(&self) -> &SymbolicSupernodalCholesky<u32> {
         match self.inner.raw() {
             SymbolicCholeskyRaw::Supernodal(s) => s,
@@ -578,6 +595,35 @@ impl LscmFactor<'_> {
                 Ok(x)
             }
         }
+    }
+}
+
+/// The numeric LLᵀ of a real matrix on an LSCM chart's pattern
+/// ([`LscmSymbolic::factorize_real`]).
+pub struct RealFactor<'a> {
+    symbolic: &'a LscmSymbolic,
+    l_val: Vec<f64>,
+}
+
+impl RealFactor<'_> {
+    /// Solves A X = B in place for the `cols` columns of `b` (column-major,
+    /// one column of `n` values each), by faer's sweeps on the factor.
+    pub fn solve_in_place(
+        &self,
+        chart: &ChartMesh,
+        b: &mut [f64],
+        cols: usize,
+    ) -> Result<(), FlattenError> {
+        let n = chart.vertex_count();
+        let inner = &self.symbolic.inner;
+        let mut mem = scratch(inner.solve_in_place_scratch::<f64>(cols, Par::Seq), chart)?;
+        LltRef::new(inner, &self.l_val).solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(b, n, cols),
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
+        Ok(())
     }
 }
 

@@ -52,6 +52,7 @@
 //! from nine divisions per triangle to two. What was tried and did not
 //! help is listed in [`lscm`].
 
+pub mod arap;
 pub mod chart_mesh;
 pub mod lscm;
 pub mod metrics;
@@ -70,7 +71,7 @@ use robodraw_mesh::Mesh;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::atlas::{Atlas, ChartMetrics, ChartUv};
+use crate::atlas::{AlternativeUv, ArapOutcome, ArapReport, Atlas, ChartMetrics, ChartUv, FlattenMethod};
 use crate::charts::Charts;
 use chart_mesh::ChartMesh;
 
@@ -78,6 +79,14 @@ use chart_mesh::ChartMesh;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct FlattenConfig {
+    /// Which flattening every chart's `uv` holds (see [`FlattenMethod`] and
+    /// [`arap`]); both are computed for every chart, so `map` can report
+    /// the distortion under each.
+    pub method: FlattenMethod,
+    /// When the ARAP refinement stops.
+    #[serde(skip)]
+    #[schemars(skip)]
+    pub arap: arap::ArapStop,
     /// Split a chart whose area-weighted mean σ1/σ2 exceeds this. Default
     /// `None` (off): flips, collapse and overlap always split, but how much
     /// angle distortion is acceptable is the segmentation's call (3.2), and
@@ -99,6 +108,8 @@ pub struct FlattenConfig {
 impl Default for FlattenConfig {
     fn default() -> Self {
         FlattenConfig {
+            method: FlattenMethod::default(),
+            arap: arap::ArapStop::default(),
             max_qc_mean: None,
             max_area_p99: None,
             max_split_depth: 32,
@@ -348,18 +359,37 @@ fn flatten_sorted(
     Ok(out)
 }
 
-/// Flattens one edge-connected chart, bisecting it while it is invalid.
+/// Flattens one edge-connected chart, bisecting it while its LSCM is
+/// invalid, then refines it by ARAP.
+///
+/// Whether to split is decided on both flattenings together (the LSCM must
+/// be a valid map, and both must keep `max_qc_mean` / `max_area_p99`), for
+/// either method: the atlas's charts are then the same triangles whichever
+/// method the job names, so
+/// `map` can compare the two on the very chart it draws on, and a change of
+/// `flatten.method` never moves a chart boundary. An ARAP map that folds
+/// (possible: local/global steps do not guarantee injectivity) is not used;
+/// the chart keeps its valid LSCM ([`ArapOutcome::Folded`]).
 fn flatten_component(
     mesh: &Mesh,
     chart: ChartMesh,
     cfg: &FlattenConfig,
     depth: u32,
 ) -> Result<Vec<ChartUv>, FlattenError> {
-    let flat = solve_chart(&chart, cfg)?;
-    if acceptable(&flat.metrics, cfg) {
-        return Ok(vec![flat]);
+    let lscm = solve_lscm(&chart, cfg)?;
+    let metrics = metrics::chart_metrics(&chart, &lscm.uv);
+    if acceptable(&metrics, cfg) {
+        let flat = with_arap(&chart, cfg, lscm, metrics.clone())?;
+        if flat
+            .alternative
+            .as_ref()
+            .is_none_or(|a| acceptable(&a.metrics, cfg))
+            && acceptable(&flat.metrics, cfg)
+        {
+            return Ok(vec![flat]);
+        }
     }
-    let m = &flat.metrics;
+    let m = &metrics;
     if chart.faces.len() < 2 || depth >= cfg.max_split_depth {
         return Err(FlattenError::Unflattenable {
             faces: chart.faces.len(),
@@ -397,8 +427,18 @@ fn acceptable(m: &ChartMetrics, cfg: &FlattenConfig) -> bool {
         && cfg.max_area_p99.is_none_or(|t| m.area_p99 <= t)
 }
 
-/// LSCM of one edge-connected chart, normalised and measured; no splitting.
-pub fn solve_chart(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<ChartUv, FlattenError> {
+/// The LSCM of one chart and what the ARAP refinement reuses from it.
+pub struct Lscm {
+    /// Normalised UV of every local vertex.
+    pub uv: Vec<[f64; 2]>,
+    /// The two pins.
+    pub pins: [u32; 2],
+    /// The symbolic analysis of the chart's pattern.
+    pub symbolic: lscm::LscmSymbolic,
+}
+
+/// LSCM of one edge-connected chart, normalised; no splitting, no ARAP.
+pub fn solve_lscm(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<Lscm, FlattenError> {
     let first_face = chart.faces[0];
     let faces = chart.faces.len();
     let boundary = chart.boundary_vertices();
@@ -410,7 +450,56 @@ pub fn solve_chart(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<ChartUv, Fl
     let val = lscm::assemble(chart, cfg.degenerate_clamp);
     let symbolic = lscm::LscmSymbolic::analyse(chart, &val)?;
     let uv = solve_pinned(chart, &symbolic, val, pins)?;
-    let metrics = metrics::chart_metrics(chart, &uv);
+    Ok(Lscm { uv, pins, symbolic })
+}
+
+/// The ARAP refinement of `lscm` ([`arap`]), normalised like it: turned to
+/// its pins, area-scaled, centred.
+pub fn solve_arap(
+    chart: &ChartMesh,
+    cfg: &FlattenConfig,
+    lscm: &Lscm,
+) -> Result<(Vec<[f64; 2]>, arap::Refined), FlattenError> {
+    let refined = arap::refine(
+        chart,
+        &lscm.symbolic,
+        cfg.degenerate_clamp,
+        &lscm.uv,
+        lscm.pins[0],
+        cfg.arap,
+    )?;
+    let mut uv = refined.uv.clone();
+    arap::align_to_pins(&mut uv, lscm.pins);
+    normalise(chart, &mut uv);
+    Ok((uv, refined))
+}
+
+/// The chart's [`ChartUv`] from its valid LSCM: refined by ARAP, measured,
+/// with `uv` per `cfg.method` and the other method as the alternative.
+fn with_arap(
+    chart: &ChartMesh,
+    cfg: &FlattenConfig,
+    lscm: Lscm,
+    lscm_metrics: ChartMetrics,
+) -> Result<ChartUv, FlattenError> {
+    let (arap_uv, refined) = solve_arap(chart, cfg, &lscm)?;
+    let arap_metrics = metrics::chart_metrics(chart, &arap_uv);
+    let folded = !arap_metrics.is_valid_map();
+    let report = ArapReport {
+        iterations: refined.energies.len() as u32 - 1,
+        energy_start: refined.energies[0],
+        energy_end: *refined.energies.last().expect("the start is recorded"),
+        outcome: if folded {
+            ArapOutcome::Folded
+        } else if refined.converged {
+            ArapOutcome::Converged
+        } else {
+            ArapOutcome::IterationCap
+        },
+    };
+    let lscm_set = (FlattenMethod::Lscm, lscm.uv, lscm_metrics);
+    let arap_set = (FlattenMethod::Arap, arap_uv, arap_metrics);
+    let ((method, uv, metrics), alternative) = choose(cfg.method, lscm_set, arap_set);
     Ok(ChartUv {
         id: 0,
         source_chart: 0,
@@ -418,8 +507,52 @@ pub fn solve_chart(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<ChartUv, Fl
         vertices: chart.vertices.clone(),
         triangles: chart.triangles.clone(),
         uv,
-        pins,
+        pins: lscm.pins,
         metrics,
+        method,
+        alternative: alternative.map(|(method, uv, metrics)| AlternativeUv {
+            method,
+            uv,
+            metrics,
+        }),
+        arap: report,
+    })
+}
+
+/// A flattening of one chart: method, UV, metrics.
+type UvSet = (FlattenMethod, Vec<[f64; 2]>, ChartMetrics);
+
+/// The chart's UV and its alternative: `method`'s, unless it is ARAP's and
+/// that is not a valid map — then the (valid) LSCM, with no alternative.
+fn choose(method: FlattenMethod, lscm: UvSet, arap: UvSet) -> (UvSet, Option<UvSet>) {
+    match (method, arap.2.is_valid_map()) {
+        (_, false) => (lscm, None),
+        (FlattenMethod::Lscm, true) => (lscm, Some(arap)),
+        (FlattenMethod::Arap, true) => (arap, Some(lscm)),
+    }
+}
+
+/// One edge-connected chart flattened and measured, no splitting: the LSCM
+/// and, when it is a valid map, its ARAP refinement (`uv` per
+/// `cfg.method`). An invalid LSCM comes back as it is, to be split.
+pub fn solve_chart(chart: &ChartMesh, cfg: &FlattenConfig) -> Result<ChartUv, FlattenError> {
+    let lscm = solve_lscm(chart, cfg)?;
+    let metrics = metrics::chart_metrics(chart, &lscm.uv);
+    if metrics.is_valid_map() {
+        return with_arap(chart, cfg, lscm, metrics);
+    }
+    Ok(ChartUv {
+        id: 0,
+        source_chart: 0,
+        faces: chart.faces.clone(),
+        vertices: chart.vertices.clone(),
+        triangles: chart.triangles.clone(),
+        uv: lscm.uv,
+        pins: lscm.pins,
+        metrics,
+        method: FlattenMethod::Lscm,
+        alternative: None,
+        arap: ArapReport::default(),
     })
 }
 

@@ -37,6 +37,24 @@ fn max_edge_error(mesh: &Mesh, c: &ChartUv) -> f64 {
     worst
 }
 
+/// Mean relative change of an edge length from 3D to UV (each edge once
+/// per triangle).
+fn mean_edge_error(mesh: &Mesh, c: &ChartUv) -> f64 {
+    let mut sum = 0.0;
+    for t in &c.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            let l3 = norm(sub(
+                mesh.positions[c.vertices[b] as usize],
+                mesh.positions[c.vertices[a] as usize],
+            ));
+            let luv = (c.uv[b][0] - c.uv[a][0]).hypot(c.uv[b][1] - c.uv[a][1]);
+            sum += (luv / l3 - 1.0).abs();
+        }
+    }
+    sum / (3 * c.triangles.len()) as f64
+}
+
 fn uv_area_total(c: &ChartUv) -> f64 {
     c.triangles
         .iter()
@@ -165,10 +183,17 @@ fn uv_is_centred_and_pins_lie_on_the_u_axis() {
 fn a_curved_disk_flattens_without_flips_and_nearly_conformal() {
     // Spherical cap of 60° half-angle on the unit disk.
     let mesh = disk(16, |x, y| (4.0 / 3.0 - x * x - y * y).max(0.0).sqrt());
-    let out = flatten_faces(&mesh, &all_faces(&mesh), &FlattenConfig::default()).unwrap();
+    let cfg = FlattenConfig {
+        method: FlattenMethod::Lscm,
+        ..FlattenConfig::default()
+    };
+    let out = flatten_faces(&mesh, &all_faces(&mesh), &cfg).unwrap();
     assert_eq!(out.len(), 1);
     assert_valid(&mesh, &out[0]);
     assert!(out[0].metrics.qc_mean < 1.05, "{:?}", out[0].metrics);
+    // Its ARAP refinement trades a little of that for lengths, unfolded.
+    let arap = &out[0].alternative.as_ref().unwrap().metrics;
+    assert!(arap.is_valid_map() && arap.qc_mean < 1.1, "{arap:?}");
 }
 
 #[test]
@@ -232,7 +257,9 @@ fn the_qc_limit_splits_a_distorted_chart() {
     assert!(out.len() >= 2);
     for c in &out {
         assert_valid(&mesh, c);
+        // Both flattenings keep the limit, so both methods give these charts.
         assert!(c.metrics.qc_mean <= limit);
+        assert!(c.alternative.as_ref().unwrap().metrics.qc_mean <= limit);
     }
 }
 
@@ -483,3 +510,211 @@ proptest! {
         prop_assert_eq!(out[0].metrics.flipped, 0);
     }
 }
+
+// ---- ARAP ------------------------------------------------------------------
+
+/// Largest relative change of an edge length from 3D to `uv` on `chart`.
+fn chart_edge_error(chart: &ChartMesh, uv: &[[f64; 2]]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for t in &chart.triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            let l3 = norm(sub(chart.positions[b], chart.positions[a]));
+            let luv = (uv[b][0] - uv[a][0]).hypot(uv[b][1] - uv[a][1]);
+            worst = worst.max((luv / l3 - 1.0).abs());
+        }
+    }
+    worst
+}
+
+fn cylinder_patch() -> Mesh {
+    // Half a turn of radius 0.05 m, 0.08 m high: flat quads, exactly developable.
+    let (r, turn) = (0.05, std::f64::consts::PI);
+    grid(24, 10, |x, y| {
+        [r * (turn * x).cos(), r * (turn * x).sin(), 0.08 * y]
+    })
+}
+
+/// Started far from the answer — the LSCM unrolling sheared and stretched
+/// by 30 % — ARAP brings a developable cylinder patch back to an isometry:
+/// every edge keeps its length to 1e-6, and the energy falls to rounding.
+#[test]
+fn arap_unrolls_a_cylinder_patch_from_a_distorted_start() {
+    let mesh = cylinder_patch();
+    let chart = ChartMesh::new(&mesh, &all_faces(&mesh));
+    let cfg = FlattenConfig::default();
+    let lscm = solve_lscm(&chart, &cfg).unwrap();
+    assert!(chart_edge_error(&chart, &lscm.uv) < 1e-9);
+    let start: Vec<[f64; 2]> = lscm
+        .uv
+        .iter()
+        .map(|p| [1.3 * p[0] + 0.4 * p[1], 0.9 * p[1] + 0.05 * (20.0 * p[0]).sin()])
+        .collect();
+    assert!(chart_edge_error(&chart, &start) > 0.2);
+    let stop = arap::ArapStop {
+        max_iterations: 2000,
+        relative_tolerance: 1e-12,
+    };
+    let refined = arap::refine(
+        &chart,
+        &lscm.symbolic,
+        cfg.degenerate_clamp,
+        &start,
+        lscm.pins[0],
+        stop,
+    )
+    .unwrap();
+    let e = chart_edge_error(&chart, &refined.uv);
+    assert!(
+        e < 1e-6,
+        "edge error {e:e} after {} iterations, energy {:e} → {:e}",
+        refined.energies.len() - 1,
+        refined.energies[0],
+        refined.energies.last().unwrap()
+    );
+    // And through the stage: the ARAP map of the patch is an isometry too.
+    let out = flatten_faces(&mesh, &all_faces(&mesh), &cfg).unwrap();
+    assert_eq!(out[0].method, FlattenMethod::Arap);
+    assert_valid(&mesh, &out[0]);
+    assert!(max_edge_error(&mesh, &out[0]) < 1e-9);
+}
+
+/// Local and global steps each minimise the energy over their block, so it
+/// never rises (to rounding), on curved charts where it cannot reach 0.
+#[test]
+fn arap_energy_decreases_monotonically() {
+    let shapes = [
+        disk(12, |x, y| 0.6 * (-(x * x + y * y) * 3.0).exp()),
+        disk(10, |x, y| 0.3 * x * y + 0.2 * (3.0 * x).sin()),
+        keep_faces(&super::test_meshes::holed_sphere(3), |_, p| {
+            p.iter().all(|c| c[2] > -0.2)
+        }),
+    ];
+    for (i, mesh) in shapes.iter().enumerate() {
+        let chart = ChartMesh::new(mesh, &all_faces(mesh));
+        let cfg = FlattenConfig::default();
+        let lscm = solve_lscm(&chart, &cfg).unwrap();
+        let stop = arap::ArapStop {
+            max_iterations: 40,
+            relative_tolerance: 0.0,
+        };
+        let r = arap::refine(&chart, &lscm.symbolic, cfg.degenerate_clamp, &lscm.uv, lscm.pins[0], stop)
+            .unwrap();
+        assert_eq!(r.energies.len(), 41, "shape {i}");
+        assert!(r.energies[0] > 1e-6, "shape {i} is curved: {:?}", r.energies[0]);
+        for (k, w) in r.energies.windows(2).enumerate() {
+            assert!(
+                w[1] <= w[0] * (1.0 + 1e-12),
+                "shape {i}: energy rose at iteration {}: {:e} → {:e}",
+                k + 1,
+                w[0],
+                w[1]
+            );
+        }
+        assert!(r.energies[40] < 0.9 * r.energies[0], "shape {i}: {:?}", r.energies);
+    }
+}
+
+/// ARAP keeps lengths better than LSCM on a doubly curved chart: on this
+/// Gaussian bump the mean relative change of an edge's length falls from
+/// 4.6 % to 2.9 % (the rest is the bump's curvature, which no flattening
+/// removes: ARAP has converged after a few iterations, its energy halved).
+#[test]
+fn arap_keeps_lengths_where_lscm_does_not() {
+    let mesh = disk(14, |x, y| 0.5 * (-(x * x + y * y) * 2.0).exp());
+    let faces = all_faces(&mesh);
+    let spread = |method| {
+        let cfg = FlattenConfig {
+            method,
+            ..FlattenConfig::default()
+        };
+        let out = flatten_faces(&mesh, &faces, &cfg).unwrap();
+        assert_eq!(out.len(), 1);
+        let c = &out[0];
+        assert_eq!(c.method, method);
+        assert_valid(&mesh, c);
+        mean_edge_error(&mesh, c)
+    };
+    let (lscm, arap) = (spread(FlattenMethod::Lscm), spread(FlattenMethod::Arap));
+    assert!(arap < 0.7 * lscm, "edge length error: ARAP {arap:.4}, LSCM {lscm:.4}");
+}
+
+/// Both flattenings are in every chart, whichever the job names, and they
+/// cover the same triangles: `uv` and `alternative` swap with the method.
+#[test]
+fn every_chart_carries_both_flattenings() {
+    let mesh = disk(8, |x, y| 0.3 * (x * x - y * y));
+    let faces = all_faces(&mesh);
+    let run = |method| {
+        let cfg = FlattenConfig {
+            method,
+            ..FlattenConfig::default()
+        };
+        flatten_faces(&mesh, &faces, &cfg).unwrap().remove(0)
+    };
+    let (l, a) = (run(FlattenMethod::Lscm), run(FlattenMethod::Arap));
+    let (la, aa) = (l.alternative.as_ref().unwrap(), a.alternative.as_ref().unwrap());
+    assert_eq!((la.method, aa.method), (FlattenMethod::Arap, FlattenMethod::Lscm));
+    assert_eq!(l.uv, aa.uv);
+    assert_eq!(a.uv, la.uv);
+    assert_eq!(l.metrics, aa.metrics);
+    assert_eq!(l.arap, a.arap);
+    assert!(matches!(a.arap.outcome, ArapOutcome::Converged | ArapOutcome::IterationCap));
+    assert!(a.arap.energy_end < a.arap.energy_start);
+}
+
+/// An ARAP map that folds is not used: the chart keeps its LSCM, says so,
+/// and carries no ARAP alternative.
+#[test]
+fn a_folded_arap_map_falls_back_to_the_lscm() {
+    let lscm_set = (FlattenMethod::Lscm, vec![[0.0; 2]], ChartMetrics::default());
+    let folded = ChartMetrics {
+        flipped: 3,
+        ..ChartMetrics::default()
+    };
+    let arap_set = (FlattenMethod::Arap, vec![[1.0; 2]], folded);
+    let (chosen, alternative) = choose(FlattenMethod::Arap, lscm_set.clone(), arap_set.clone());
+    assert_eq!(chosen.0, FlattenMethod::Lscm);
+    assert!(alternative.is_none());
+    let ok = (FlattenMethod::Arap, vec![[1.0; 2]], ChartMetrics::default());
+    let (chosen, alternative) = choose(FlattenMethod::Arap, lscm_set, ok);
+    assert_eq!(chosen.0, FlattenMethod::Arap);
+    assert_eq!(alternative.unwrap().0, FlattenMethod::Lscm);
+}
+
+/// No generated shape folds under ARAP: the curved disks, the holed sphere
+/// flattened whole (split where its LSCM folds) and the project's rabbit and
+/// whiteboard through `segment`.
+#[test]
+fn arap_folds_no_generated_shape() {
+    let mut meshes = vec![
+        ("bump".to_string(), disk(12, |x, y| 0.6 * (-(x * x + y * y) * 3.0).exp())),
+        ("saddle".to_string(), disk(10, |x, y| 0.4 * (x * x - y * y))),
+        ("holed sphere".to_string(), super::test_meshes::holed_sphere(4)),
+        ("cylinder".to_string(), cylinder_patch()),
+    ];
+    let segmented = [
+        ("rabbit", robodraw_mesh::examples::rabbit()),
+        ("whiteboard", robodraw_mesh::examples::whiteboard()),
+    ];
+    for (name, mesh) in meshes.drain(..) {
+        let atlas = flatten(&mesh, &one_chart(&mesh), &FlattenConfig::default()).unwrap();
+        assert_no_arap_fold(&name, &mesh, &atlas);
+    }
+    for (name, mesh) in segmented {
+        let charts = crate::segment(&mesh, &crate::SegmentConfig::default()).unwrap();
+        let atlas = flatten(&mesh, &charts, &FlattenConfig::default()).unwrap();
+        assert_no_arap_fold(name, &mesh, &atlas);
+    }
+}
+
+fn assert_no_arap_fold(name: &str, mesh: &Mesh, atlas: &Atlas) {
+    for c in &atlas.charts {
+        assert_valid(mesh, c);
+        assert_eq!(c.method, FlattenMethod::Arap, "{name} chart {}: {:?}", c.id, c.arap);
+        assert_ne!(c.arap.outcome, ArapOutcome::Folded, "{name} chart {}", c.id);
+        let alt = c.alternative.as_ref().expect("the LSCM alternative");
+        assert!(alt.metrics.is_valid_map());
+    }
+}
+

@@ -10,16 +10,107 @@
 //!   difference, in degrees. Signs are comparable because the placement
 //!   never mirrors the pattern as seen from outside.
 
+//!
+//! Both flattening methods: [`compare`] places the pattern a second time on
+//! the chart's other flattening, which the flatten artifact carries
+//! ([`crate::atlas::AlternativeUv`]), and reports every pattern stroke under
+//! both. The second UV set is stored rather than recomputed here because a
+//! re-plan (a rotation change reruns `map`) must stay in milliseconds: an
+//! ARAP solve is tens of milliseconds on a large chart, a stored UV set
+//! costs only its bytes in the cache. The two placements run on rayon
+//! side by side.
+
 use robodraw_mesh::mesh::{cross, dot, norm, sub};
 
-use crate::surface::SurfacePoint;
+use crate::atlas::{Atlas, FlattenMethod};
+use crate::surface::{MethodDistortion, StrokeDistortion, SurfacePoint, SurfaceStroke, SurfaceStrokes};
+
+/// The atlas with every chart's alternative flattening in its place (and
+/// its own as the alternative), or `None` when no chart has one.
+pub(crate) fn swapped(atlas: &Atlas) -> Option<Atlas> {
+    if atlas.charts.iter().all(|c| c.alternative.is_none()) {
+        return None;
+    }
+    let charts = atlas
+        .charts
+        .iter()
+        .map(|c| {
+            let mut c = c.clone();
+            if let Some(mut alt) = c.alternative.take() {
+                std::mem::swap(&mut c.uv, &mut alt.uv);
+                std::mem::swap(&mut c.metrics, &mut alt.metrics);
+                std::mem::swap(&mut c.method, &mut alt.method);
+                c.alternative = Some(alt);
+            }
+            c
+        })
+        .collect();
+    Some(Atlas { charts })
+}
+
+/// Fills `main.distortion` from its own strokes and, when it is a mapping
+/// on the other method's flattening, from `other`'s (`pattern_strokes`:
+/// the pattern's stroke count).
+pub(crate) fn compare(main: &mut SurfaceStrokes, other: Option<&SurfaceStrokes>, pattern_strokes: usize) {
+    let mine = per_pattern_stroke(&main.strokes, pattern_strokes);
+    let theirs = other
+        .filter(|o| o.method != main.method)
+        .map(|o| per_pattern_stroke(&o.strokes, pattern_strokes))
+        .unwrap_or_else(|| vec![None; pattern_strokes]);
+    main.distortion = mine
+        .into_iter()
+        .zip(theirs)
+        .map(|(m, o)| match main.method {
+            FlattenMethod::Lscm => StrokeDistortion { lscm: m, arap: o },
+            FlattenMethod::Arap => StrokeDistortion { lscm: o, arap: m },
+        })
+        .collect();
+}
+
+/// Length error and worst corner of every pattern stroke over its pieces
+/// (`None` for a stroke no piece of which landed).
+fn per_pattern_stroke(strokes: &[SurfaceStroke], count: usize) -> Vec<Option<MethodDistortion>> {
+    // (surface length, drawn length, worst corner) per pattern stroke.
+    let mut acc: Vec<Option<(f64, f64, f64)>> = vec![None; count];
+    for s in strokes {
+        let Some(slot) = acc.get_mut(s.pattern_stroke as usize) else {
+            continue;
+        };
+        let surface = polyline_length(&s.points);
+        let drawn = if s.length_ratio > 0.0 {
+            surface / s.length_ratio
+        } else {
+            0.0
+        };
+        let a = slot.get_or_insert((0.0, 0.0, 0.0));
+        a.0 += surface;
+        a.1 += drawn;
+        a.2 = a.2.max(s.max_corner_angle_error_deg);
+    }
+    acc.into_iter()
+        .map(|a| {
+            a.map(|(surface, drawn, corner)| MethodDistortion {
+                length_error_pct: if drawn > 0.0 {
+                    100.0 * (surface / drawn - 1.0)
+                } else {
+                    0.0
+                },
+                max_corner_angle_error_deg: corner,
+            })
+        })
+        .collect()
+}
+
+fn polyline_length(points: &[SurfacePoint]) -> f64 {
+    points
+        .windows(2)
+        .map(|w| norm(sub(w[1].position, w[0].position)))
+        .sum()
+}
 
 /// Surface length / placed pattern length; 1 for a stroke of no length.
 pub(crate) fn length_ratio(surface: &[SurfacePoint], pattern: &[[f64; 2]], scale: f64) -> f64 {
-    let s: f64 = surface
-        .windows(2)
-        .map(|w| norm(sub(w[1].position, w[0].position)))
-        .sum();
+    let s = polyline_length(surface);
     let p: f64 = pattern
         .windows(2)
         .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt())

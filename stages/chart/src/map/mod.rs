@@ -196,8 +196,29 @@ pub enum MapError {
 ///
 /// The result's points carry position, normal, face, barycentric
 /// coordinates (in the mesh face's corner order) and UV; every stroke
-/// carries its length ratio and largest corner angle error.
+/// carries its length ratio and largest corner angle error, and every
+/// pattern stroke its distortion under both flattening methods
+/// ([`distortion::compare`]: the same placement on the other flattening).
 pub fn map(
+    mesh: &Mesh,
+    atlas: &Atlas,
+    strokes: &Strokes,
+    p: &Placement,
+) -> Result<SurfaceStrokes, MapError> {
+    let other_atlas = distortion::swapped(atlas);
+    let (main, other) = rayon::join(
+        || map_on(mesh, atlas, strokes, p),
+        || other_atlas.as_ref().map(|a| map_on(mesh, a, strokes, p)),
+    );
+    let mut main = main?;
+    // The other method may not fit where this one does: then it has no figures.
+    let other = other.and_then(Result::ok);
+    distortion::compare(&mut main, other.as_ref(), strokes.strokes.len());
+    Ok(main)
+}
+
+/// [`map`] on one flattening, without the comparison.
+fn map_on(
     mesh: &Mesh,
     atlas: &Atlas,
     strokes: &Strokes,
@@ -300,6 +321,8 @@ pub fn map(
             uv_centre: centre,
         },
         strokes: out,
+        method: chart.method,
+        distortion: Vec::new(),
     })
 }
 

@@ -26,6 +26,9 @@ fn atlas_with(mesh: &Mesh, uv_of: impl Fn([f64; 3]) -> [f64; 2]) -> Atlas {
                 area: mesh.area(),
                 ..Default::default()
             },
+            method: crate::atlas::FlattenMethod::Lscm,
+            alternative: None,
+            arap: Default::default(),
         }],
     }
 }
