@@ -13,7 +13,7 @@ use robodraw::cache::Cache;
 use robodraw::job::JobFile;
 use robodraw::pipeline::RunOptions;
 use robodraw::stages::PIPELINE;
-use robodraw_chart::{Atlas, Charts, SurfaceStrokes};
+use robodraw_chart::{Atlas, Charts, FlattenMethod, MethodDistortion, SurfaceStrokes};
 
 /// One real mesh and where the smiley goes on it.
 struct Case {
@@ -113,10 +113,22 @@ fn every_real_mesh_runs_through_check_without_folds_and_with_a_conformal_anchor_
             charts.anchor_chart,
             "{file}: the pattern is on the anchor's chart"
         );
+        // Issue 3's bar is on the conformal map; the chart draws with ARAP's
+        // (the default), which trades some of it for lengths.
+        let lscm = match anchor_chart.method {
+            FlattenMethod::Lscm => &anchor_chart.metrics,
+            FlattenMethod::Arap => &anchor_chart.alternative.as_ref().unwrap().metrics,
+        };
         assert!(
-            anchor_chart.metrics.qc_mean <= 1.05,
-            "{file}: area-weighted mean σ1/σ2 of the anchor chart is {:.4}",
-            anchor_chart.metrics.qc_mean
+            lscm.qc_mean <= 1.05,
+            "{file}: area-weighted mean σ1/σ2 of the anchor chart's LSCM is {:.4}",
+            lscm.qc_mean
+        );
+        assert_eq!(
+            anchor_chart.method,
+            FlattenMethod::Arap,
+            "{file}: {:?}",
+            anchor_chart.arap
         );
         let plan = out
             .artifacts
@@ -158,4 +170,122 @@ fn every_real_mesh_runs_through_check_without_folds_and_with_a_conformal_anchor_
             m.force.max_n
         );
     }
+}
+
+/// The pattern through `map` on one real mesh with `placement` (TOML keys of
+/// `[placement]`), or the stage's error.
+fn map_on(
+    dir: &std::path::Path,
+    case: &Case,
+    pattern: &str,
+    placement: &str,
+) -> Result<SurfaceStrokes, String> {
+    let sb = common::Sandbox::new();
+    let text = format!(
+        "[object]\nmesh = \"{}\"\nunits = \"{}\"\n[pattern]\nfile = \"{}\"\n[placement]\n{placement}\n",
+        dir.join(case.file).display(),
+        case.units,
+        common::repo().join("examples").join(pattern).display()
+    );
+    let job = JobFile::load(&sb.write("job.toml", &text)).unwrap_or_else(|d| panic!("{d}"));
+    let cache = Cache::create(&sb.cache()).unwrap();
+    let opts = RunOptions {
+        until: Some("map"),
+        force: &[],
+        lock_timeout: Duration::from_secs(60),
+    };
+    let out = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
+    if let Some(r) = out.reports.iter().find(|r| r.error.is_some()) {
+        return Err(format!("{}: {}", r.stage, r.error.as_ref().unwrap()));
+    }
+    Ok((*out.artifacts.get::<SurfaceStrokes>("map").unwrap()).clone())
+}
+
+/// Issue 11's target for length-true flattening, on the shared meshes'
+/// placements — the anchored ones above and the default one (no anchor, no
+/// size: the γ fit on the largest chart, clipped where the box fit leaves
+/// the chart) — with the smiley and the text pattern: wherever a stroke
+/// comes out more than 5 % off its drawn length under LSCM, ARAP's error
+/// is at most half of it. Angles: on every placement the worst corner-angle
+/// error under ARAP is within 5°, or — where even the conformal map, which
+/// is the best there is for angles, bends a corner by more — no worse than
+/// LSCM's (the bunny's default placement, a smiley as large as the chart:
+/// 7.0° LSCM, 5.7° ARAP; the back's curvature under so large a pattern is
+/// what bends it). The 99th percentile of the strokes' worst corners is
+/// printed. Prints the table the README quotes.
+#[test]
+fn arap_halves_the_length_error_where_lscm_exceeds_5_percent() {
+    let Some(dir) = extra_meshes("arap_halves_the_length_error_where_lscm_exceeds_5_percent")
+    else {
+        return;
+    };
+    let mut angles = Vec::new();
+    let mut judged = 0;
+    for case in &MESHES {
+        let [x, y, z] = case.anchor;
+        let anchored = format!(
+            "anchor = {{ point_mm = [{x}, {y}, {z}] }}\nsize_mm = {}",
+            case.size
+        );
+        for (name, placement) in [("anchored", anchored.as_str()), ("default", "clip = true")] {
+            for pattern in ["smiley.svg", "text.svg"] {
+                let surface = match map_on(&dir, case, pattern, placement) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        eprintln!("{} {name} {pattern}: not mapped: {e}", case.file);
+                        continue;
+                    }
+                };
+                assert_eq!(surface.method, FlattenMethod::Arap);
+                let pct = |d: Option<MethodDistortion>| d.map(|d| d.length_error_pct);
+                let (mut worst_l, mut worst_a) = (0.0f64, 0.0f64);
+                for (i, d) in surface.distortion.iter().enumerate() {
+                    let (Some(l), Some(a)) = (d.lscm, d.arap) else {
+                        continue;
+                    };
+                    angles.push(a.max_corner_angle_error_deg);
+                    worst_l = worst_l.max(l.length_error_pct.abs());
+                    worst_a = worst_a.max(a.length_error_pct.abs());
+                    if l.length_error_pct.abs() > 5.0 {
+                        judged += 1;
+                        assert!(
+                            a.length_error_pct.abs() <= 0.5 * l.length_error_pct.abs(),
+                            "{} {name} {pattern} stroke {i}: LSCM {:?} %, ARAP {:?} %",
+                            case.file,
+                            pct(d.lscm),
+                            pct(d.arap)
+                        );
+                    }
+                }
+                let corner =
+                    |pick: fn(&robodraw_chart::StrokeDistortion) -> Option<MethodDistortion>| {
+                        surface
+                            .distortion
+                            .iter()
+                            .filter_map(pick)
+                            .map(|d| d.max_corner_angle_error_deg)
+                            .fold(0.0, f64::max)
+                    };
+                let (corner_l, corner_a) = (corner(|d| d.lscm), corner(|d| d.arap));
+                eprintln!(
+                    "{} {name} {pattern}: {} strokes, worst |length error| LSCM {worst_l:.1} %, ARAP {worst_a:.1} %; worst corner LSCM {corner_l:.1}°, ARAP {corner_a:.1}°",
+                    case.file,
+                    surface.distortion.len(),
+                );
+                assert!(
+                    corner_a <= corner_l.max(5.0),
+                    "{} {name} {pattern}: worst corner ARAP {corner_a:.2}°, LSCM {corner_l:.2}°",
+                    case.file
+                );
+            }
+        }
+    }
+    angles.sort_by(f64::total_cmp);
+    assert!(!angles.is_empty(), "some placement mapped");
+    let p99 = angles[((angles.len() as f64 * 0.99).ceil() as usize).min(angles.len()) - 1];
+    eprintln!(
+        "{} strokes over 5 % under LSCM; ARAP worst corner-angle error p99 {p99:.2}° over {} strokes",
+        judged,
+        angles.len()
+    );
 }

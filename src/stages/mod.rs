@@ -66,9 +66,10 @@ static STAGES: [StageDef; 10] = [
     StageDef {
         name: "flatten",
         // 2: real–complex split of the solve (same charts, last-bit differences).
-        version: 2,
+        // 3: ARAP refinement (flatten.method, default arap); both flattenings in the atlas.
+        version: 3,
         inputs: &["mesh", "segment"],
-        summary: "flatten every chart by least-squares conformal maps (3.1)",
+        summary: "flatten every chart by least-squares conformal maps (3.1), refined as rigid as possible",
         artifact: "Atlas",
         params: chart::flatten_params,
         sources: no_sources,
@@ -79,7 +80,8 @@ static STAGES: [StageDef; 10] = [
     StageDef {
         name: "map",
         // 2: the artifact records the UV placement (scale, angle, mirror).
-        version: 2,
+        // 3: every stroke's distortion under both flattening methods.
+        version: 3,
         inputs: &["mesh", "flatten", "pattern"],
         summary: "place the pattern on a chart and lift it onto the surface (3.3)",
         artifact: "SurfaceStrokes",

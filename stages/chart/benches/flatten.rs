@@ -20,7 +20,16 @@
 //! * `bunny_atlas_2_threads/segment_flatten`: `segment` with its defaults
 //!   and `flatten` of its atlas on two threads (issue target ≤ 300 ms;
 //!   uvunwrap 0.3 needs 0.82 s here for its 63-chart atlas), and
-//!   `flatten_only` for the flatten share.
+//!   `flatten_only` for the flatten share (both include the ARAP
+//!   refinement of every chart, the default `flatten.method`).
+//! * `bunny_anchor_chart/arap`: the ARAP refinement alone (factor of the
+//!   cotangent Laplacian on the LSCM's symbolic analysis, local/global
+//!   iterations to the default stop, turn, normalise) of the chart that
+//!   holds the pattern in `tests/real_meshes.rs` (segment with the
+//!   footprint of the 30 mm smiley at the bunny's back), issue 11's
+//!   ≤ 50 ms target; `bunny_anchor_chart/lscm` is the LSCM of the same
+//!   chart, and `flatten_chart` the stage's whole work on it (LSCM,
+//!   metrics, ARAP, metrics).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -30,8 +39,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use faer::c64;
 use robodraw_chart::flatten::chart_mesh::ChartMesh;
 use robodraw_chart::flatten::lscm::{self, LscmSymbolic, SolvePath};
-use robodraw_chart::flatten::{FlattenConfig, flatten, metrics, normalise, pins, solve_chart};
-use robodraw_chart::{Charts, SegmentConfig, segment};
+use robodraw_chart::flatten::{
+    FlattenConfig, flatten, flatten_faces, metrics, normalise, pins, solve_arap, solve_chart,
+    solve_lscm,
+};
+use robodraw_chart::{Anchor, Charts, Footprint, SegmentConfig, segment};
 use robodraw_mesh::Mesh;
 
 fn bunny() -> Option<Mesh> {
@@ -224,5 +236,56 @@ fn print_phase_table(mesh: &Mesh, faces: &[u32], cfg: &FlattenConfig) {
     eprintln!("  {:<22} {total:>7.2} ms", "sum of medians");
 }
 
-criterion_group!(benches, bench_bunny);
+/// The anchor chart of `tests/real_meshes.rs`'s bunny case: the smiley,
+/// 30 mm wide, at (−25.3, 126.2, 11.5) mm.
+fn bench_anchor_chart(c: &mut Criterion) {
+    let Some(mesh) = bunny() else {
+        eprintln!("skipped: flatten benches: stanford-bunny.obj not found");
+        return;
+    };
+    let seg = SegmentConfig {
+        footprint: Some(Footprint {
+            anchor: Anchor::Point([-0.0253, 0.1262, 0.0115]),
+            // Half the diagonal of the smiley's (square) box at 30 mm.
+            radius: 0.5 * 0.030 * std::f64::consts::SQRT_2,
+        }),
+        ..SegmentConfig::default()
+    };
+    let charts = segment(&mesh, &seg).unwrap();
+    let anchor = charts.anchor_chart.expect("the footprint has a chart");
+    let faces: Vec<u32> = (0..mesh.faces.len() as u32)
+        .filter(|&f| charts.face_chart[f as usize] == anchor)
+        .collect();
+    let cfg = FlattenConfig::default();
+    let chart = ChartMesh::new(&mesh, &faces);
+    let lscm = solve_lscm(&chart, &cfg).unwrap();
+    let (_, refined) = solve_arap(&chart, &cfg, &lscm).unwrap();
+    let parts = flatten_faces(&mesh, &faces, &cfg).unwrap();
+    eprintln!(
+        "bunny anchor chart: {} faces, {} vertices, {} part(s); ARAP {} iterations, energy {:.3e} -> {:.3e}",
+        faces.len(),
+        chart.vertex_count(),
+        parts.len(),
+        refined.energies.len() - 1,
+        refined.energies[0],
+        refined.energies.last().unwrap()
+    );
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut g = c.benchmark_group("bunny_anchor_chart");
+    g.bench_function("arap", |b| {
+        b.iter(|| black_box(solve_arap(&chart, &cfg, &lscm).unwrap()))
+    });
+    g.bench_function("lscm", |b| {
+        b.iter(|| black_box(solve_lscm(&chart, &cfg).unwrap()))
+    });
+    g.bench_function("flatten_chart", |b| {
+        b.iter(|| one_thread.install(|| black_box(flatten_faces(&mesh, &faces, &cfg).unwrap())))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_bunny, bench_anchor_chart);
 criterion_main!(benches);

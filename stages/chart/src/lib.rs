@@ -15,7 +15,9 @@ pub mod segment;
 pub mod surface;
 
 pub use anchor::{Anchor, AnchorError, SnappedAnchor};
-pub use atlas::{AlternativeUv, ArapOutcome, ArapReport, Atlas, ChartMetrics, ChartUv, FlattenMethod};
+pub use atlas::{
+    AlternativeUv, ArapOutcome, ArapReport, Atlas, ChartMetrics, ChartUv, FlattenMethod,
+};
 pub use charts::Charts;
 pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
 pub use map::{MapError, NormalMode, Placement, map};

@@ -15,8 +15,8 @@ use std::fmt::Write;
 use robodraw_mesh::Mesh;
 
 use crate::atlas::ChartUv;
-use scale::{colour, hex, length_scale};
 use crate::surface::{SurfaceStrokes, UvPlacement};
+use scale::{colour, hex, length_scale};
 
 /// The chart as an OBJ: its vertices (`v`), their UV (`vt`, metres) and its
 /// triangles as `f v/vt` (one local vertex = one `v` and one `vt`).
@@ -161,7 +161,12 @@ pub fn chart_svg(mesh: &Mesh, chart: &ChartUv, strokes: Option<&SurfaceStrokes>)
 
 /// The same picture as [`chart_svg`] as a PNG whose longer side is `px`
 /// pixels (at least 16).
-pub fn chart_png(mesh: &Mesh, chart: &ChartUv, strokes: Option<&SurfaceStrokes>, px: u32) -> Vec<u8> {
+pub fn chart_png(
+    mesh: &Mesh,
+    chart: &ChartUv,
+    strokes: Option<&SurfaceStrokes>,
+    px: u32,
+) -> Vec<u8> {
     use tiny_skia::{
         Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Stroke, Transform,
     };
@@ -205,7 +210,13 @@ pub fn chart_png(mesh: &Mesh, chart: &ChartUv, strokes: Option<&SurfaceStrokes>,
         let [r, g, bl] = colour(*e, scale.range);
         paint.set_color_rgba8(r, g, bl, 0xff);
         if let Some(path) = tri.finish() {
-            pixmap.fill_path(&path, &paint, FillRule::Winding, Transform::identity(), None);
+            pixmap.fill_path(
+                &path,
+                &paint,
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
             // The fill's own edge, so that anti-aliasing leaves no seams.
             pixmap.stroke_path(&path, &paint, &edge, Transform::identity(), None);
         }
@@ -240,7 +251,14 @@ pub fn chart_png(mesh: &Mesh, chart: &ChartUv, strokes: Option<&SurfaceStrokes>,
         }
     }
     let wf = w as f32;
-    scale::png_legend(&mut pixmap, 0.1 * wf, h as f32 + cell, 0.8 * wf, cell, scale.range);
+    scale::png_legend(
+        &mut pixmap,
+        0.1 * wf,
+        h as f32 + cell,
+        0.8 * wf,
+        cell,
+        scale.range,
+    );
     pixmap
         .encode_png()
         .expect("PNG encoding of an in-memory pixmap")
@@ -322,7 +340,10 @@ mod tests {
                 && svg.contains("<polyline")
                 && svg.trim_end().ends_with("</svg>")
         );
-        assert!(svg.contains("length-scale") && svg.contains("+2%"), "the legend");
+        assert!(
+            svg.contains("length-scale") && svg.contains("+2%"),
+            "the legend"
+        );
         let png = chart_png(&mesh, &chart, Some(&strokes), 200);
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
         let plain = chart_png(&mesh, &chart, None, 200);

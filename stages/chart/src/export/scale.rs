@@ -112,7 +112,11 @@ pub(super) fn svg_legend(s: &mut String, x: f64, y: f64, w: f64, fs: f64, range:
     );
     let [lo, mid, hi] = labels(range);
     let ty = y + bar + fs;
-    for (text, at, anchor) in [(lo, x, "start"), (mid, x + 0.5 * w, "middle"), (hi, x + w, "end")] {
+    for (text, at, anchor) in [
+        (lo, x, "start"),
+        (mid, x + 0.5 * w, "middle"),
+        (hi, x + w, "end"),
+    ] {
         let _ = writeln!(
             s,
             r#"<text x="{at:.3}" y="{ty:.3}" font-family="sans-serif" font-size="{fs:.3}" text-anchor="{anchor}">{text}</text>"#
@@ -149,7 +153,14 @@ fn glyph(c: char) -> [u8; 5] {
 /// PNG legend: a colour bar in the band from row `y` down, `w` pixels wide
 /// at column `x`, with the three labels drawn in a pixel font (tiny-skia
 /// has no text) of `cell` pixels per font pixel.
-pub(super) fn png_legend(pixmap: &mut tiny_skia::Pixmap, x: f32, y: f32, w: f32, cell: f32, range: f64) {
+pub(super) fn png_legend(
+    pixmap: &mut tiny_skia::Pixmap,
+    x: f32,
+    y: f32,
+    w: f32,
+    cell: f32,
+    range: f64,
+) {
     use tiny_skia::{Paint, Rect, Transform};
     let mut paint = Paint::default();
     let bar = 4.0 * cell;
@@ -177,7 +188,12 @@ pub(super) fn png_legend(pixmap: &mut tiny_skia::Pixmap, x: f32, y: f32, w: f32,
             for (row, bits) in glyph(c).iter().enumerate() {
                 for col in 0..3 {
                     if bits & (4 >> col) != 0 {
-                        let r = Rect::from_xywh(gx + col as f32 * cell, ty + row as f32 * cell, cell, cell);
+                        let r = Rect::from_xywh(
+                            gx + col as f32 * cell,
+                            ty + row as f32 * cell,
+                            cell,
+                            cell,
+                        );
                         if let Some(r) = r {
                             pixmap.fill_rect(r, &paint, Transform::identity(), None);
                         }

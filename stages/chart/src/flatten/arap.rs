@@ -233,7 +233,11 @@ fn planar_edges(p: [[f64; 3]; 3]) -> [[f64; 2]; 3] {
 /// The cotangent Laplacian in the chart's slot order with `gauge` turned
 /// into an identity row, and the couplings L_{v,gauge} it had (moved to
 /// the right-hand side every iteration).
-fn pinned_laplacian(chart: &ChartMesh, frames: &[Frame], gauge: u32) -> (Vec<f64>, Vec<(u32, f64)>) {
+fn pinned_laplacian(
+    chart: &ChartMesh,
+    frames: &[Frame],
+    gauge: u32,
+) -> (Vec<f64>, Vec<(u32, f64)>) {
     let mut val = vec![0.0; chart.row_idx.len()];
     for ((tri, f), slots) in chart.triangles.iter().zip(frames).zip(&chart.edge_slot) {
         for k in 0..3 {

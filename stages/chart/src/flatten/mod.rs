@@ -71,7 +71,9 @@ use robodraw_mesh::Mesh;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::atlas::{AlternativeUv, ArapOutcome, ArapReport, Atlas, ChartMetrics, ChartUv, FlattenMethod};
+use crate::atlas::{
+    AlternativeUv, ArapOutcome, ArapReport, Atlas, ChartMetrics, ChartUv, FlattenMethod,
+};
 use crate::charts::Charts;
 use chart_mesh::ChartMesh;
 

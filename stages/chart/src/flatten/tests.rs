@@ -482,17 +482,27 @@ fn real_meshes_segmented_flatten_without_flips() {
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let atlas = flatten(&mesh, &charts, &FlattenConfig::default())
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        for c in &atlas.charts {
-            assert_valid(&mesh, c);
-        }
+        // No chart folds under ARAP either: every one draws with it.
+        assert_no_arap_fold(&name, &mesh, &atlas);
         let big = atlas.charts.iter().max_by_key(|c| c.faces.len()).unwrap();
+        let mut iterations: Vec<u32> = atlas.charts.iter().map(|c| c.arap.iterations).collect();
+        iterations.sort_unstable();
+        let capped = atlas
+            .charts
+            .iter()
+            .filter(|c| c.arap.outcome == ArapOutcome::IterationCap)
+            .count();
         eprintln!(
-            "{name}: {} segment charts -> {} charts; largest {} faces, σ1/σ2 mean {:.4} p99 {:.3}",
+            "{name}: {} segment charts -> {} charts; largest {} faces, σ1/σ2 mean {:.4} p99 {:.3}; \
+             ARAP iterations median {}, 90th percentile {}, most {}, {capped} at the cap",
             charts.chart_count,
             atlas.charts.len(),
             big.faces.len(),
             big.metrics.qc_mean,
-            big.metrics.qc_p99
+            big.metrics.qc_p99,
+            iterations[iterations.len() / 2],
+            iterations[iterations.len() * 9 / 10],
+            iterations[iterations.len() - 1]
         );
     }
 }
@@ -548,7 +558,12 @@ fn arap_unrolls_a_cylinder_patch_from_a_distorted_start() {
     let start: Vec<[f64; 2]> = lscm
         .uv
         .iter()
-        .map(|p| [1.3 * p[0] + 0.4 * p[1], 0.9 * p[1] + 0.05 * (20.0 * p[0]).sin()])
+        .map(|p| {
+            [
+                1.3 * p[0] + 0.4 * p[1],
+                0.9 * p[1] + 0.05 * (20.0 * p[0]).sin(),
+            ]
+        })
         .collect();
     assert!(chart_edge_error(&chart, &start) > 0.2);
     let stop = arap::ArapStop {
@@ -598,10 +613,21 @@ fn arap_energy_decreases_monotonically() {
             max_iterations: 40,
             relative_tolerance: 0.0,
         };
-        let r = arap::refine(&chart, &lscm.symbolic, cfg.degenerate_clamp, &lscm.uv, lscm.pins[0], stop)
-            .unwrap();
+        let r = arap::refine(
+            &chart,
+            &lscm.symbolic,
+            cfg.degenerate_clamp,
+            &lscm.uv,
+            lscm.pins[0],
+            stop,
+        )
+        .unwrap();
         assert_eq!(r.energies.len(), 41, "shape {i}");
-        assert!(r.energies[0] > 1e-6, "shape {i} is curved: {:?}", r.energies[0]);
+        assert!(
+            r.energies[0] > 1e-6,
+            "shape {i} is curved: {:?}",
+            r.energies[0]
+        );
         for (k, w) in r.energies.windows(2).enumerate() {
             assert!(
                 w[1] <= w[0] * (1.0 + 1e-12),
@@ -611,7 +637,11 @@ fn arap_energy_decreases_monotonically() {
                 w[1]
             );
         }
-        assert!(r.energies[40] < 0.9 * r.energies[0], "shape {i}: {:?}", r.energies);
+        assert!(
+            r.energies[40] < 0.9 * r.energies[0],
+            "shape {i}: {:?}",
+            r.energies
+        );
     }
 }
 
@@ -636,7 +666,10 @@ fn arap_keeps_lengths_where_lscm_does_not() {
         mean_edge_error(&mesh, c)
     };
     let (lscm, arap) = (spread(FlattenMethod::Lscm), spread(FlattenMethod::Arap));
-    assert!(arap < 0.7 * lscm, "edge length error: ARAP {arap:.4}, LSCM {lscm:.4}");
+    assert!(
+        arap < 0.7 * lscm,
+        "edge length error: ARAP {arap:.4}, LSCM {lscm:.4}"
+    );
 }
 
 /// Both flattenings are in every chart, whichever the job names, and they
@@ -653,13 +686,22 @@ fn every_chart_carries_both_flattenings() {
         flatten_faces(&mesh, &faces, &cfg).unwrap().remove(0)
     };
     let (l, a) = (run(FlattenMethod::Lscm), run(FlattenMethod::Arap));
-    let (la, aa) = (l.alternative.as_ref().unwrap(), a.alternative.as_ref().unwrap());
-    assert_eq!((la.method, aa.method), (FlattenMethod::Arap, FlattenMethod::Lscm));
+    let (la, aa) = (
+        l.alternative.as_ref().unwrap(),
+        a.alternative.as_ref().unwrap(),
+    );
+    assert_eq!(
+        (la.method, aa.method),
+        (FlattenMethod::Arap, FlattenMethod::Lscm)
+    );
     assert_eq!(l.uv, aa.uv);
     assert_eq!(a.uv, la.uv);
     assert_eq!(l.metrics, aa.metrics);
     assert_eq!(l.arap, a.arap);
-    assert!(matches!(a.arap.outcome, ArapOutcome::Converged | ArapOutcome::IterationCap));
+    assert!(matches!(
+        a.arap.outcome,
+        ArapOutcome::Converged | ArapOutcome::IterationCap
+    ));
     assert!(a.arap.energy_end < a.arap.energy_start);
 }
 
@@ -688,9 +730,15 @@ fn a_folded_arap_map_falls_back_to_the_lscm() {
 #[test]
 fn arap_folds_no_generated_shape() {
     let mut meshes = vec![
-        ("bump".to_string(), disk(12, |x, y| 0.6 * (-(x * x + y * y) * 3.0).exp())),
+        (
+            "bump".to_string(),
+            disk(12, |x, y| 0.6 * (-(x * x + y * y) * 3.0).exp()),
+        ),
         ("saddle".to_string(), disk(10, |x, y| 0.4 * (x * x - y * y))),
-        ("holed sphere".to_string(), super::test_meshes::holed_sphere(4)),
+        (
+            "holed sphere".to_string(),
+            super::test_meshes::holed_sphere(4),
+        ),
         ("cylinder".to_string(), cylinder_patch()),
     ];
     let segmented = [
@@ -711,10 +759,15 @@ fn arap_folds_no_generated_shape() {
 fn assert_no_arap_fold(name: &str, mesh: &Mesh, atlas: &Atlas) {
     for c in &atlas.charts {
         assert_valid(mesh, c);
-        assert_eq!(c.method, FlattenMethod::Arap, "{name} chart {}: {:?}", c.id, c.arap);
+        assert_eq!(
+            c.method,
+            FlattenMethod::Arap,
+            "{name} chart {}: {:?}",
+            c.id,
+            c.arap
+        );
         assert_ne!(c.arap.outcome, ArapOutcome::Folded, "{name} chart {}", c.id);
         let alt = c.alternative.as_ref().expect("the LSCM alternative");
         assert!(alt.metrics.is_valid_map());
     }
 }
-

@@ -23,7 +23,9 @@
 use robodraw_mesh::mesh::{cross, dot, norm, sub};
 
 use crate::atlas::{Atlas, FlattenMethod};
-use crate::surface::{MethodDistortion, StrokeDistortion, SurfacePoint, SurfaceStroke, SurfaceStrokes};
+use crate::surface::{
+    MethodDistortion, StrokeDistortion, SurfacePoint, SurfaceStroke, SurfaceStrokes,
+};
 
 /// The atlas with every chart's alternative flattening in its place (and
 /// its own as the alternative), or `None` when no chart has one.
@@ -51,7 +53,11 @@ pub(crate) fn swapped(atlas: &Atlas) -> Option<Atlas> {
 /// Fills `main.distortion` from its own strokes and, when it is a mapping
 /// on the other method's flattening, from `other`'s (`pattern_strokes`:
 /// the pattern's stroke count).
-pub(crate) fn compare(main: &mut SurfaceStrokes, other: Option<&SurfaceStrokes>, pattern_strokes: usize) {
+pub(crate) fn compare(
+    main: &mut SurfaceStrokes,
+    other: Option<&SurfaceStrokes>,
+    pattern_strokes: usize,
+) {
     let mine = per_pattern_stroke(&main.strokes, pattern_strokes);
     let theirs = other
         .filter(|o| o.method != main.method)
