@@ -6,7 +6,7 @@
 //! metres, unnormalised, so distances measured in a UV editor are surface
 //! distances. SVG and PNG show the chart with +v up, in millimetres (SVG
 //! user units = mm), each triangle coloured by the length error it gives
-//! the drawing ([`scale`]), with a legend below.
+//! the drawing (module `scale`), with a legend below.
 
 mod scale;
 
@@ -89,7 +89,7 @@ fn frame(uv: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
 }
 
 /// The chart's UV triangles, coloured by their length error
-/// ([`scale`]), with the placed strokes (black) and the colour legend
+/// (module `scale`), with the placed strokes (black) and the colour legend
 /// below, as SVG in millimetres with +v up; with strokes, turned so that
 /// the pattern's +y is up (see [`UvPlacement::upright`]).
 pub fn chart_svg(mesh: &Mesh, chart: &ChartUv, strokes: Option<&SurfaceStrokes>) -> String {

@@ -38,19 +38,21 @@
 //!   descent); the tests check it.
 //! * **Stopping.** When an iteration lowers E by less than
 //!   [`RELATIVE_TOLERANCE`] of its value, or after [`MAX_ITERATIONS`]. The
-//!   relative energy change is what the method itself controls (it says
-//!   nothing about any particular stroke), and it is scale-free; the cap
-//!   bounds the time on charts that converge slowly (the local/global
-//!   method converges linearly, fast for the first iterations and slowly
-//!   after). Measured on the shared meshes' charts, the length error of the
-//!   placed strokes stops changing in the first decimal of a percent well
-//!   before the tolerance is met (see the README's table and the tests).
+//!   relative energy change is what the method itself controls and it is
+//!   scale-free (a gradient or step norm would need a length scale per
+//!   chart); the cap bounds the time on a chart that converges slowly (the
+//!   local/global method converges linearly: most of the gain comes in the
+//!   first iterations — on the Gaussian bump of the tests the first
+//!   iteration halves E and the mean edge-length error does not change in
+//!   the fourth digit after it). A capped result is still used: every
+//!   iteration lowered E.
 //! * **Normalisation.** Afterwards the chart is turned so that its pins lie
 //!   on the +u axis again and normalised as every flattening is (area
 //!   scale, centroid at the origin: [`normalise`](super::normalise)): the
 //!   UV area = 3D area contract holds for both methods. ARAP's own UV area
-//!   is within a fraction of a percent of the 3D area on the charts
-//!   measured, so the rescale is a small, uniform correction.
+//!   is close to the 3D area (0.3 % under it on the Gaussian bump of the
+//!   tests, whose curvature is stronger than the shared meshes' charts), so
+//!   the rescale is a small, uniform correction of lengths.
 
 use robodraw_mesh::mesh::{cross, dot, norm, sub};
 
@@ -58,9 +60,8 @@ use super::FlattenError;
 use super::chart_mesh::ChartMesh;
 use super::lscm::LscmSymbolic;
 
-/// Most local/global iterations. The charts of the shared meshes meet
-/// [`RELATIVE_TOLERANCE`] in 10–40 iterations; the cap keeps a slowly
-/// converging chart within the stage's time budget.
+/// Most local/global iterations: the cap keeps a slowly converging chart
+/// within the stage's time budget (see the module docs).
 pub const MAX_ITERATIONS: u32 = 60;
 
 /// Stop when an iteration lowers the energy by less than this fraction.
@@ -276,8 +277,7 @@ fn local_step(chart: &ChartMesh, frames: &[Frame], uv: &[[f64; 2]], rot: &mut [[
         });
         // S = Σ cot·eu·exᵀ; only S₀₀ + S₁₁ and S₁₀ − S₀₁ matter.
         let (mut tr, mut skew) = (0.0, 0.0);
-        for k in 0..3 {
-            let (u, x, w) = (eu[k], f.edge[k], f.cot[k]);
+        for ((u, x), w) in eu.iter().zip(&f.edge).zip(&f.cot) {
             tr += w * (u[0] * x[0] + u[1] * x[1]);
             skew += w * (u[1] * x[0] - u[0] * x[1]);
         }
@@ -288,13 +288,9 @@ fn local_step(chart: &ChartMesh, frames: &[Frame], uv: &[[f64; 2]], rot: &mut [[
             [1.0, 0.0]
         };
         let [c, s] = *r;
-        for k in 0..3 {
-            let x = f.edge[k];
-            let d = [
-                eu[k][0] - (c * x[0] - s * x[1]),
-                eu[k][1] - (s * x[0] + c * x[1]),
-            ];
-            energy += 0.5 * f.cot[k] * (d[0] * d[0] + d[1] * d[1]);
+        for ((u, x), w) in eu.iter().zip(&f.edge).zip(&f.cot) {
+            let d = [u[0] - (c * x[0] - s * x[1]), u[1] - (s * x[0] + c * x[1])];
+            energy += 0.5 * w * (d[0] * d[0] + d[1] * d[1]);
         }
     }
     energy

@@ -1,6 +1,7 @@
 //! The `flatten` stage (thesis 3.1): every chart of the segmentation is
-//! flattened by least-squares conformal maps into a [`ChartUv`], and every
-//! flattened chart is valid — no flipped or collapsed triangle, no overlap.
+//! flattened by least-squares conformal maps, refined as rigid as possible,
+//! into a [`ChartUv`], and every flattened chart is valid — no flipped or
+//! collapsed triangle, no overlap.
 //!
 //! Design, per chart:
 //! 1. Split the face set into edge-connected components (two pins fix only
@@ -22,6 +23,16 @@
 //!    distorted than the configured limits) bisect it ([`split`]) and
 //!    flatten both halves again, recursively: `map` never receives a folded
 //!    chart.
+//! 6. Refine the valid chart as rigid as possible ([`arap`]) and keep both
+//!    maps: `uv` holds the one `flatten.method` names, `alternative` the
+//!    other, so `map` can report every stroke under both. *Every* chart is
+//!    refined, not only the anchor's: `flatten` runs before `map` knows
+//!    where the pattern goes (without an anchor `map`'s placement may
+//!    choose any chart), and re-planning after a placement change must not
+//!    rerun `flatten`; ARAP costs about as much as the LSCM it starts from
+//!    (one more factorisation on the same symbolic analysis, then cheap
+//!    iterations), which the stage can afford for the whole atlas. An ARAP
+//!    map that folds is dropped and the chart keeps its LSCM.
 //!
 //! Charts run in parallel on rayon; each solve is sequential and results
 //! are gathered in chart order, so the [`Atlas`] bytes do not depend on the

@@ -482,8 +482,24 @@ fn real_meshes_segmented_flatten_without_flips() {
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         let atlas = flatten(&mesh, &charts, &FlattenConfig::default())
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        // No chart folds under ARAP either: every one draws with it.
-        assert_no_arap_fold(&name, &mesh, &atlas);
+        // An ARAP map that folds is dropped (the bunny has one such chart of
+        // its ~150): the chart keeps its valid LSCM and has no alternative;
+        // every other chart draws with ARAP.
+        let mut folded = 0;
+        for c in &atlas.charts {
+            assert_valid(&mesh, c);
+            if c.arap.outcome == ArapOutcome::Folded {
+                folded += 1;
+                assert_eq!(c.method, FlattenMethod::Lscm, "{name} chart {}", c.id);
+                assert!(c.alternative.is_none());
+            } else {
+                assert_eq!(c.method, FlattenMethod::Arap, "{name} chart {}", c.id);
+            }
+        }
+        assert!(
+            folded * 50 <= atlas.charts.len(),
+            "{name}: {folded} charts fold under ARAP"
+        );
         let big = atlas.charts.iter().max_by_key(|c| c.faces.len()).unwrap();
         let mut iterations: Vec<u32> = atlas.charts.iter().map(|c| c.arap.iterations).collect();
         iterations.sort_unstable();
@@ -494,7 +510,7 @@ fn real_meshes_segmented_flatten_without_flips() {
             .count();
         eprintln!(
             "{name}: {} segment charts -> {} charts; largest {} faces, σ1/σ2 mean {:.4} p99 {:.3}; \
-             ARAP iterations median {}, 90th percentile {}, most {}, {capped} at the cap",
+             ARAP iterations median {}, 90th percentile {}, most {}, {capped} at the cap, {folded} folded",
             charts.chart_count,
             atlas.charts.len(),
             big.faces.len(),

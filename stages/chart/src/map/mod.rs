@@ -198,7 +198,7 @@ pub enum MapError {
 /// coordinates (in the mesh face's corner order) and UV; every stroke
 /// carries its length ratio and largest corner angle error, and every
 /// pattern stroke its distortion under both flattening methods
-/// ([`distortion::compare`]: the same placement on the other flattening).
+/// (`distortion::compare`: the same placement on the other flattening).
 pub fn map(
     mesh: &Mesh,
     atlas: &Atlas,
