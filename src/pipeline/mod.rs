@@ -382,6 +382,18 @@ pub struct RunOptions<'a> {
     pub observer: Option<&'a RefCell<dyn robodraw_execute::Observer>>,
 }
 
+impl Default for RunOptions<'_> {
+    /// Every stage, nothing forced, a minute's wait for a lock, no observer.
+    fn default() -> Self {
+        RunOptions {
+            until: None,
+            force: &[],
+            lock_timeout: Duration::from_secs(60),
+            observer: None,
+        }
+    }
+}
+
 /// The outcome of a run.
 pub struct RunOutcome {
     /// Per stage, in order.

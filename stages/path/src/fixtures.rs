@@ -94,6 +94,8 @@ impl Body {
             placement: UvPlacement::IDENTITY,
             strokes,
             fit: robodraw_chart::FitReport::AS_GIVEN,
+            method: robodraw_chart::FlattenMethod::Lscm,
+            distortion: Vec::new(),
         }
     }
 }
@@ -164,6 +166,8 @@ pub fn cast(mesh: &Mesh, strokes: &[Vec<[f64; 2]>], cast: Cast) -> SurfaceStroke
         placement: UvPlacement::IDENTITY,
         strokes,
         fit: robodraw_chart::FitReport::AS_GIVEN,
+        method: robodraw_chart::FlattenMethod::Lscm,
+        distortion: Vec::new(),
     }
 }
 

@@ -26,6 +26,9 @@ fn atlas_with(mesh: &Mesh, uv_of: impl Fn([f64; 3]) -> [f64; 2]) -> Atlas {
                 area: mesh.area(),
                 ..Default::default()
             },
+            method: crate::atlas::FlattenMethod::Lscm,
+            alternative: None,
+            arap: Default::default(),
         }],
     }
 }
@@ -385,7 +388,7 @@ fn points_outside_the_chart_are_named_or_clipped() {
         largest,
         nearest: Some(nearest),
         ..
-    } = &**e
+    } = e.as_ref()
     else {
         panic!("unexpected {err}")
     };
