@@ -24,6 +24,7 @@
 //! 4 % of the smallest velocity limit. The check is therefore conservative
 //! only by the sampling, which the runtime's own guards cover at 8 kHz.
 
+pub mod handoff;
 mod plan;
 
 pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, check};
