@@ -77,8 +77,10 @@ enum Command {
     },
     /// Write a stage's artifact in formats other tools open (runs what is needed).
     Export {
-        /// The job file (TOML).
-        job: PathBuf,
+        /// The job file (TOML); several (with `--stage execute`) write each
+        /// job's files into OUT/<job name>/ and a comparison OUT/report.html.
+        #[arg(required = true, num_args = 1..)]
+        jobs: Vec<PathBuf>,
         /// The stage whose artifact to export.
         #[arg(long, value_name = "STAGE")]
         stage: String,
@@ -241,7 +243,7 @@ fn dispatch(command: Command, cache: &std::path::Path) -> Result<u8, Failure> {
             graph_cmd::graph(&JobFile::load(&job)?, matches!(format, GraphFormat::Json))
         }
         Command::Export {
-            job,
+            jobs,
             stage,
             out,
             rate,
@@ -252,7 +254,16 @@ fn dispatch(command: Command, cache: &std::path::Path) -> Result<u8, Failure> {
                 )));
             }
             let options = robodraw::pipeline::ExportOptions { rate_hz: rate };
-            export_cmd::export(&JobFile::load(&job)?, cache, &stage, &out, &options)
+            match jobs.as_slice() {
+                [job] => export_cmd::export(&JobFile::load(job)?, cache, &stage, &out, &options),
+                _ => {
+                    let jobs = jobs
+                        .iter()
+                        .map(|j| JobFile::load(j))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    export_cmd::export_compare(&jobs, cache, &stage, &out, &options)
+                }
+            }
         }
         Command::Cache { command } => match command {
             CacheCommand::Verify => cache_cmd::verify(cache),

@@ -99,7 +99,8 @@ impl Default for ExportOptions {
 
 /// A file written by `robodraw export`.
 pub struct ExportFile {
-    /// File name inside the output folder.
+    /// File name inside the output folder (`folder/name` for a file in a
+    /// subfolder, which the export creates).
     pub name: String,
     /// Contents.
     pub bytes: Vec<u8>,

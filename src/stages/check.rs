@@ -106,8 +106,32 @@ pub fn export(
         }
         let _ = writeln!(csv, ",{psi:.9}");
     }
-    Ok(vec![
+    let traj = artifacts.get::<Trajectory>("transform")?;
+    let mut files = vec![
         ExportFile::text("joints.csv", csv),
         artifact_json::<JointPlan>(artifacts, "check")?,
+    ];
+    files.extend(handoff_files(&plan, &traj)?);
+    Ok(files)
+}
+
+/// The hand-off to a real controller: `trajectory.csv` and the ROS 2 bag
+/// folder `trajectory_bag/` (see `robodraw_check::handoff`).
+fn handoff_files(plan: &JointPlan, traj: &Trajectory) -> Result<Vec<ExportFile>, StageError> {
+    use robodraw_check::handoff;
+    let fail = |e: handoff::HandoffError| StageError::new(format!("the ROS 2 hand-off: {e}"));
+    let w = handoff::waypoints(plan, &handoff::HandoffConfig::default()).map_err(fail)?;
+    let bag = handoff::ros2_bag(&handoff::joint_trajectory(&w), &handoff::pen_path(traj, &w))
+        .map_err(fail)?;
+    Ok(vec![
+        ExportFile::text("trajectory.csv", handoff::waypoints_csv(&w)),
+        ExportFile::text(
+            format!("trajectory_bag/{}", handoff::METADATA_FILE),
+            bag.metadata_yaml,
+        ),
+        ExportFile {
+            name: format!("trajectory_bag/{}", handoff::BAG_FILE),
+            bytes: bag.mcap,
+        },
     ])
 }

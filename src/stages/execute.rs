@@ -100,18 +100,16 @@ pub fn metrics_json(e: &Execution, measured: &Measured) -> Value {
 
 pub fn export(
     artifacts: &Artifacts,
-    _job: &JobFile,
+    job: &JobFile,
     _opts: &ExportOptions,
 ) -> Result<Vec<ExportFile>, StageError> {
     let e = artifacts.get::<Execution>("execute")?;
-    let measured: Measured = artifacts
-        .measured("execute")
-        .and_then(|v| serde_json::from_value(v).ok())
-        .unwrap_or_default();
+    let measured = measured(artifacts).unwrap_or_default();
     let metrics = serde_json::to_string_pretty(&metrics_json(&e, &measured))
         .map_err(|err| StageError::new(format!("cannot write JSON: {err}")))?;
     let png =
         robodraw_execute::ink_png(&e).map_err(|err| StageError::new(format!("ink.png: {err}")))?;
+    let report = report_html(&[(job_name(job), artifacts)])?;
     Ok(vec![
         ExportFile::text("metrics.json", metrics + "\n"),
         ExportFile::text("ink.obj", robodraw_execute::ink_obj(&e)),
@@ -121,6 +119,41 @@ pub fn export(
             bytes: png,
         },
         ExportFile::text("joints.csv", robodraw_execute::joints_csv(&e)),
+        report,
         artifact_json::<Execution>(artifacts, "execute")?,
     ])
+}
+
+/// The machine's figures of the run, when the cache kept them.
+fn measured(artifacts: &Artifacts) -> Option<Measured> {
+    artifacts
+        .measured("execute")
+        .and_then(|v| serde_json::from_value(v).ok())
+}
+
+/// A job's name in the report: its file stem.
+pub fn job_name(job: &JobFile) -> String {
+    std::path::Path::new(&job.display)
+        .file_stem()
+        .map_or_else(|| "job".into(), |s| s.to_string_lossy().into_owned())
+}
+
+/// `report.html` of one or more runs of `execute` (named, with their
+/// artifacts), side by side in the given order.
+pub fn report_html(runs: &[(String, &Artifacts)]) -> Result<ExportFile, StageError> {
+    use robodraw_execute::report::{ReportRun, report_html};
+    let loaded = runs
+        .iter()
+        .map(|(name, a)| Ok((name, a.get::<Execution>("execute")?, measured(a))))
+        .collect::<Result<Vec<_>, StageError>>()?;
+    let runs: Vec<ReportRun<'_>> = loaded
+        .iter()
+        .map(|(name, e, m)| ReportRun {
+            name,
+            execution: e,
+            measured: *m,
+        })
+        .collect();
+    let html = report_html(&runs).map_err(|e| StageError::new(format!("report.html: {e}")))?;
+    Ok(ExportFile::text("report.html", html))
 }

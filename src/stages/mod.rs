@@ -16,6 +16,8 @@ mod mesh;
 mod path;
 mod pattern;
 
+pub use execute::{job_name, report_html};
+
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;

@@ -24,6 +24,7 @@ mod metrics;
 mod picture;
 mod record;
 mod reference;
+pub mod report;
 
 use std::time::Instant;
 
@@ -50,7 +51,8 @@ pub use reference::PlanReference;
 
 /// Bumped whenever the same inputs and settings would give different
 /// artifact bytes.
-pub const VERSION: u32 = 1;
+/// 2: the log keeps the tracking and absolute pen errors (for the report).
+pub const VERSION: u32 = 2;
 
 /// The job's `[execute]` section, in job units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]

@@ -23,16 +23,10 @@ struct View {
     height: f64,
 }
 
-fn view(e: &Execution) -> View {
-    let pts: Vec<Vector3<f64>> = e
-        .planned
-        .iter()
-        .chain(&e.ink)
-        .flatten()
-        .map(|p| Vector3::from(*p))
-        .collect();
-    // look along the pen, the object's +z up (its +y when the pen is
-    // vertical): as a person in front of the drawing sees it, not mirrored
+/// The picture's (right, down) axes in the object frame: looking along
+/// the pen, the object's +z up (its +y when the pen is vertical), as a
+/// person in front of the drawing sees it, not mirrored.
+pub(crate) fn picture_axes(e: &Execution) -> (Vector3<f64>, Vector3<f64>) {
     let f = Vector3::from(e.pen_axis)
         .try_normalize(1e-9)
         .unwrap_or_else(|| -Vector3::z());
@@ -42,7 +36,18 @@ fn view(e: &Execution) -> View {
         Vector3::y()
     };
     let right = f.cross(&up).normalize();
-    let down = -right.cross(&f);
+    (right, -right.cross(&f))
+}
+
+fn view(e: &Execution) -> View {
+    let pts: Vec<Vector3<f64>> = e
+        .planned
+        .iter()
+        .chain(&e.ink)
+        .flatten()
+        .map(|p| Vector3::from(*p))
+        .collect();
+    let (right, down) = picture_axes(e);
     let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
     for p in &pts {
         let xy = [p.dot(&right), p.dot(&down)];

@@ -30,6 +30,15 @@ pub struct LogRow {
     pub force_desired: f64,
     /// Planned contact mode.
     pub mode: f64,
+    /// Tracking error, planned − controlled pen position (base frame,
+    /// without the pen-axis part force control owns), mm; 0 outside Draw.
+    pub tracking_mm: [f64; 3],
+    /// Orientation error of the controlled pose, degrees; 0 outside Draw.
+    pub orientation_error_deg: f64,
+    /// |true − encoder-based pen tip|, mm.
+    pub abs_error_encoder_mm: f64,
+    /// |true − optically corrected pen tip|, mm.
+    pub abs_error_optical_mm: f64,
 }
 
 /// Ink points closer than this to the previous one are not kept, m.
@@ -110,13 +119,16 @@ impl Recorder {
             self.abs_optical
                 .add((truth.tip - step.position_optical).norm() * 1e3);
         }
-        if drawing {
+        let tracking = drawing.then(|| {
             let mut e = d.position - step.position;
             if self.mode != ControlMode::Motion && d.mode > 0.0 {
                 let axis = d.orientation * Vector3::z();
                 e -= axis * axis.dot(&e);
             }
-            self.tracking.add(e.norm() * 1e3);
+            e * 1e3
+        });
+        if let Some(e) = tracking {
+            self.tracking.add(e.norm());
             self.orientation.add(step.orientation_error.to_degrees());
         }
         self.ink(truth, force);
@@ -130,6 +142,14 @@ impl Recorder {
                 force_estimated: step.press_force,
                 force_desired: if drawing { d.press_force } else { 0.0 },
                 mode: if drawing { d.mode } else { 0.0 },
+                tracking_mm: tracking.unwrap_or_default().into(),
+                orientation_error_deg: if drawing {
+                    step.orientation_error.to_degrees()
+                } else {
+                    0.0
+                },
+                abs_error_encoder_mm: (truth.tip - step.position_encoder).norm() * 1e3,
+                abs_error_optical_mm: (truth.tip - step.position_optical).norm() * 1e3,
             });
         }
         self.ticks += 1;
