@@ -125,10 +125,10 @@ impl Recorder {
                 let axis = d.orientation * Vector3::z();
                 e -= axis * axis.dot(&e);
             }
-            e * 1e3
+            e
         });
         if let Some(e) = tracking {
-            self.tracking.add(e.norm());
+            self.tracking.add(e.norm() * 1e3);
             self.orientation.add(step.orientation_error.to_degrees());
         }
         self.ink(truth, force);
@@ -142,7 +142,7 @@ impl Recorder {
                 force_estimated: step.press_force,
                 force_desired: if drawing { d.press_force } else { 0.0 },
                 mode: if drawing { d.mode } else { 0.0 },
-                tracking_mm: tracking.unwrap_or_default().into(),
+                tracking_mm: (tracking.unwrap_or_default() * 1e3).into(),
                 orientation_error_deg: if drawing {
                     step.orientation_error.to_degrees()
                 } else {
