@@ -110,7 +110,11 @@ fn the_pen_path_and_the_csv_follow_the_same_waypoints() {
         let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
         assert!((norm - 1.0).abs() < 1e-9);
         // the rabbit sits 800 mm in front of the robot
-        assert!((0.5..1.0).contains(&pose.position[0]), "{:?}", pose.position);
+        assert!(
+            (0.5..1.0).contains(&pose.position[0]),
+            "{:?}",
+            pose.position
+        );
     }
     let rows: Vec<&str> = e.csv.lines().skip(1).collect();
     assert_eq!(rows.len(), e.traj.points.len());
@@ -124,6 +128,9 @@ fn the_pen_path_and_the_csv_follow_the_same_waypoints() {
             assert!((v[15 + j] - pt.accelerations[j]).abs() < 1e-9);
         }
     }
-    assert!(e.metadata.contains("relative_file_paths:\n    - trajectory_0.mcap\n"));
+    assert!(
+        e.metadata
+            .contains("relative_file_paths:\n    - trajectory_0.mcap\n")
+    );
     assert!(e.metadata.contains("message_count: 2\n"));
 }

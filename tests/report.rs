@@ -21,7 +21,14 @@ fn assert_report(html: &str, runs: usize) {
         assert!(fig.contains("<polyline"), "{id} has no line");
     }
     assert!(html.contains("<table id=\"metrics\">"));
-    for bad in ["src=\"http", "href=\"http", "src='http", "<script", "@import", "url("] {
+    for bad in [
+        "src=\"http",
+        "href=\"http",
+        "src='http",
+        "<script",
+        "@import",
+        "url(",
+    ] {
         assert!(!html.contains(bad), "not self-contained: {bad}");
     }
     assert!(!html.contains("<img") && !html.contains("<link"));
@@ -36,7 +43,10 @@ fn the_execute_export_writes_a_self_contained_report_with_every_figure() {
     assert_code(&out, 0);
     let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
     assert_report(&html, 1);
-    assert!(html.contains("<th>job</th>"), "the run is named after its job file");
+    assert!(
+        html.contains("<th>job</th>"),
+        "the run is named after its job file"
+    );
     assert!(html.contains("hybrid_optical"));
 }
 

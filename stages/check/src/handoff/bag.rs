@@ -97,7 +97,9 @@ fn mcap_bytes(topics: &[Topic<'_>]) -> Result<Vec<u8>, mcap::McapError> {
 
 /// rosbag2's `metadata.yaml`, version 5.
 fn metadata(topics: &[Topic<'_>]) -> String {
-    let mut s = String::from("rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n  duration:\n    nanoseconds: 0\n  starting_time:\n    nanoseconds_since_epoch: 0\n");
+    let mut s = String::from(
+        "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n  duration:\n    nanoseconds: 0\n  starting_time:\n    nanoseconds_since_epoch: 0\n",
+    );
     let _ = writeln!(s, "  message_count: {}", topics.len());
     s.push_str("  topics_with_message_count:\n");
     for t in topics {

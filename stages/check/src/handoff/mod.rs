@@ -154,7 +154,10 @@ pub fn waypoints(plan: &JointPlan, cfg: &HandoffConfig) -> Result<Waypoints, Han
     let d = derivatives(plan);
     let period_ns = (cfg.period_s * 1e9).round() as u64;
     let lead_ns = (cfg.lead_s * 1e9).round() as u64;
-    let count = (plan.duration * 1e9 / period_ns as f64 - 1e-6).ceil().max(0.0) as u64 + 1;
+    let count = (plan.duration * 1e9 / period_ns as f64 - 1e-6)
+        .ceil()
+        .max(0.0) as u64
+        + 1;
     let mut w = Waypoints {
         t_ns: Vec::new(),
         plan_t: Vec::new(),

@@ -38,16 +38,40 @@ pub struct ReportRun<'a> {
 }
 
 /// The figures, in page order: id, caption, how to draw it from a run.
-type Figure = (&'static str, &'static str, fn(&Execution) -> Result<String, PlotError>);
+type Figure = (
+    &'static str,
+    &'static str,
+    fn(&Execution) -> Result<String, PlotError>,
+);
 
 const FIGURES: [Figure; 7] = [
-    ("fig-ink", "The pattern (plan, pale) and the ink trace over it, seen along the pen", ink),
-    ("fig-force", "Contact force: true, observer's estimate and desired (Figs 5.6, 5.20)", force),
-    ("fig-tracking", "Position tracking error, planned − controlled, base frame (Figs 5.7, 5.8)", tracking),
-    ("fig-orientation", "Orientation tracking error (Fig 5.9)", orientation),
+    (
+        "fig-ink",
+        "The pattern (plan, pale) and the ink trace over it, seen along the pen",
+        ink,
+    ),
+    (
+        "fig-force",
+        "Contact force: true, observer's estimate and desired (Figs 5.6, 5.20)",
+        force,
+    ),
+    (
+        "fig-tracking",
+        "Position tracking error, planned − controlled, base frame (Figs 5.7, 5.8)",
+        tracking,
+    ),
+    (
+        "fig-orientation",
+        "Orientation tracking error (Fig 5.9)",
+        orientation,
+    ),
     ("fig-joints", "Joint angles (Fig 5.10)", joints),
     ("fig-torques", "Measured joint torques (Fig 5.12)", torques),
-    ("fig-absolute", "Absolute pen-tip error: encoders alone and with optical tracking (Figs 5.11, 5.23)", absolute),
+    (
+        "fig-absolute",
+        "Absolute pen-tip error: encoders alone and with optical tracking (Figs 5.11, 5.23)",
+        absolute,
+    ),
 ];
 
 /// The ids of the page's figures, in order.
@@ -107,17 +131,31 @@ fn metrics_table(runs: &[ReportRun<'_>]) -> String {
     type Row = (&'static str, fn(&ReportRun<'_>) -> String);
     let rows: [Row; 16] = [
         ("mode", |r| r.execution.mode.as_str().into()),
-        ("simulated duration, s", |r| format!("{:.1}", r.execution.metrics.duration_s)),
+        ("simulated duration, s", |r| {
+            format!("{:.1}", r.execution.metrics.duration_s)
+        }),
         ("ink deviation p95 / max, mm", |r| {
             let d = &r.execution.metrics.ink.deviation_mm;
             format!("{:.2} / {:.2}", d.p95, d.max)
         }),
-        ("ink coverage", |r| format!("{:.2}", r.execution.metrics.ink.coverage)),
-        ("target force, N", |r| format!("{:.1}", r.execution.metrics.force.target_n)),
-        ("force RMS error, N", |r| format!("{:.2}", r.execution.metrics.force.rms_error_n)),
-        ("force max |error|, N", |r| format!("{:.2}", r.execution.metrics.force.max_error_n)),
-        ("max force, N", |r| format!("{:.2}", r.execution.metrics.force.max_n)),
-        ("switching peak, N", |r| format!("{:.2}", r.execution.metrics.force.switch_peak_n)),
+        ("ink coverage", |r| {
+            format!("{:.2}", r.execution.metrics.ink.coverage)
+        }),
+        ("target force, N", |r| {
+            format!("{:.1}", r.execution.metrics.force.target_n)
+        }),
+        ("force RMS error, N", |r| {
+            format!("{:.2}", r.execution.metrics.force.rms_error_n)
+        }),
+        ("force max |error|, N", |r| {
+            format!("{:.2}", r.execution.metrics.force.max_error_n)
+        }),
+        ("max force, N", |r| {
+            format!("{:.2}", r.execution.metrics.force.max_n)
+        }),
+        ("switching peak, N", |r| {
+            format!("{:.2}", r.execution.metrics.force.switch_peak_n)
+        }),
         ("force estimate RMS error, N", |r| {
             format!("{:.2}", r.execution.metrics.force.estimate_rms_error_n)
         }),
@@ -125,17 +163,21 @@ fn metrics_table(runs: &[ReportRun<'_>]) -> String {
             let t = &r.execution.metrics.tracking;
             format!("{:.2} / {:.2}", t.position_rms_mm, t.position_max_mm)
         }),
-        ("orientation RMS, deg", |r| format!("{:.3}", r.execution.metrics.tracking.orientation_rms_deg)),
+        ("orientation RMS, deg", |r| {
+            format!("{:.3}", r.execution.metrics.tracking.orientation_rms_deg)
+        }),
         ("absolute error encoders / optical, mm", |r| {
             let a = &r.execution.metrics.absolute_error_mm;
             format!("{:.2} / {:.2}", a.encoder, a.optical)
         }),
         ("faults", |r| r.execution.faults.len().to_string()),
         ("simulation wall time, s", |r| {
-            r.measured.map_or("—".into(), |m| format!("{:.2}", m.sim_wall_s))
+            r.measured
+                .map_or("—".into(), |m| format!("{:.2}", m.sim_wall_s))
         }),
         ("real-time factor", |r| {
-            r.measured.map_or("—".into(), |m| format!("{:.0}×", m.realtime_factor))
+            r.measured
+                .map_or("—".into(), |m| format!("{:.0}×", m.realtime_factor))
         }),
     ];
     let mut h = String::from("<table id=\"metrics\">\n<tr><th>metric</th>");
@@ -167,7 +209,12 @@ fn faults(runs: &[ReportRun<'_>]) -> String {
 }
 
 /// A series of `value` against the log's time.
-fn over_time(e: &Execution, label: &str, reference: bool, value: impl Fn(&LogRow) -> f64) -> Series {
+fn over_time(
+    e: &Execution,
+    label: &str,
+    reference: bool,
+    value: impl Fn(&LogRow) -> f64,
+) -> Series {
     Series {
         label: label.into(),
         points: e.log.iter().map(|r| (r.t, value(r))).collect(),
@@ -206,7 +253,14 @@ fn force(e: &Execution) -> Result<String, PlotError> {
         over_time(e, "true", false, |r| r.force_true),
         over_time(e, "estimated", false, |r| r.force_estimated),
     ];
-    time_plot(&Labels { title: "contact force", x: T, y: "N" }, &s)
+    time_plot(
+        &Labels {
+            title: "contact force",
+            x: T,
+            y: "N",
+        },
+        &s,
+    )
 }
 
 fn tracking(e: &Execution) -> Result<String, PlotError> {
@@ -215,12 +269,26 @@ fn tracking(e: &Execution) -> Result<String, PlotError> {
         .enumerate()
         .map(|(k, axis)| over_time(e, axis, false, move |r| r.tracking_mm[k]))
         .collect();
-    time_plot(&Labels { title: "position tracking error", x: T, y: "mm" }, &s)
+    time_plot(
+        &Labels {
+            title: "position tracking error",
+            x: T,
+            y: "mm",
+        },
+        &s,
+    )
 }
 
 fn orientation(e: &Execution) -> Result<String, PlotError> {
     let s = [over_time(e, "angle", false, |r| r.orientation_error_deg)];
-    time_plot(&Labels { title: "orientation tracking error", x: T, y: "deg" }, &s)
+    time_plot(
+        &Labels {
+            title: "orientation tracking error",
+            x: T,
+            y: "deg",
+        },
+        &s,
+    )
 }
 
 fn per_joint(e: &Execution, value: fn(&LogRow, usize) -> f64) -> Vec<Series> {
@@ -231,12 +299,26 @@ fn per_joint(e: &Execution, value: fn(&LogRow, usize) -> f64) -> Vec<Series> {
 
 fn joints(e: &Execution) -> Result<String, PlotError> {
     let s = per_joint(e, |r, j| r.q[j].to_degrees());
-    time_plot(&Labels { title: "joint angles", x: T, y: "deg" }, &s)
+    time_plot(
+        &Labels {
+            title: "joint angles",
+            x: T,
+            y: "deg",
+        },
+        &s,
+    )
 }
 
 fn torques(e: &Execution) -> Result<String, PlotError> {
     let s = per_joint(e, |r, j| r.tau_measured[j]);
-    time_plot(&Labels { title: "measured joint torques", x: T, y: "N m" }, &s)
+    time_plot(
+        &Labels {
+            title: "measured joint torques",
+            x: T,
+            y: "N m",
+        },
+        &s,
+    )
 }
 
 fn absolute(e: &Execution) -> Result<String, PlotError> {
@@ -244,7 +326,14 @@ fn absolute(e: &Execution) -> Result<String, PlotError> {
         over_time(e, "encoders", false, |r| r.abs_error_encoder_mm),
         over_time(e, "optical tracking", false, |r| r.abs_error_optical_mm),
     ];
-    time_plot(&Labels { title: "absolute pen-tip error", x: T, y: "mm" }, &s)
+    time_plot(
+        &Labels {
+            title: "absolute pen-tip error",
+            x: T,
+            y: "mm",
+        },
+        &s,
+    )
 }
 
 #[cfg(test)]
@@ -314,7 +403,9 @@ mod tests {
         let html = report_html(&runs).unwrap();
         assert!(html.starts_with("<!DOCTYPE html>"));
         for id in figure_ids() {
-            let at = html.find(&format!("<figure id=\"{id}\">")).unwrap_or_else(|| panic!("{id}"));
+            let at = html
+                .find(&format!("<figure id=\"{id}\">"))
+                .unwrap_or_else(|| panic!("{id}"));
             let fig = &html[at..at + html[at..].find("</figure>").unwrap()];
             assert_eq!(fig.matches("<svg").count(), 2, "{id}: one plot per run");
             assert!(fig.contains("repeat(2, 1fr)"), "{id}: side by side");

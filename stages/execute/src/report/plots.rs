@@ -235,7 +235,9 @@ mod tests {
     fn a_time_plot_is_an_svg_with_its_caption_and_legend() {
         let s = Series {
             label: "force".into(),
-            points: (0..100).map(|i| (i as f64 * 0.01, (i as f64).sin())).collect(),
+            points: (0..100)
+                .map(|i| (i as f64 * 0.01, (i as f64).sin()))
+                .collect(),
             reference: false,
         };
         let svg = time_plot(
@@ -254,7 +256,10 @@ mod tests {
             .skip(1)
             .map(|t| t[t.find('>').unwrap() + 1..t.find("</text>").unwrap()].trim())
             .collect();
-        assert!(texts.contains(&"Force") && texts.contains(&"force"), "{texts:?}");
+        assert!(
+            texts.contains(&"Force") && texts.contains(&"force"),
+            "{texts:?}"
+        );
         assert!(svg.contains("<polyline"));
     }
 }
