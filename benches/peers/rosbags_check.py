@@ -41,7 +41,7 @@ def main(out):
     store = get_typestore(Stores.EMPTY)
     msgs = {}
     with Reader(bag) as reader:
-        print(f"bag: {bag}  storage mcap, metadata version {reader.metadata['version']}, "
+        print(f"bag: {bag}  storage mcap, metadata.yaml read, "
               f"{reader.message_count} messages, {len(reader.connections)} topics")
         for c in reader.connections:
             check(c.msgdef.format.name == "MSG", f"{c.topic}: schema format {c.msgdef.format}")
@@ -57,8 +57,16 @@ def main(out):
                     store.register(get_types_from_msg(text, name))
             print(f"  {c.topic}  {c.msgtype}  {c.msgcount} msg  serialization {c.ext.serialization_format}")
             check(c.ext.serialization_format == "cdr", f"{c.topic}: not cdr")
+        humble = get_typestore(Stores.ROS2_HUMBLE)
         for c, t, raw in reader.messages():
             msgs[c.topic] = (c.msgtype, t, store.deserialize_cdr(raw, c.msgtype))
+            # rosbags' own copy of the Humble definitions decodes the same
+            # bytes to the same message, and re-encodes them byte for byte
+            ref = humble.deserialize_cdr(raw, c.msgtype)
+            check(humble.serialize_cdr(ref, c.msgtype) == raw,
+                  f"{c.topic}: re-encoding with the Humble types differs")
+            print(f"  {c.topic}: {len(raw)} bytes of CDR; decoded with the bag's schema and with "
+                  f"rosbags' Humble types; re-encoded identically")
     check(set(msgs) == {TRAJ_TOPIC, PATH_TOPIC}, f"topics {sorted(msgs)}")
 
     typ, _, traj = msgs[TRAJ_TOPIC]
