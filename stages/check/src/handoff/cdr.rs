@@ -62,19 +62,19 @@ impl CdrWriter {
 
     /// A `string` (length with the NUL, bytes, NUL).
     pub fn string(&mut self, s: &str) {
-        self.len(s.len() + 1);
+        self.seq_len(s.len() + 1);
         self.buf.extend_from_slice(s.as_bytes());
         self.buf.push(0);
     }
 
     /// The `u32` count in front of a sequence.
-    pub fn len(&mut self, n: usize) {
+    pub fn seq_len(&mut self, n: usize) {
         self.u32(u32::try_from(n).expect("CDR sequences hold at most 2³² − 1 elements"));
     }
 
     /// A `float64[]`.
     pub fn f64_seq(&mut self, v: &[f64]) {
-        self.len(v.len());
+        self.seq_len(v.len());
         for x in v {
             self.f64(*x);
         }
@@ -164,14 +164,14 @@ impl<'a> CdrReader<'a> {
     }
 
     /// A sequence count.
-    pub fn len(&mut self) -> Result<usize, CdrError> {
+    pub fn seq_len(&mut self) -> Result<usize, CdrError> {
         Ok(self.u32()? as usize)
     }
 
     /// A `string`.
     pub fn string(&mut self) -> Result<String, CdrError> {
         let at = self.pos;
-        let n = self.len()?;
+        let n = self.seq_len()?;
         let end = self.pos + n;
         let bytes = self.buf.get(self.pos..end).ok_or(CdrError::Truncated {
             at: self.buf.len(),
@@ -188,7 +188,7 @@ impl<'a> CdrReader<'a> {
 
     /// A `float64[]`.
     pub fn f64_seq(&mut self) -> Result<Vec<f64>, CdrError> {
-        let n = self.len()?;
+        let n = self.seq_len()?;
         (0..n).map(|_| self.f64()).collect()
     }
 

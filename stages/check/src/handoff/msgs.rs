@@ -120,11 +120,11 @@ impl JointTrajectory {
     pub fn encode(&self) -> Vec<u8> {
         let mut w = CdrWriter::new();
         self.header.write(&mut w);
-        w.len(self.joint_names.len());
+        w.seq_len(self.joint_names.len());
         for n in &self.joint_names {
             w.string(n);
         }
-        w.len(self.points.len());
+        w.seq_len(self.points.len());
         for p in &self.points {
             w.f64_seq(&p.positions);
             w.f64_seq(&p.velocities);
@@ -139,10 +139,10 @@ impl JointTrajectory {
     pub fn decode(bytes: &[u8]) -> Result<Self, CdrError> {
         let mut r = CdrReader::new(bytes)?;
         let header = Header::read(&mut r)?;
-        let joint_names = (0..r.len()?)
+        let joint_names = (0..r.seq_len()?)
             .map(|_| r.string())
             .collect::<Result<_, _>>()?;
-        let points = (0..r.len()?)
+        let points = (0..r.seq_len()?)
             .map(|_| {
                 Ok(JointTrajectoryPoint {
                     positions: r.f64_seq()?,
@@ -214,7 +214,7 @@ impl Path {
     pub fn encode(&self) -> Vec<u8> {
         let mut w = CdrWriter::new();
         self.header.write(&mut w);
-        w.len(self.poses.len());
+        w.seq_len(self.poses.len());
         for p in &self.poses {
             p.header.write(&mut w);
             for v in p.position.iter().chain(&p.orientation_xyzw) {
@@ -228,7 +228,7 @@ impl Path {
     pub fn decode(bytes: &[u8]) -> Result<Self, CdrError> {
         let mut r = CdrReader::new(bytes)?;
         let header = Header::read(&mut r)?;
-        let poses = (0..r.len()?)
+        let poses = (0..r.seq_len()?)
             .map(|_| {
                 let header = Header::read(&mut r)?;
                 let mut v = [0.0; 7];
