@@ -74,8 +74,8 @@ fn the_bag_decodes_to_the_checked_plan_every_10_ms_ending_at_rest() {
         assert!(p.effort.is_empty());
         // the plan's samples (check.json is parsed to within the last bit)
         let q = e.plan.joints[(2 * k).min(e.plan.joints.len() - 1)];
-        for j in 0..7 {
-            assert!((p.positions[j] - q[j]).abs() < 1e-12, "point {k} joint {j}");
+        for (j, (a, b)) in p.positions.iter().zip(q).enumerate() {
+            assert!((a - b).abs() < 1e-12, "point {k} joint {j}");
         }
         for j in 0..7 {
             assert!(

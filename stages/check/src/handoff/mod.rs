@@ -303,9 +303,9 @@ mod tests {
     use super::*;
     use crate::Peaks;
 
-    /// A plan whose joints follow a rest-to-rest quintic s(t) = 10τ³ − 15τ⁴
-    /// + 6τ⁵ (τ = t/T), sampled at 5 ms like the check does; the last sample
-    /// at the duration, off the grid.
+    /// A plan whose joints follow the rest-to-rest quintic
+    /// s(t) = 10τ³ − 15τ⁴ + 6τ⁵ (τ = t/T), sampled at 5 ms like the check
+    /// does; the last sample at the duration, off the grid.
     fn quintic_plan(duration: f64) -> JointPlan {
         let period = 5e-3;
         let n = (duration / period).ceil() as usize + 1;
