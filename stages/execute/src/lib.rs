@@ -30,6 +30,7 @@ mod metrics;
 mod picture;
 mod record;
 mod reference;
+pub mod report;
 pub mod telemetry;
 
 use std::time::Instant;
@@ -60,6 +61,7 @@ pub use reference::PlanReference;
 ///
 /// 2: the log keeps the pen's true, desired and estimated poses, the
 /// observer residual and the ink count (for the telemetry).
+/// 2 also keeps the tracking and absolute pen errors (for the report).
 pub const VERSION: u32 = 2;
 
 /// The job's `[execute]` section, in job units.

@@ -34,7 +34,7 @@ impl LoggedPose {
 }
 
 /// One row of the log (`joints.csv`, the telemetry).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct LogRow {
     /// Run time, s.
     pub t: f64,
@@ -66,6 +66,15 @@ pub struct LogRow {
     pub pen_optical: [f64; 3],
     /// Ink points laid so far (over all lines of the trace).
     pub ink_points: u32,
+    /// Tracking error, planned − controlled pen position (base frame,
+    /// without the pen-axis part force control owns), mm; 0 outside Draw.
+    pub tracking_mm: [f64; 3],
+    /// Orientation error of the controlled pose, degrees; 0 outside Draw.
+    pub orientation_error_deg: f64,
+    /// |true − encoder-based pen tip|, mm.
+    pub abs_error_encoder_mm: f64,
+    /// |true − optically corrected pen tip|, mm.
+    pub abs_error_optical_mm: f64,
 }
 
 /// Ink points closer than this to the previous one are not kept, m.
@@ -148,12 +157,15 @@ impl Recorder {
             self.abs_optical
                 .add((truth.tip - step.position_optical).norm() * 1e3);
         }
-        if drawing {
+        let tracking = drawing.then(|| {
             let mut e = d.position - step.position;
             if self.mode != ControlMode::Motion && d.mode > 0.0 {
                 let axis = d.orientation * Vector3::z();
                 e -= axis * axis.dot(&e);
             }
+            e
+        });
+        if let Some(e) = tracking {
             self.tracking.add(e.norm() * 1e3);
             self.orientation.add(step.orientation_error.to_degrees());
         }
@@ -180,6 +192,14 @@ impl Recorder {
             pen_encoder: v(&step.position_encoder),
             pen_optical: v(&step.position_optical),
             ink_points: self.ink_points,
+            tracking_mm: (tracking.unwrap_or_default() * 1e3).into(),
+            orientation_error_deg: if drawing {
+                step.orientation_error.to_degrees()
+            } else {
+                0.0
+            },
+            abs_error_encoder_mm: (truth.tip - step.position_encoder).norm() * 1e3,
+            abs_error_optical_mm: (truth.tip - step.position_optical).norm() * 1e3,
         });
         true
     }

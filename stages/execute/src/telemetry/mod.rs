@@ -322,6 +322,7 @@ mod tests {
             pen_encoder: [0.6, 0.002, 0.3],
             pen_optical: [0.6, 0.0, 0.3],
             ink_points,
+            ..LogRow::default()
         }
     }
 
