@@ -6,6 +6,7 @@
 //! writes JSON lines to stdout.
 
 mod cli;
+mod pad;
 mod robot_cmd;
 
 use std::process::ExitCode;

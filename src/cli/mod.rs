@@ -99,6 +99,17 @@ enum Command {
         #[command(subcommand)]
         command: crate::robot_cmd::RobotCommand,
     },
+    /// Draw the pattern, place it on the object in 3D and see the re-plan live, in a browser.
+    Pad {
+        /// The job file (TOML); "Save" writes the changed keys into it.
+        job: PathBuf,
+        /// Port on 127.0.0.1 (0: any free port; the URL is printed).
+        #[arg(long, default_value_t = 8765, value_name = "P")]
+        port: u16,
+        /// Address to listen on; only loopback addresses are accepted.
+        #[arg(long, default_value = "127.0.0.1", value_name = "ADDR")]
+        bind: std::net::IpAddr,
+    },
     /// Print the JSON Schema (draft-07) of the job file, or of a stage's artifact.
     Schema {
         /// A stage name: print its artifact's schema instead.
@@ -262,6 +273,12 @@ fn dispatch(command: Command, cache: &std::path::Path) -> Result<u8, Failure> {
         Command::Robot { command } => crate::robot_cmd::run(&command)
             .map(|()| 0)
             .map_err(|e| Failure::usage(format!("error: {e:#}"))),
+        Command::Pad { job, port, bind } => crate::pad::serve(crate::pad::PadOptions {
+            job,
+            cache: cache.to_path_buf(),
+            bind,
+            port,
+        }),
         Command::Schema { artifact } => {
             let schema = match artifact {
                 None => robodraw::schema::job_schema(),

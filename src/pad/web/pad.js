@@ -1,0 +1,442 @@
+// robodraw pad: the page. Served from the binary (src/pad/web/pad.js).
+//
+// The tab holds its whole state (settings, drawing, undo history) and
+// sends it with every request, so the server keeps nothing per tab. Every
+// change asks for a preview (`until: "map"`), then, when no newer change is
+// waiting, for the plan behind it (`until: "check"`): the latest change
+// wins and stale answers are dropped. Errors are shown as the CLI words
+// them. `document.body.dataset` tells tests what the page has done.
+
+import * as THREE from 'three';
+import { OrbitControls } from '/vendor/OrbitControls.js';
+
+const $ = (id) => document.getElementById(id);
+const state = {
+  settings: null,       // as the server's Settings (mm, deg, N)
+  pattern: null,        // {page_mm, strokes: [{points, pressure}]}
+  patternDirty: false,  // false: the job's own pattern file is used
+  history: [], future: [],
+  generation: 0,        // bumped by every change
+  inFlight: false,
+  changedAt: 0,         // performance.now() of the newest change
+  timings: [],          // change → preview drawn, ms
+};
+window.padTimings = state.timings;
+
+// ---------------------------------------------------------------- API
+
+async function api(path, body) {
+  const init = body === undefined ? {} : {
+    method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(body),
+  };
+  const r = await fetch(path, init);
+  let v;
+  try { v = await r.json(); } catch { v = { error: `error: ${r.status} ${r.statusText}` }; }
+  if (!r.ok) throw new Error(v.error || `error: ${r.status}`);
+  return v;
+}
+
+function edit() {
+  return { settings: state.settings, pattern: state.patternDirty ? state.pattern : null };
+}
+
+// ---------------------------------------------------------------- drawing canvas
+
+const draw = $('draw');
+const ctx = draw.getContext('2d');
+let current = null; // stroke being drawn
+
+function pageScale() {
+  const [w, h] = state.pattern.page_mm;
+  const s = Math.min(draw.width / w, draw.height / h);
+  return { s, ox: (draw.width - w * s) / 2, oy: (draw.height - h * s) / 2 };
+}
+
+function redraw() {
+  const r = draw.getBoundingClientRect();
+  const dpr = window.devicePixelRatio || 1;
+  if (draw.width !== Math.round(r.width * dpr)) {
+    draw.width = Math.round(r.width * dpr);
+    draw.height = Math.round(r.height * dpr);
+  }
+  ctx.setTransform(1, 0, 0, 1, 0, 0);
+  ctx.clearRect(0, 0, draw.width, draw.height);
+  if (!state.pattern) return;
+  const { s, ox, oy } = pageScale();
+  const [w, h] = state.pattern.page_mm;
+  ctx.strokeStyle = '#ccc';
+  ctx.strokeRect(ox, oy, w * s, h * s);
+  ctx.lineCap = 'round';
+  ctx.lineJoin = 'round';
+  ctx.strokeStyle = '#111';
+  const strokes = current ? [...state.pattern.strokes, current] : state.pattern.strokes;
+  for (const st of strokes) {
+    // Line width follows the pen's pressure, as the saved pressures will.
+    for (let i = 0; i < st.points.length; i++) {
+      const a = st.points[Math.max(0, i - 1)], b = st.points[i];
+      ctx.lineWidth = (1 + 4 * st.pressure[i]) * (window.devicePixelRatio || 1);
+      ctx.beginPath();
+      ctx.moveTo(ox + a[0] * s, oy + a[1] * s);
+      ctx.lineTo(ox + b[0] * s + (i === 0 ? 0.01 : 0), oy + b[1] * s);
+      ctx.stroke();
+    }
+  }
+  $('page').textContent = `${round(w, 1)} × ${round(h, 1)} mm page, ${state.pattern.strokes.length} strokes`;
+}
+
+function toPage(e) {
+  const r = draw.getBoundingClientRect();
+  const dpr = draw.width / r.width;
+  const { s, ox, oy } = pageScale();
+  const [w, h] = state.pattern.page_mm;
+  const x = ((e.clientX - r.left) * dpr - ox) / s, y = ((e.clientY - r.top) * dpr - oy) / s;
+  return [clamp(round(x, 3), 0, w), clamp(round(y, 3), 0, h)];
+}
+
+// A mouse reports pressure 0.5 while a button is down; a pen and touch report their own.
+const pressureOf = (e) => clamp(round(e.pressure || (e.buttons ? 0.5 : 0), 3), 0, 1);
+
+function addPoint(e) {
+  const p = toPage(e);
+  const last = current.points[current.points.length - 1];
+  if (last && Math.hypot(p[0] - last[0], p[1] - last[1]) < 0.2) return; // 0.2 mm: below the pen's width
+  current.points.push(p);
+  current.pressure.push(pressureOf(e));
+}
+
+draw.addEventListener('pointerdown', (e) => {
+  if (!state.pattern || e.button !== 0) return;
+  draw.setPointerCapture(e.pointerId);
+  current = { points: [], pressure: [] };
+  addPoint(e);
+  redraw();
+});
+draw.addEventListener('pointermove', (e) => {
+  if (!current) return;
+  const events = e.getCoalescedEvents ? e.getCoalescedEvents() : [e];
+  for (const c of (events.length ? events : [e])) addPoint(c);
+  redraw();
+});
+const endStroke = () => {
+  if (!current) return;
+  const st = current;
+  current = null;
+  if (st.points.length) changePattern([...state.pattern.strokes, st]);
+};
+draw.addEventListener('pointerup', endStroke);
+draw.addEventListener('pointercancel', endStroke);
+
+function changePattern(strokes, page_mm) {
+  state.history.push(state.pattern);
+  state.future = [];
+  state.pattern = { page_mm: page_mm || state.pattern.page_mm, strokes };
+  state.patternDirty = true;
+  redraw();
+  changed();
+}
+
+$('undo').onclick = () => {
+  if (!state.history.length) return;
+  state.future.push(state.pattern);
+  state.pattern = state.history.pop();
+  state.patternDirty = true;
+  redraw(); changed();
+};
+$('redo').onclick = () => {
+  if (!state.future.length) return;
+  state.history.push(state.pattern);
+  state.pattern = state.future.pop();
+  state.patternDirty = true;
+  redraw(); changed();
+};
+$('clear').onclick = () => changePattern([]);
+document.addEventListener('keydown', (e) => {
+  if ((e.ctrlKey || e.metaKey) && e.key.toLowerCase() === 'z') {
+    e.preventDefault();
+    (e.shiftKey ? $('redo') : $('undo')).onclick();
+  }
+});
+$('load').onchange = async (e) => {
+  const f = e.target.files[0];
+  if (!f) return;
+  try {
+    const p = await api('/api/import', { name: f.name, text: await f.text() });
+    changePattern(p.strokes, p.page_mm);
+    $('pattern-note').textContent = `loaded ${f.name}`;
+  } catch (err) { showError(err.message); }
+  e.target.value = '';
+};
+
+// ---------------------------------------------------------------- 3D view
+
+const view = $('view');
+const renderer = new THREE.WebGLRenderer({ canvas: view, antialias: true, preserveDrawingBuffer: true });
+const scene = new THREE.Scene();
+scene.background = new THREE.Color(0xe9ecef);
+const camera = new THREE.PerspectiveCamera(35, 1, 0.1, 1e6);
+camera.up.set(0, 0, 1);
+const controls = new OrbitControls(camera, view);
+scene.add(new THREE.HemisphereLight(0xffffff, 0x667788, 2.2));
+const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+scene.add(sun);
+const layers = { pattern: new THREE.Group(), draw: new THREE.Group(), lift: new THREE.Group(), ink: new THREE.Group() };
+Object.values(layers).forEach((g) => scene.add(g));
+const colours = { pattern: 0xd62828, draw: 0x1d4ed8, lift: 0xf59e0b, ink: 0x15803d };
+let meshObject = null, anchorMarker = null, meshSize = 100;
+
+function render() {
+  const w = view.clientWidth, h = view.clientHeight;
+  if (view.width !== Math.round(w * devicePixelRatio) || view.height !== Math.round(h * devicePixelRatio)) {
+    renderer.setPixelRatio(devicePixelRatio);
+    renderer.setSize(w, h, false);
+    camera.aspect = w / h;
+    camera.updateProjectionMatrix();
+  }
+  sun.position.copy(camera.position);
+  renderer.render(scene, camera);
+}
+controls.addEventListener('change', render);
+window.addEventListener('resize', () => { render(); redraw(); });
+
+async function loadMesh() {
+  const m = await api('/api/mesh');
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.Float32BufferAttribute(m.positions_mm, 3));
+  g.setIndex(m.faces);
+  g.computeVertexNormals();
+  g.computeBoundingSphere();
+  // Pushed back in depth so the lines drawn on the surface stay visible.
+  const mat = new THREE.MeshLambertMaterial({ color: 0xd9cbb5, side: THREE.DoubleSide,
+    polygonOffset: true, polygonOffsetFactor: 1, polygonOffsetUnits: 1 });
+  meshObject = new THREE.Mesh(g, mat);
+  scene.add(meshObject);
+  const { center, radius } = g.boundingSphere;
+  meshSize = radius;
+  controls.target.copy(center);
+  camera.position.copy(center).add(new THREE.Vector3(-2.2 * radius, -2.6 * radius, 1.4 * radius));
+  camera.near = radius / 100; camera.far = radius * 100;
+  camera.updateProjectionMatrix();
+  controls.update();
+  const marker = new THREE.Mesh(new THREE.SphereGeometry(radius / 60, 16, 12),
+    new THREE.MeshBasicMaterial({ color: 0x7c3aed }));
+  anchorMarker = marker;
+  scene.add(marker);
+  showAnchor();
+  render();
+  document.body.dataset.mesh = 'ready';
+}
+
+function setLines(group, lines, colour) {
+  for (const c of [...group.children]) { c.geometry.dispose(); group.remove(c); }
+  const mat = new THREE.LineBasicMaterial({ color: colour, depthTest: true });
+  for (const l of lines || []) {
+    if (l.length < 2) continue;
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.Float32BufferAttribute(l.flat(), 3));
+    group.add(new THREE.Line(g, mat));
+  }
+}
+
+// A click (not a drag) on the surface sets the anchor.
+let downAt = null;
+view.addEventListener('pointerdown', (e) => { downAt = [e.clientX, e.clientY]; });
+view.addEventListener('pointerup', (e) => {
+  if (!downAt || !meshObject) return;
+  const moved = Math.hypot(e.clientX - downAt[0], e.clientY - downAt[1]);
+  downAt = null;
+  if (moved > 4) return;
+  const r = view.getBoundingClientRect();
+  const ndc = new THREE.Vector2(((e.clientX - r.left) / r.width) * 2 - 1, -((e.clientY - r.top) / r.height) * 2 + 1);
+  const ray = new THREE.Raycaster();
+  ray.setFromCamera(ndc, camera);
+  const hit = ray.intersectObject(meshObject)[0];
+  if (!hit) return;
+  state.settings.anchor_mm = hit.point.toArray().map((v) => round(v, 2));
+  showAnchor();
+  changed();
+});
+
+function showAnchor() {
+  const a = state.settings && state.settings.anchor_mm;
+  $('anchor').textContent = a ? `[${a.join(', ')}] mm` : "(largest chart's centre)";
+  if (anchorMarker) {
+    anchorMarker.visible = !!a;
+    if (a) anchorMarker.position.set(...a);
+    render();
+  }
+}
+
+// ---------------------------------------------------------------- controls
+
+const sliders = { size: 'size_mm', rotation: 'rotation_deg', speed: 'speed_mm_s', force: 'force_n' };
+
+function showSettings() {
+  const s = state.settings;
+  for (const [id, key] of Object.entries(sliders)) {
+    const v = s[key] ?? (id === 'size' ? null : 0);
+    if (v !== null) $(id).value = v;
+    $(`${id}-out`).textContent = v === null ? 'fit by gamma' : v;
+  }
+  $('up').value = s.up ? s.up.join(',') : '';
+  $('clip').checked = s.clip;
+}
+
+for (const [id, key] of Object.entries(sliders)) {
+  $(id).addEventListener('input', () => {
+    state.settings[key] = Number($(id).value);
+    $(`${id}-out`).textContent = $(id).value;
+    changed();
+  });
+}
+$('up').onchange = () => {
+  const v = $('up').value;
+  state.settings.up = v ? v.split(',').map(Number) : null;
+  changed();
+};
+$('clip').onchange = () => { state.settings.clip = $('clip').checked; changed(); };
+
+// ---------------------------------------------------------------- planning
+
+function changed() {
+  state.generation += 1;
+  state.changedAt = performance.now();
+  document.body.dataset.generation = state.generation;
+  plan();
+}
+
+// The plan behind the preview waits this long after the last change, so a
+// dragged slider's previews do not queue behind `check`.
+const CHECK_DELAY_MS = 150;
+
+async function plan() {
+  if (state.inFlight) return; // the answer's handler asks again for the newest state
+  state.inFlight = true;
+  const gen = state.generation, started = state.changedAt;
+  let ok = false;
+  try {
+    const preview = await api('/api/plan', { ...edit(), until: 'map' });
+    if (gen === state.generation) {
+      showPlan(preview, false);
+      await new Promise((r) => requestAnimationFrame(() => { render(); r(); }));
+      state.timings.push(performance.now() - started);
+      document.body.dataset.preview = gen;
+      ok = preview.ok;
+    }
+  } catch (err) {
+    showError(err.message);
+    document.body.dataset.preview = gen;
+  } finally {
+    state.inFlight = false;
+  }
+  if (gen !== state.generation) plan();
+  else if (ok) setTimeout(() => planCheck(gen), CHECK_DELAY_MS);
+}
+
+async function planCheck(gen) {
+  if (gen !== state.generation || state.inFlight) return;
+  state.inFlight = true;
+  try {
+    const full = await api('/api/plan', { ...edit(), until: 'check' });
+    if (gen === state.generation) { showPlan(full, true); document.body.dataset.checked = gen; }
+  } catch (err) {
+    if (gen === state.generation) showError(err.message);
+  } finally {
+    state.inFlight = false;
+  }
+  if (gen !== state.generation) plan();
+}
+
+function showPlan(p, full) {
+  const rows = p.stages.map((s) => `<tr><td>${s.stage}</td><td class="${s.status}">${s.status}</td><td>${s.seconds.toFixed(3)}</td></tr>`);
+  if (!full && p.ok) rows.push('<tr><td>spline … check</td><td class="pending">planning</td><td></td></tr>');
+  $('stages').tBodies[0].innerHTML = rows.join('');
+  showError(p.error);
+  if (p.map) {
+    setLines(layers.pattern, p.map.strokes.map((s) => s.points_mm), colours.pattern);
+    $('distortion').tBodies[0].innerHTML = p.map.strokes.map((s, i) =>
+      `<tr><td>${i} (pattern ${s.pattern_stroke})</td><td>${signed(s.length_error_pct)} %</td><td>${s.max_corner_angle_error_deg.toFixed(2)}°</td></tr>`).join('');
+  } else if (!p.ok) {
+    setLines(layers.pattern, [], colours.pattern);
+    $('distortion').tBodies[0].innerHTML = '';
+  }
+  if (full || !p.ok) {
+    setLines(layers.draw, p.path ? p.path.draw_mm : [], colours.draw);
+    setLines(layers.lift, p.path ? p.path.lift_mm : [], colours.lift);
+  }
+  const c = p.check;
+  $('check').innerHTML = !c ? '' : c.feasible
+    ? `<p class="ok">check: ${escape(c.message)}</p>`
+    : `<p class="refused">check: refused (see the error above)</p>`;
+  render();
+}
+
+function showError(message) {
+  $('error').hidden = !message;
+  $('error').textContent = message || '';
+}
+
+// ---------------------------------------------------------------- save, simulate
+
+$('save').onclick = async () => {
+  $('save-note').textContent = 'saving…';
+  try {
+    const r = await api('/api/save', { ...edit(), pattern_file: state.patternDirty ? $('save-name').value : null });
+    state.patternDirty = false;
+    $('save-note').textContent = `saved ${r.job}${r.changed ? '' : ' (no change)'}; pattern ${r.pattern_file}`;
+    document.body.dataset.saved = (Number(document.body.dataset.saved || 0) + 1).toString();
+  } catch (err) {
+    $('save-note').textContent = 'not saved';
+    showError(err.message);
+  }
+};
+
+$('simulate').onclick = async () => {
+  $('metrics').innerHTML = '<p>simulating…</p>';
+  try {
+    const r = await api('/api/simulate', edit());
+    showPlan(r, true);
+    if (r.execute) {
+      setLines(layers.ink, r.execute.ink_mm, colours.ink);
+      const m = r.execute.metrics;
+      $('metrics').innerHTML = `<h3>Simulation (${escape(r.execute.mode)})</h3>
+        <table><tr><td>duration</td><td>${m.duration_s.toFixed(2)} s</td></tr>
+        <tr><td>ink coverage</td><td>${(m.ink.coverage * 100).toFixed(1)} %</td></tr>
+        <tr><td>ink deviation</td><td>mean ${m.ink.deviation_mm.mean.toFixed(3)}, p95 ${m.ink.deviation_mm.p95.toFixed(3)}, max ${m.ink.deviation_mm.max.toFixed(3)} mm</td></tr>
+        <tr><td>faults</td><td>${r.execute.faults.length ? r.execute.faults.map((f) => escape(`${f.t_s.toFixed(2)} s ${f.kind}: ${f.message}`)).join('<br>') : 'none'}</td></tr></table>
+        <details><summary>all metrics</summary><pre>${escape(JSON.stringify(m, null, 1))}</pre></details>`;
+      render();
+    } else {
+      $('metrics').innerHTML = '';
+    }
+    document.body.dataset.simulated = '1';
+  } catch (err) {
+    $('metrics').innerHTML = '';
+    showError(err.message);
+  }
+};
+
+// ---------------------------------------------------------------- start
+
+const round = (v, d) => Math.round(v * 10 ** d) / 10 ** d;
+const clamp = (v, a, b) => Math.min(b, Math.max(a, v));
+const signed = (v) => (v > 0 ? '+' : '') + v.toFixed(2);
+const escape = (s) => String(s).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' }[c]));
+
+async function start() {
+  try {
+    const j = await api('/api/job');
+    $('job').textContent = j.job;
+    $('save-name').value = j.save_as;
+    state.settings = j.settings;
+    state.pattern = j.pattern || { page_mm: [100, 100], strokes: [] };
+    $('pattern-note').textContent = j.pattern_error || `pattern: ${j.pattern_file}`;
+    showSettings();
+    redraw();
+    await loadMesh();
+    changed();
+  } catch (err) {
+    showError(err.message);
+    document.body.dataset.mesh = 'failed';
+  }
+}
+start();

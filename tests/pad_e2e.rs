@@ -1,0 +1,300 @@
+//! `robodraw pad` end to end in a real headless Chromium, driven over
+//! WebDriver (chromedriver): draw a stroke with a pen (pointer events with
+//! pressure), click the object to set the anchor, move the size slider,
+//! save; then the SVG, the job file, `robodraw run` (cached up to `map`
+//! with the same keys) and a screenshot of the 3D view (not blank) are
+//! checked. Without `chromium` and `chromedriver` on PATH the tests say
+//! they were skipped (`.ci/run` installs both, so CI always runs them).
+//!
+//! The slider-to-preview latencies the page measures (`window.padTimings`,
+//! from the `input` event to the frame that shows the new mapping) are
+//! printed, on the rabbit and, with `ROBODRAW_EXTRA_MESHES`, on the
+//! Stanford bunny: figures for the README, not assertions.
+
+mod common;
+mod pad_support;
+
+use std::path::Path;
+use std::process::Command;
+
+use serde_json::{Value, json};
+
+use common::Sandbox;
+use pad_support::{Browser, Pad};
+
+fn browser(test: &str) -> Option<Browser> {
+    match Browser::available() {
+        Some((chromium, driver)) => Some(Browser::start(&chromium, &driver)),
+        None => {
+            eprintln!("skipped: {test}: chromium and chromedriver are not on PATH");
+            None
+        }
+    }
+}
+
+/// A pen stroke across the drawing canvas: down, five moves with rising
+/// pressure, up. Offsets are from the canvas's centre.
+fn pen_stroke(canvas: &Value) -> Value {
+    let mut actions = vec![
+        json!({ "type": "pointerMove", "origin": canvas, "x": -90, "y": 20, "duration": 0 }),
+        json!({ "type": "pointerDown", "button": 0, "pressure": 0.2 }),
+    ];
+    for (i, (x, y)) in [(-50, -30), (-10, 10), (30, -25), (70, 15), (100, -5)]
+        .into_iter()
+        .enumerate()
+    {
+        actions.push(json!({
+            "type": "pointerMove", "origin": canvas, "x": x, "y": y,
+            "duration": 40, "pressure": 0.3 + 0.12 * i as f64
+        }));
+    }
+    actions.push(json!({ "type": "pointerUp", "button": 0 }));
+    json!([{ "type": "pointer", "id": "pen", "parameters": { "pointerType": "pen" }, "actions": actions }])
+}
+
+/// A mouse click at an offset from an element's centre.
+fn click(element: &Value, x: i64, y: i64) -> Value {
+    json!([{ "type": "pointer", "id": "mouse", "parameters": { "pointerType": "mouse" }, "actions": [
+        { "type": "pointerMove", "origin": element, "x": x, "y": y, "duration": 0 },
+        { "type": "pointerDown", "button": 0 },
+        { "type": "pointerUp", "button": 0 }
+    ]}])
+}
+
+/// A mouse drag on an element from one offset to another.
+fn drag(element: &Value, from: i64, to: i64) -> Value {
+    json!([{ "type": "pointer", "id": "mouse", "parameters": { "pointerType": "mouse" }, "actions": [
+        { "type": "pointerMove", "origin": element, "x": from, "y": 0, "duration": 0 },
+        { "type": "pointerDown", "button": 0 },
+        { "type": "pointerMove", "origin": element, "x": to, "y": 0, "duration": 50 },
+        { "type": "pointerUp", "button": 0 }
+    ]}])
+}
+
+fn body_data(b: &Browser, key: &str) -> String {
+    b.eval(&format!("return document.body.dataset.{key} || ''"))
+        .as_str()
+        .unwrap_or("")
+        .to_string()
+}
+
+/// Waits for the preview of the newest change.
+fn wait_preview(b: &Browser) {
+    b.wait_for(
+        "return document.body.dataset.preview === document.body.dataset.generation",
+        120,
+        "the preview",
+    );
+}
+
+/// Moves the size slider `n` times (small drags), waiting for each preview;
+/// the latencies the page measured for them, ms.
+fn slider_latencies(b: &Browser, n: usize) -> Vec<f64> {
+    let size = b.find("#size");
+    let before = b.eval("return window.padTimings.length").as_u64().unwrap() as usize;
+    for i in 0..n {
+        let x = -60 + 12 * (i as i64 % 10);
+        b.actions(drag(&size, x, x + 6));
+        wait_preview(b);
+    }
+    let all: Vec<f64> = serde_json::from_value(b.eval("return window.padTimings")).unwrap();
+    all[before..].to_vec()
+}
+
+fn summary(ms: &[f64]) -> String {
+    let mut v = ms.to_vec();
+    v.sort_by(f64::total_cmp);
+    format!(
+        "n {} median {:.0} ms, p90 {:.0} ms, max {:.0} ms",
+        v.len(),
+        v[v.len() / 2],
+        v[(v.len() * 9 / 10).min(v.len() - 1)],
+        v[v.len() - 1]
+    )
+}
+
+/// Standard deviation of the luminance of a PNG's pixels, 0–255.
+fn luminance_spread(png_bytes: &[u8]) -> f64 {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let lum: Vec<f64> = buf[..info.buffer_size()]
+        .chunks(channels)
+        .map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64)
+        .collect();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    (lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64).sqrt()
+}
+
+fn run_json(cache: &Path, job: &Path, until: &str) -> Vec<Value> {
+    let out = Command::new(env!("CARGO_BIN_EXE_robodraw"))
+        .arg("--cache")
+        .arg(cache)
+        .args(["run", "--until", until, "--json"])
+        .arg(job)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .filter(|v| v["type"] == "stage")
+        .collect()
+}
+
+#[test]
+fn draw_place_resize_and_save_in_chromium() {
+    let Some(b) = browser("draw_place_resize_and_save_in_chromium") else {
+        return;
+    };
+    let sb = Sandbox::new();
+    let job = sb.rabbit_job("");
+    let pad = Pad::start(&job, &sb.cache());
+    let t0 = std::time::Instant::now();
+    b.goto(&pad.url());
+    b.wait_for("return document.body.dataset.mesh === 'ready'", 60, "the mesh");
+    eprintln!(
+        "pad_e2e: page loaded (load event) in {:.0} ms, mesh shown {:.0} ms after navigation",
+        b.eval("return performance.getEntriesByType('navigation')[0].loadEventEnd")
+            .as_f64()
+            .unwrap(),
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    wait_preview(&b);
+
+    // Draw with a pen.
+    b.actions(pen_stroke(&b.find("#draw")));
+    wait_preview(&b);
+    let strokes = b.eval("return document.getElementById('page').textContent");
+    assert!(strokes.as_str().unwrap().ends_with("5 strokes"), "{strokes}");
+
+    // Click the object: the anchor moves to the surface point under the cursor.
+    let before = b.eval("return document.getElementById('anchor').textContent");
+    b.actions(click(&b.find("#view"), 0, 0));
+    wait_preview(&b);
+    let anchor = b.eval("return document.getElementById('anchor').textContent");
+    assert_ne!(anchor, before, "a click on the object set the anchor");
+    let anchor_mm: Vec<f64> = anchor
+        .as_str()
+        .unwrap()
+        .trim_start_matches('[')
+        .split(']')
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|v| v.trim().parse().unwrap())
+        .collect();
+
+    // Move the size slider.
+    let latencies = slider_latencies(&b, 12);
+    eprintln!("pad_e2e: rabbit, slider → preview: {}", summary(&latencies));
+    let size: f64 = b
+        .eval("return document.getElementById('size').value")
+        .as_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    b.wait_for(
+        "return document.body.dataset.checked === document.body.dataset.generation",
+        120,
+        "check",
+    );
+    let verdict = b.eval("return document.getElementById('check').textContent");
+    assert!(verdict.as_str().unwrap().starts_with("check: "), "{verdict}");
+
+    // Save.
+    b.cmd("POST", &format!("/element/{}/click", Browser::id(&b.find("#save"))), &json!({}));
+    b.wait_for("return document.body.dataset.saved === '1'", 60, "the save");
+
+    // The SVG holds the pen stroke with its pressures.
+    let svg = std::fs::read_to_string(sb.path().join("job-pad.svg")).unwrap();
+    let pressures: Vec<f64> = svg
+        .split("data-robodraw-pressure=\"")
+        .last()
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .split(' ')
+        .map(|p| p.parse().unwrap())
+        .collect();
+    assert!(pressures.len() >= 5, "{svg}");
+    assert!(
+        pressures.iter().any(|&p| p > 0.6) && pressures.iter().any(|&p| p < 0.4),
+        "the pen's pressures are kept: {pressures:?}"
+    );
+    assert_eq!(svg.matches("<path ").count(), 5, "four smiley strokes and the new one: {svg}");
+
+    // The job has the new placement and the drawn pattern.
+    let text = std::fs::read_to_string(&job).unwrap();
+    let saved: toml::Value = toml::from_str(&text).unwrap();
+    assert_eq!(saved["pattern"]["file"].as_str(), Some("job-pad.svg"), "{text}");
+    let p = &saved["placement"];
+    let num = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64)).unwrap();
+    assert_eq!(num(&p["size_mm"]), size, "{text}");
+    let point: Vec<f64> = p["anchor"]["point_mm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(num)
+        .collect();
+    assert_eq!(point, anchor_mm, "{text}");
+
+    // `robodraw run` of the saved job: cached up to map, the keys the pad showed.
+    let shown: Vec<String> = serde_json::from_value(b.eval(
+        "return [...document.querySelectorAll('#stages tbody tr td:first-child')].map(t => t.textContent)",
+    ))
+    .unwrap();
+    let stages = run_json(&sb.cache(), &job, "map");
+    assert_eq!(stages.len(), 5);
+    for s in &stages {
+        assert_eq!(s["status"], "cached", "{s}");
+        assert!(shown.contains(&s["stage"].as_str().unwrap().to_string()));
+    }
+    let stages = run_json(&sb.cache(), &job, "check");
+    assert!(stages.iter().all(|s| s["status"] == "cached"), "{stages:?}");
+
+    // The 3D view is not blank.
+    let spread = luminance_spread(&b.screenshot(&b.find("#view")));
+    eprintln!("pad_e2e: 3D view luminance standard deviation {spread:.1}");
+    assert!(spread > 8.0, "the 3D view looks blank (luminance sd {spread:.1})");
+}
+
+#[test]
+fn slider_to_preview_on_the_stanford_bunny() {
+    let test = "slider_to_preview_on_the_stanford_bunny";
+    let Some(dir) = std::env::var_os("ROBODRAW_EXTRA_MESHES") else {
+        eprintln!("skipped: {test}: ROBODRAW_EXTRA_MESHES is unset");
+        return;
+    };
+    let Some(b) = browser(test) else {
+        return;
+    };
+    let sb = Sandbox::new();
+    let text = format!(
+        "[object]\nmesh = \"{}\"\nunits = \"m\"\n[pattern]\nfile = \"{}\"\n[placement]\nanchor = {{ point_mm = [-25.3, 126.2, 11.5] }}\nsize_mm = 30\n[pose.fixed]\nposition_mm = [650, -150, 24]\nquaternion = [0.7071067811865476, 0.7071067811865476, 0, 0]\n",
+        Path::new(&dir).join("stanford-bunny.obj").display(),
+        common::repo().join("examples/smiley.svg").display()
+    );
+    let job = sb.write("job.toml", &text);
+    // segment and flatten cached, as the issue's figure asks.
+    run_json(&sb.cache(), &job, "flatten");
+    let pad = Pad::start(&job, &sb.cache());
+    let t0 = std::time::Instant::now();
+    b.goto(&pad.url());
+    b.wait_for("return document.body.dataset.mesh === 'ready'", 120, "the mesh");
+    eprintln!(
+        "pad_e2e: bunny page loaded (load event) in {:.0} ms, mesh shown {:.0} ms after navigation",
+        b.eval("return performance.getEntriesByType('navigation')[0].loadEventEnd")
+            .as_f64()
+            .unwrap(),
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    wait_preview(&b);
+    let latencies = slider_latencies(&b, 20);
+    eprintln!("pad_e2e: bunny, slider → preview: {}", summary(&latencies));
+    let error = b.eval("return document.getElementById('error').textContent");
+    assert_eq!(error, "", "the bunny previews without error");
+}
