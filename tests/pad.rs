@@ -89,7 +89,10 @@ fn saving_a_pattern_outside_the_job_folder_is_refused() {
         let (status, body) = pad.json("POST", "/api/save", &req);
         assert_eq!(status, 422, "{name}: {body}");
         assert!(
-            body["error"].as_str().unwrap().contains("refused pattern file name"),
+            body["error"]
+                .as_str()
+                .unwrap()
+                .contains("refused pattern file name"),
             "{body}"
         );
     }
@@ -101,7 +104,10 @@ fn saving_a_pattern_outside_the_job_folder_is_refused() {
 #[test]
 fn an_oversized_body_gets_413_with_a_message() {
     let (_sb, pad) = pad();
-    let big = format!("{{\"name\": \"x.svg\", \"text\": \"{}\"}}", "a".repeat(9 << 20));
+    let big = format!(
+        "{{\"name\": \"x.svg\", \"text\": \"{}\"}}",
+        "a".repeat(9 << 20)
+    );
     let (status, body) = pad.request("POST", "/api/import", Some(big.as_bytes()));
     assert_eq!(status, 413, "{}", String::from_utf8_lossy(&body));
     let v: Value = serde_json::from_slice(&body).unwrap();
@@ -130,7 +136,10 @@ fn malformed_requests_get_a_4xx_that_says_what_is_wrong() {
         &json!({ "settings": s, "pattern": null, "until": "execute" }),
     );
     assert_eq!(status, 422);
-    assert!(v["error"].as_str().unwrap().contains("`until` must be"), "{v}");
+    assert!(
+        v["error"].as_str().unwrap().contains("`until` must be"),
+        "{v}"
+    );
     let mut bad = drawing();
     bad["strokes"][0]["pressure"] = json!([0.5]);
     let (status, v) = pad.json(
@@ -140,7 +149,10 @@ fn malformed_requests_get_a_4xx_that_says_what_is_wrong() {
     );
     assert_eq!(status, 422);
     assert!(
-        v["error"].as_str().unwrap().contains("stroke 0 has 3 points but 1 pressure values"),
+        v["error"]
+            .as_str()
+            .unwrap()
+            .contains("stroke 0 has 3 points but 1 pressure values"),
         "{v}"
     );
     // Without a JSON content type (what a cross-site form can send).
@@ -165,7 +177,9 @@ fn a_request_for_another_host_is_refused() {
         None,
     );
     assert_eq!(status, 403);
-    assert!(String::from_utf8_lossy(&body).contains("refused a request for host `evil.example:80`"));
+    assert!(
+        String::from_utf8_lossy(&body).contains("refused a request for host `evil.example:80`")
+    );
 }
 
 #[test]
@@ -181,7 +195,10 @@ fn a_setting_the_job_refuses_is_shown_as_the_cli_words_it() {
     assert_eq!(status, 200, "{v}");
     assert_eq!(v["ok"], false);
     let e = v["error"].as_str().unwrap();
-    assert!(e.starts_with("error: ") && e.contains("size_mm") && e.contains("job.toml"), "{e}");
+    assert!(
+        e.starts_with("error: ") && e.contains("size_mm") && e.contains("job.toml"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -204,10 +221,16 @@ fn saved_job_runs_cached_up_to_map_with_the_keys_the_pad_showed() {
     assert_eq!(saved["pattern_file"], "job-pad.svg");
     let svg = std::fs::read_to_string(sb.path().join("job-pad.svg")).unwrap();
     assert!(svg.contains(r#"d="M 20 50 L 50 40 L 80 50""#), "{svg}");
-    assert!(svg.contains(r#"data-robodraw-pressure="0.2 0.6 0.9""#), "{svg}");
+    assert!(
+        svg.contains(r#"data-robodraw-pressure="0.2 0.6 0.9""#),
+        "{svg}"
+    );
     let job = std::fs::read_to_string(sb.path().join("job.toml")).unwrap();
     assert!(job.contains("size_mm = 33"), "{job}");
-    assert!(job.contains("anchor = { point_mm = [-5, 38, 42] }"), "{job}");
+    assert!(
+        job.contains("anchor = { point_mm = [-5, 38, 42] }"),
+        "{job}"
+    );
     assert!(job.contains("file = \"job-pad.svg\""), "{job}");
 
     let out = Command::new(env!("CARGO_BIN_EXE_robodraw"))
@@ -217,7 +240,11 @@ fn saved_job_runs_cached_up_to_map_with_the_keys_the_pad_showed() {
         .arg(sb.path().join("job.toml"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stages: Vec<Value> = String::from_utf8_lossy(&out.stdout)
         .lines()
         .map(|l| serde_json::from_str::<Value>(l).unwrap())
@@ -231,7 +258,10 @@ fn saved_job_runs_cached_up_to_map_with_the_keys_the_pad_showed() {
     }
     // The saved pattern reads back into the canvas with its pressure.
     let (_, info) = pad.json("GET", "/api/job", &Value::Null);
-    assert_eq!(info["pattern"]["strokes"][0]["pressure"], json!([0.2, 0.6, 0.9]));
+    assert_eq!(
+        info["pattern"]["strokes"][0]["pressure"],
+        json!([0.2, 0.6, 0.9])
+    );
 }
 
 #[test]
@@ -245,7 +275,9 @@ fn two_tabs_saving_at_once_leave_a_whole_job() {
             s["size_mm"] = json!(30 + i);
             let body = json!({ "settings": s, "pattern": drawing() }).to_string();
             let addr = addr.clone();
-            std::thread::spawn(move || request(&addr, "POST", "/api/save", &[], Some(body.as_bytes())))
+            std::thread::spawn(move || {
+                request(&addr, "POST", "/api/save", &[], Some(body.as_bytes()))
+            })
         })
         .collect();
     for t in tabs {
@@ -283,5 +315,11 @@ fn importing_a_pattern_reads_it_as_robodraw_does() {
         &json!({ "name": "broken.svg", "text": "<svg><text>hi</text></svg>" }),
     );
     assert_eq!(status, 422);
-    assert!(v["error"].as_str().unwrap().starts_with("error: broken.svg:"), "{v}");
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .starts_with("error: broken.svg:"),
+        "{v}"
+    );
 }

@@ -129,7 +129,10 @@ impl Pad {
         let stem = job_path
             .file_stem()
             .and_then(|s| s.to_str())
-            .filter(|s| s.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_')))
+            .filter(|s| {
+                s.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_'))
+            })
             .unwrap_or("job")
             .to_string();
         let port = addr.port();
@@ -171,14 +174,21 @@ impl Pad {
     }
 
     fn write_draft(&self, p: &PadPattern) -> Result<String, ApiError> {
-        p.validate().map_err(|m| bad(format!("error: the drawing: {m}")))?;
+        p.validate()
+            .map_err(|m| bad(format!("error: the drawing: {m}")))?;
         let svg = edit::pattern_svg(p);
-        let name = format!("{}.svg", &robodraw::cache::Digest::of(svg.as_bytes()).to_hex()[..16]);
+        let name = format!(
+            "{}.svg",
+            &robodraw::cache::Digest::of(svg.as_bytes()).to_hex()[..16]
+        );
         let dir = self.job_dir.join(DRAFT_DIR);
         let path = dir.join(&name);
         if !path.is_file() {
             let io = |e: std::io::Error| {
-                environment(format!("error: cannot write the draft {}: {e}", path.display()))
+                environment(format!(
+                    "error: cannot write the draft {}: {e}",
+                    path.display()
+                ))
             };
             std::fs::create_dir_all(&dir).map_err(io)?;
             remove_old_drafts(&dir);
@@ -205,7 +215,12 @@ impl Pad {
         let job = self.load()?;
         let file = &job.job.pattern.file;
         let pattern = std::fs::read(job.resolve(file))
-            .map_err(|e| format!("error: cannot read `{file}` (from `pattern.file` in {}): {e}", job.display))
+            .map_err(|e| {
+                format!(
+                    "error: cannot read `{file}` (from `pattern.file` in {}): {e}",
+                    job.display
+                )
+            })
             .and_then(|bytes| import::import(&job, file, &bytes));
         let (pattern, pattern_error) = match pattern {
             Ok(p) => (Some(p), None),
@@ -250,13 +265,19 @@ impl Pad {
     fn save(&self, req: &SaveRequest) -> Result<Value, ApiError> {
         let cache = Cache::create(&self.cache).map_err(|e| environment(format!("error: {e}")))?;
         let _lock = cache
-            .lock(LockMode::Exclusive, "robodraw pad save", LOCK_TIMEOUT, &mut |_| {})
+            .lock(
+                LockMode::Exclusive,
+                "robodraw pad save",
+                LOCK_TIMEOUT,
+                &mut |_| {},
+            )
             .map_err(|e| environment(format!("error: {e}")))?;
         let job = self.load()?;
         let pattern_file = match &req.pattern {
             None => None,
             Some(p) => {
-                p.validate().map_err(|m| bad(format!("error: the drawing: {m}")))?;
+                p.validate()
+                    .map_err(|m| bad(format!("error: the drawing: {m}")))?;
                 let default = format!("{}-pad.svg", self.stem);
                 let name = req.pattern_file.clone().unwrap_or(default);
                 let path = edit::pattern_name(&self.job_dir, &name).map_err(bad)?;
@@ -300,12 +321,27 @@ fn remove_old_drafts(dir: &Path) {
 /// The router over `pad`.
 pub fn router(pad: Arc<Pad>) -> Router {
     Router::new()
-        .route("/", get(|| async { page("text/html; charset=utf-8", INDEX) }))
-        .route("/pad.js", get(|| async { page("text/javascript; charset=utf-8", PAD_JS) }))
-        .route("/pad.css", get(|| async { page("text/css; charset=utf-8", PAD_CSS) }))
-        .route("/vendor/three.module.min.js", get(|| async { vendor(THREE) }))
+        .route(
+            "/",
+            get(|| async { page("text/html; charset=utf-8", INDEX) }),
+        )
+        .route(
+            "/pad.js",
+            get(|| async { page("text/javascript; charset=utf-8", PAD_JS) }),
+        )
+        .route(
+            "/pad.css",
+            get(|| async { page("text/css; charset=utf-8", PAD_CSS) }),
+        )
+        .route(
+            "/vendor/three.module.min.js",
+            get(|| async { vendor(THREE) }),
+        )
         .route("/vendor/OrbitControls.js", get(|| async { vendor(ORBIT) }))
-        .route("/vendor/three-LICENSE", get(|| async { page("text/plain; charset=utf-8", THREE_LICENSE) }))
+        .route(
+            "/vendor/three-LICENSE",
+            get(|| async { page("text/plain; charset=utf-8", THREE_LICENSE) }),
+        )
         .route("/api/job", get(job_info))
         .route("/api/mesh", get(mesh))
         .route("/api/plan", post(plan))
@@ -326,7 +362,14 @@ const ORBIT: &str = include_str!("web/vendor/OrbitControls.js");
 const THREE_LICENSE: &str = include_str!("web/vendor/three-LICENSE");
 
 fn page(content_type: &'static str, body: &'static str) -> Response {
-    ([(header::CONTENT_TYPE, content_type), (header::CACHE_CONTROL, "no-cache")], body).into_response()
+    (
+        [
+            (header::CONTENT_TYPE, content_type),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        body,
+    )
+        .into_response()
 }
 
 fn vendor(body: &'static str) -> Response {

@@ -131,7 +131,11 @@ impl PadPattern {
                     s.pressure.len()
                 ));
             }
-            if let Some(j) = s.points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+            if let Some(j) = s
+                .points
+                .iter()
+                .position(|p| !p.iter().all(|v| v.is_finite()))
+            {
                 return Err(format!("stroke {i} point {j} is not a finite number"));
             }
             if let Some(j) = s.pressure.iter().position(|p| !(0.0..=1.0).contains(p)) {
@@ -170,7 +174,13 @@ pub fn pattern_svg(pattern: &PadPattern) -> String {
     for (i, stroke) in pattern.strokes.iter().enumerate() {
         let mut d = String::new();
         for (j, [x, y]) in stroke.points.iter().enumerate() {
-            let _ = write!(d, "{}{} {}", if j == 0 { "M " } else { " L " }, num(*x), num(*y));
+            let _ = write!(
+                d,
+                "{}{} {}",
+                if j == 0 { "M " } else { " L " },
+                num(*x),
+                num(*y)
+            );
         }
         if stroke.points.len() == 1 {
             d.push_str(" Z");
@@ -231,10 +241,20 @@ pub fn edit_job(
         set_or_remove(&mut doc, "placement", "anchor", anchor);
     }
     if settings.size_mm != now.size_mm {
-        set_or_remove(&mut doc, "placement", "size_mm", settings.size_mm.map(number));
+        set_or_remove(
+            &mut doc,
+            "placement",
+            "size_mm",
+            settings.size_mm.map(number),
+        );
     }
     if settings.rotation_deg != now.rotation_deg {
-        set(&mut doc, "placement", "rotation_deg", number(settings.rotation_deg));
+        set(
+            &mut doc,
+            "placement",
+            "rotation_deg",
+            number(settings.rotation_deg),
+        );
     }
     if settings.up != now.up {
         let up = settings.up.map(|u| Value::Array(array(&u)));
@@ -366,7 +386,10 @@ mod tests {
         assert!(out.contains("size_mm = 55.5   # width"), "{out}");
         assert!(out.contains("mesh = \"m.obj\"  # the mesh"), "{out}");
         assert!(out.contains("file = \"drawn.svg\""), "{out}");
-        assert!(out.contains("anchor = { point_mm = [1, 2.5, -3] }"), "{out}");
+        assert!(
+            out.contains("anchor = { point_mm = [1, 2.5, -3] }"),
+            "{out}"
+        );
         assert!(out.contains("[force]\ntarget_n = 6"), "{out}");
         let back: Job = toml::from_str(&out).unwrap();
         assert_eq!(back.placement.size_mm, Some(55.5));
@@ -384,14 +407,25 @@ mod tests {
         };
         let svg = pattern_svg(&p);
         assert!(svg.contains(r#"d="M 10 20 L 30.25 40""#), "{svg}");
-        assert!(svg.contains(r#"data-robodraw-pressure="0.25 0.5""#), "{svg}");
+        assert!(
+            svg.contains(r#"data-robodraw-pressure="0.25 0.5""#),
+            "{svg}"
+        );
         assert_eq!(svg, pattern_svg(&p));
     }
 
     #[test]
     fn names_with_folders_are_refused() {
         let dir = Path::new("/j");
-        for bad in ["../x.svg", "a/b.svg", "/etc/x.svg", "..", ".hidden.svg", "x.toml", ""] {
+        for bad in [
+            "../x.svg",
+            "a/b.svg",
+            "/etc/x.svg",
+            "..",
+            ".hidden.svg",
+            "x.toml",
+            "",
+        ] {
             assert!(pattern_name(dir, bad).is_err(), "{bad}");
         }
         assert_eq!(pattern_name(dir, "ok-1.svg").unwrap(), dir.join("ok-1.svg"));
@@ -406,7 +440,10 @@ mod tests {
                 pressure: vec![0.5, 0.5],
             }],
         };
-        assert_eq!(p.validate().unwrap_err(), "stroke 0 point 1 is not a finite number");
+        assert_eq!(
+            p.validate().unwrap_err(),
+            "stroke 0 point 1 is not a finite number"
+        );
         p.strokes[0].points[1] = [1.0, 1.0];
         p.strokes[0].pressure[1] = 2.0;
         assert!(p.validate().unwrap_err().contains("pressure 2 is outside"));

@@ -63,7 +63,10 @@ fn to_page(page_m: [f64; 2], lines: Vec<(Vec<[f64; 2]>, bool)>) -> PadPattern {
             if closed && pts.len() > 1 {
                 pts.push(pts[0]);
             }
-            let points: Vec<[f64; 2]> = pts.iter().map(|p| [p[0] * 1e3, h - p[1] * 1e3]).collect();
+            let points: Vec<[f64; 2]> = pts
+                .iter()
+                .map(|p| [um(p[0] * 1e3), um(h - p[1] * 1e3)])
+                .collect();
             PadStroke {
                 pressure: vec![DEFAULT_PRESSURE; points.len()],
                 points,
@@ -76,9 +79,14 @@ fn to_page(page_m: [f64; 2], lines: Vec<(Vec<[f64; 2]>, bool)>) -> PadPattern {
     }
 }
 
+/// Millimetres rounded to 1 µm (what the saved SVG keeps).
+fn um(v: f64) -> f64 {
+    (v * 1e3).round() / 1e3
+}
+
 /// The extent of the points from the origin (a JSON list without `size`).
 fn extent(lines: &[(Vec<[f64; 2]>, bool)]) -> [f64; 2] {
-    let mut e = [1e-3, 1e-3];
+    let mut e: [f64; 2] = [1e-3, 1e-3];
     for p in lines.iter().flat_map(|(pts, _)| pts) {
         e = [e[0].max(p[0]), e[1].max(p[1])];
     }
@@ -155,7 +163,10 @@ mod tests {
     fn pattern_plane_turns_to_page_millimetres_y_down() {
         let p = to_page([0.1, 0.05], vec![(vec![[0.01, 0.0], [0.02, 0.05]], true)]);
         assert_eq!(p.page_mm, [100.0, 50.0]);
-        assert_eq!(p.strokes[0].points, vec![[10.0, 50.0], [20.0, 0.0], [10.0, 50.0]]);
+        assert_eq!(
+            p.strokes[0].points,
+            vec![[10.0, 50.0], [20.0, 0.0], [10.0, 50.0]]
+        );
         assert_eq!(p.strokes[0].pressure.len(), 3);
     }
 }

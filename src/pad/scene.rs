@@ -20,12 +20,7 @@ const PATH_RATE_HZ: f64 = 50.0;
 
 /// The mesh as flat arrays for a WebGL buffer: positions (mm) and faces.
 pub fn mesh(m: &MeshArtifact) -> Value {
-    let positions: Vec<f64> = m
-        .mesh
-        .positions
-        .iter()
-        .flat_map(|p| p.map(mm))
-        .collect();
+    let positions: Vec<f64> = m.mesh.positions.iter().flat_map(|p| p.map(mm)).collect();
     let faces: Vec<u32> = m.mesh.faces.iter().flatten().copied().collect();
     json!({ "positions_mm": positions, "faces": faces })
 }

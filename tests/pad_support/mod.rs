@@ -56,7 +56,10 @@ impl Pad {
 
     pub fn json(&self, method: &str, path: &str, body: &Value) -> (u16, Value) {
         let (status, bytes) = self.request(method, path, Some(body.to_string().as_bytes()));
-        (status, serde_json::from_slice(&bytes).unwrap_or(Value::Null))
+        (
+            status,
+            serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+        )
     }
 }
 
@@ -96,9 +99,38 @@ pub fn request(
         // The server may answer (413) and close before it has read it all.
         let _ = s.write_all(b);
     }
+    read_response(&mut s)
+}
+
+/// Reads one response: by `Content-Length`, or chunks, or to the end
+/// (chromedriver keeps the connection open whatever the request says, so
+/// reading to the end would wait for its timeout).
+fn read_response(s: &mut TcpStream) -> (u16, Vec<u8>) {
     let mut raw = Vec::new();
-    let _ = s.read_to_end(&mut raw);
-    parse_response(&raw)
+    let mut buf = [0u8; 65536];
+    loop {
+        if let Some(end) = raw.windows(4).position(|w| w == b"\r\n\r\n") {
+            let head = String::from_utf8_lossy(&raw[..end]).to_ascii_lowercase();
+            let length = head
+                .lines()
+                .find_map(|l| l.strip_prefix("content-length:"))
+                .map(|v| v.trim().parse::<usize>().unwrap());
+            let done = match length {
+                Some(n) => raw.len() >= end + 4 + n,
+                None if head.contains("transfer-encoding: chunked") => {
+                    raw[end..].windows(5).any(|w| w == b"0\r\n\r\n")
+                }
+                None => false,
+            };
+            if done {
+                return parse_response(&raw);
+            }
+        }
+        match s.read(&mut buf) {
+            Ok(0) | Err(_) => return parse_response(&raw),
+            Ok(n) => raw.extend_from_slice(&buf[..n]),
+        }
+    }
 }
 
 fn parse_response(raw: &[u8]) -> (u16, Vec<u8>) {
@@ -109,10 +141,18 @@ fn parse_response(raw: &[u8]) -> (u16, Vec<u8>) {
     let head = String::from_utf8_lossy(&raw[..end]).to_string();
     let status: u16 = head.split_whitespace().nth(1).unwrap().parse().unwrap();
     let body = &raw[end + 4..];
-    let chunked = head
-        .lines()
-        .any(|l| l.to_ascii_lowercase().starts_with("transfer-encoding: chunked"));
-    (status, if chunked { dechunk(body) } else { body.to_vec() })
+    let chunked = head.lines().any(|l| {
+        l.to_ascii_lowercase()
+            .starts_with("transfer-encoding: chunked")
+    });
+    (
+        status,
+        if chunked {
+            dechunk(body)
+        } else {
+            body.to_vec()
+        },
+    )
 }
 
 fn dechunk(mut b: &[u8]) -> Vec<u8> {
@@ -161,7 +201,7 @@ pub fn base64(text: &str) -> Vec<u8> {
 }
 
 /// The W3C element reference key.
-pub const ELEMENT: &str = "element-6066-11e4-a52f-4f735466cecf";
+pub const ELEMENT: &str = "element-6066-11e4-a52e-4f735466cecf";
 
 /// A chromedriver process and one headless Chromium session on it; both
 /// ended on drop.
@@ -197,7 +237,10 @@ impl Browser {
         let addr = format!("127.0.0.1:{port}");
         let start = std::time::Instant::now();
         while TcpStream::connect(&addr).is_err() {
-            assert!(start.elapsed() < Duration::from_secs(30), "chromedriver did not listen");
+            assert!(
+                start.elapsed() < Duration::from_secs(30),
+                "chromedriver did not listen"
+            );
             std::thread::sleep(Duration::from_millis(50));
         }
         let caps = serde_json::json!({ "capabilities": { "alwaysMatch": {
@@ -229,7 +272,13 @@ impl Browser {
         } else {
             None
         };
-        let (status, out) = request(&self.addr, method, path, &[], body.as_deref().map(str::as_bytes));
+        let (status, out) = request(
+            &self.addr,
+            method,
+            path,
+            &[],
+            body.as_deref().map(str::as_bytes),
+        );
         let v: Value = serde_json::from_slice(&out).unwrap_or(Value::Null);
         assert_eq!(status, 200, "WebDriver {method} {path}: {v}");
         v["value"].clone()
@@ -269,7 +318,11 @@ impl Browser {
 
     /// Performs W3C actions (`[{type: pointer, ...}, ...]`).
     pub fn actions(&self, actions: Value) {
-        self.cmd("POST", "/actions", &serde_json::json!({ "actions": actions }));
+        self.cmd(
+            "POST",
+            "/actions",
+            &serde_json::json!({ "actions": actions }),
+        );
         self.cmd("DELETE", "/actions", &Value::Null);
     }
 
