@@ -32,8 +32,8 @@
 //!   notes in the paper), and the per-joint sets are intersected.
 
 use crate::model::{Joints, RobotModel};
-use crate::spatial::{Transform, rot_x, rot_z, skew};
-use crate::urdf::{JointLimits, N_JOINTS};
+use crate::spatial::{Transform, rot_x, skew};
+use crate::urdf::N_JOINTS;
 use nalgebra::{Matrix3, Vector3};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -214,28 +214,47 @@ pub enum ConfigError {
     },
 }
 
-/// ψ-dependent rotation `A sin ψ + B cos ψ + C`.
+/// ψ-dependent rotation `A sin ψ + B cos ψ + C`, only the five entries
+/// the joints and the feasible arcs read: column `k` (1 for the shoulder's
+/// `R_0^3`, 2 for the wrist's `R_4^7`) and the rest of row 2. Each entry is
+/// `[a, b, c]`, the same bits as the whole matrices'.
 #[derive(Clone, Copy, Debug)]
 struct Harmonic {
-    a: Matrix3<f64>,
-    b: Matrix3<f64>,
-    c: Matrix3<f64>,
+    /// Slots: `(0, k)`, `(1, k)`, `(2, 1)`, `(2, 0)`, `(2, 2)`.
+    e: [[f64; 3]; 5],
 }
 
 impl Harmonic {
+    /// The entries of `A sin ψ + B cos ψ + C` that column `k` needs.
+    fn new(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, k: usize) -> Self {
+        let at = |r: usize, j: usize| [a[(r, j)], b[(r, j)], c[(r, j)]];
+        Self {
+            e: [at(0, k), at(1, k), at(2, 1), at(2, 0), at(2, 2)],
+        }
+    }
+
+    /// The slot of entry `(r, k)` (rows 0 and 1: only column `k` is kept).
+    #[inline(always)]
+    fn slot(r: usize, k: usize) -> usize {
+        match (r, k) {
+            (0, _) => 0,
+            (1, _) => 1,
+            (_, 1) => 2,
+            (_, 0) => 3,
+            _ => 4,
+        }
+    }
+
     /// Entry `(r, k)` of `A sin ψ + B cos ψ + C` (the same bits as the
     /// whole matrix's).
     #[inline(always)]
     fn at_entry(&self, r: usize, k: usize, s: f64, c: f64) -> f64 {
-        self.a[(r, k)] * s + self.b[(r, k)] * c + self.c[(r, k)]
+        let [a, b, c0] = self.e[Self::slot(r, k)];
+        a * s + b * c + c0
     }
     /// Coefficients of one entry.
     fn entry(&self, r: usize, c: usize, sign: f64) -> [f64; 3] {
-        [
-            sign * self.a[(r, c)],
-            sign * self.b[(r, c)],
-            sign * self.c[(r, c)],
-        ]
+        self.e[Self::slot(r, c)].map(|v| sign * v)
     }
 }
 
@@ -251,7 +270,9 @@ struct ElbowBranch {
 #[derive(Clone, Copy, Debug)]
 pub struct ArmPose {
     branches: [ElbowBranch; 2],
-    limits: JointLimits,
+    /// Position limits (rad).
+    lower: [f64; N_JOINTS],
+    upper: [f64; N_JOINTS],
     singularity_tolerance: f64,
     shoulder_wrist_distance: f64,
     /// Which of `branches` are prepared: bit 0 elbow +, bit 1 elbow −.
@@ -260,9 +281,11 @@ pub struct ArmPose {
 
 /// `R_0^3(q1, q2, q3)` of the thesis DH table (2.17), all entries.
 fn r03(q1: f64, q2: f64, q3: f64) -> Matrix3<f64> {
-    let (s1, c1) = q1.sin_cos();
-    let (s2, c2) = q2.sin_cos();
-    let (s3, c3) = q3.sin_cos();
+    r03_sin_cos(q1.sin_cos(), q2.sin_cos(), q3.sin_cos())
+}
+
+/// [`r03`] from `(sin, cos)` of each angle.
+fn r03_sin_cos((s1, c1): (f64, f64), (s2, c2): (f64, f64), (s3, c3): (f64, f64)) -> Matrix3<f64> {
     Matrix3::new(
         c1 * c2 * c3 - s1 * s3,
         c1 * s2,
@@ -278,11 +301,21 @@ fn r03(q1: f64, q2: f64, q3: f64) -> Matrix3<f64> {
 
 /// `R_0^{3,o}`: the virtual arm with q3 = 0 and elbow `q4` reaching `x_sw` (2.14).
 fn reference_shoulder(xsw: &Vector3<f64>, q4: f64, d3: f64, d5: f64) -> Matrix3<f64> {
-    let (s4, c4) = q4.sin_cos();
+    reference_shoulder_sin_cos(xsw, q4.sin_cos(), d3, d5)
+}
+
+/// [`reference_shoulder`] from `(sin q4, cos q4)`.
+fn reference_shoulder_sin_cos(
+    xsw: &Vector3<f64>,
+    (s4, c4): (f64, f64),
+    d3: f64,
+    d5: f64,
+) -> Matrix3<f64> {
     let q1 = xsw.y.atan2(xsw.x);
     let rho = xsw.x.hypot(xsw.y);
     let q2 = xsw.z.atan2(rho) - (d3 + d5 * c4).atan2(d5 * s4);
-    r03(q1, q2, 0.0)
+    // sin 0 and cos 0 are 0 and 1 exactly
+    r03_sin_cos(q1.sin_cos(), q2.sin_cos(), (0.0, 1.0))
 }
 
 /// |q4| for a shoulder–wrist distance `l` (half-angle law of cosines, 2.13).
@@ -361,24 +394,24 @@ impl ArmPose {
         let usk = skew(&u);
         let branch = |gc4: f64| {
             let q4 = gc4 * q4abs;
-            let r3o = reference_shoulder(&xsw, q4, d3, d5);
+            let (s4, c4) = q4.sin_cos();
+            let r3o = reference_shoulder_sin_cos(&xsw, (s4, c4), d3, d5);
             let ur = u * (u.transpose() * r3o);
             // ψ measured from the GC4 = +1 reference: ψ_thesis = ψ − π for GC4 = −1
             let (a_s, b_s) = (usk * r3o * gc4, (r3o - ur) * gc4);
             let c_s = ur;
-            let r34t = (rot_z(q4) * rot_x(FRAC_PI_2)).transpose();
-            let wrist = Harmonic {
-                a: r34t * a_s.transpose() * r07,
-                b: r34t * b_s.transpose() * r07,
-                c: r34t * c_s.transpose() * r07,
-            };
+            // rot_z(q4), from the sine and cosine already at hand
+            let rz = Matrix3::new(c4, -s4, 0.0, s4, c4, 0.0, 0.0, 0.0, 1.0);
+            let r34t = (rz * rot_x(FRAC_PI_2)).transpose();
+            let wrist = Harmonic::new(
+                &(r34t * a_s.transpose() * r07),
+                &(r34t * b_s.transpose() * r07),
+                &(r34t * c_s.transpose() * r07),
+                2,
+            );
             ElbowBranch {
                 q4,
-                shoulder: Harmonic {
-                    a: a_s,
-                    b: b_s,
-                    c: c_s,
-                },
+                shoulder: Harmonic::new(&a_s, &b_s, &c_s, 1),
                 wrist,
             }
         };
@@ -396,7 +429,8 @@ impl ArmPose {
         Ok(Self {
             branches,
             prepared,
-            limits: *lim,
+            lower: lim.lower,
+            upper: lim.upper,
             singularity_tolerance: cfg.singularity_tolerance,
             shoulder_wrist_distance: l,
         })
@@ -445,6 +479,32 @@ impl ArmPose {
         Joints::from([q1, q2, q3, br.q4, q5, q6, q7])
     }
 
+    /// [`ArmPose::solve_sin_cos`] by [`crate::fastmath`]'s `atan2` and
+    /// `hypot` (each joint within a few ulp of it), with `|sin q2|` and
+    /// `|sin q6|` from the same entries: for the arm-angle plan's grid,
+    /// whose millions of solutions are only compared with each other.
+    #[inline]
+    pub(crate) fn solve_grid(&self, s: f64, c: f64, gc: GlobalConfig) -> (Joints, [f64; 2]) {
+        use crate::fastmath::{atan2, hypot};
+        let br = self.branch(gc);
+        let r = |i, j| br.shoulder.at_entry(i, j, s, c);
+        let g2 = f64::from(gc.shoulder);
+        let g6 = f64::from(gc.wrist);
+        let (r01, r11, r21) = (r(0, 1), r(1, 1), r(2, 1));
+        let h2 = hypot(r01, r11);
+        let q1 = atan2(g2 * r11, g2 * r01);
+        let q2 = g2 * atan2(h2, -r21);
+        let q3 = atan2(-g2 * r(2, 2), g2 * r(2, 0));
+        let w = |i, j| br.wrist.at_entry(i, j, s, c);
+        let (w02, w12, w22) = (w(0, 2), w(1, 2), w(2, 2));
+        let h6 = hypot(w02, w12);
+        let q5 = atan2(-g6 * w12, -g6 * w02);
+        let q6 = g6 * atan2(h6, w22);
+        let q7 = atan2(-g6 * w(2, 1), g6 * w(2, 0));
+        let sines = [h2 / hypot(h2, r21), h6 / hypot(h6, w22)];
+        (Joints::from([q1, q2, q3, br.q4, q5, q6, q7]), sines)
+    }
+
     /// Checks a solution against the limits and the hinge singularities.
     pub fn check(&self, q: &Joints) -> Result<(), ConfigError> {
         for joint in [2usize, 4, 6] {
@@ -454,7 +514,7 @@ impl ArmPose {
             }
         }
         for i in 0..N_JOINTS {
-            let (lower, upper) = (self.limits.lower[i], self.limits.upper[i]);
+            let (lower, upper) = (self.lower[i], self.upper[i]);
             if q[i] < lower || q[i] > upper {
                 return Err(ConfigError::Limit {
                     joint: i + 1,
@@ -492,9 +552,9 @@ impl ArmPose {
     ) -> Result<(Joints, GlobalConfig), ConfigError> {
         let mut q = self.solve(psi, gc);
         for i in [0usize, 2, 4] {
-            let p = if q[i] < self.limits.lower[i] {
+            let p = if q[i] < self.lower[i] {
                 PI
-            } else if q[i] > self.limits.upper[i] {
+            } else if q[i] > self.upper[i] {
                 -PI
             } else {
                 continue;
@@ -514,7 +574,7 @@ impl ArmPose {
         let br = self.branch(gc);
         let mut blocking = Vec::new();
         let q4 = br.q4;
-        if q4 < self.limits.lower[3] || q4 > self.limits.upper[3] {
+        if q4 < self.lower[3] || q4 > self.upper[3] {
             return FeasibleArmAngles {
                 intervals: Vec::new(),
                 blocking_joints: vec![4],
@@ -538,7 +598,7 @@ impl ArmPose {
     /// their midpoints; returned as disjoint sorted intervals in [−π, π].
     fn joint_feasible_arcs(&self, gc: GlobalConfig, joint: usize) -> Vec<(f64, f64)> {
         let br = self.branch(gc);
-        let (lo, hi) = (self.limits.lower[joint - 1], self.limits.upper[joint - 1]);
+        let (lo, hi) = (self.lower[joint - 1], self.upper[joint - 1]);
         let mut cuts: Vec<f64> = Vec::with_capacity(12);
         // (numerator, denominator) entries of the pivots, the cos entry of the hinges
         let (sh, wr) = (&br.shoulder, &br.wrist);
@@ -801,6 +861,7 @@ pub fn arm_angle(model: &RobotModel, q: &Joints) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::spatial::rot_z;
 
     fn arm() -> RobotModel {
         RobotModel::iiwa14()
@@ -865,6 +926,47 @@ mod tests {
             ArmPose::new(&m, &up, &IkConfig::default()),
             Err(IkError::ShoulderSingular { .. })
         ));
+    }
+
+    #[test]
+    fn the_grid_solve_is_the_solve_within_a_few_ulp() {
+        let m = arm();
+        let q = Joints::from([0.4, -1.1, 0.9, 1.3, -0.7, 0.8, 2.0]);
+        let a = ArmPose::new(&m, &m.tool_pose(&q), &IkConfig::default()).unwrap();
+        for k in 0..720 {
+            let (s, c) = (-PI + TAU * f64::from(k) / 720.0).sin_cos();
+            for gc in GlobalConfig::ALL {
+                let (fast, sines) = a.solve_grid(s, c, gc);
+                let exact = a.solve_sin_cos(s, c, gc);
+                for i in 0..N_JOINTS {
+                    assert!((fast[i] - exact[i]).abs() <= 2e-15, "{gc} joint {}", i + 1);
+                }
+                for (sine, j) in sines.into_iter().zip([1, 5]) {
+                    assert!((sine - exact[j].sin().abs()).abs() <= 1e-15, "{gc} {j}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_sine_cosine_forms_are_the_same_bits() {
+        let q4 = 1.234_f64;
+        let (s4, c4) = q4.sin_cos();
+        assert_eq!(
+            rot_z(q4),
+            Matrix3::new(c4, -s4, 0.0, s4, c4, 0.0, 0.0, 0.0, 1.0)
+        );
+        assert_eq!(0.0f64.sin_cos(), (0.0, 1.0));
+        assert_eq!(
+            r03(0.3, -1.2, 0.0),
+            r03_sin_cos(0.3f64.sin_cos(), (-1.2f64).sin_cos(), (0.0, 1.0))
+        );
+    }
+
+    #[test]
+    fn an_arm_pose_is_compact() {
+        // the tracker and the check prepare one per pose, millions a plan
+        assert!(std::mem::size_of::<ArmPose>() <= 640);
     }
 
     #[test]

@@ -25,6 +25,7 @@ pub use nalgebra;
 pub mod bench;
 pub mod control;
 pub mod dynamics;
+mod fastmath;
 pub mod ik;
 pub mod model;
 pub mod path_ik;

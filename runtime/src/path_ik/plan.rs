@@ -228,7 +228,7 @@ pub(super) fn plan(
                     let solutions = &cur[last];
                     let poses = (stages.index[s] - stages.index[s - 1]) as f64;
                     for (n, search) in searches.iter_mut().enumerate().filter(|(_, x)| x.alive) {
-                        search.advance(solutions, n, stages.reach[s], poses, w);
+                        search.advance(solutions, n, gcs[n], stages.reach[s], poses, w);
                     }
                 }
             },
@@ -270,23 +270,65 @@ fn grid_block(
 ) {
     out.resize_with(range.len(), GridSolutions::default);
     let first = range.start;
+    let len = range.len();
     fill(
         fork,
         out,
         0,
         PLAN_GRAIN,
         &|k0, chunk: &mut [GridSolutions]| {
+            // The valid cells of the solutions the search uses at the stage
+            // before (per elbow), once known in this chunk: a cell none of
+            // whose possible predecessors is valid gets no node, so it is
+            // not solved. A stage that the next one repeats is solved on
+            // every cell: the repeat reaches its cells from this stage.
+            let mut before: Option<[Cells; 2]> = None;
             for (i, sol) in chunk.iter_mut().enumerate() {
                 let (k, s) = (k0 + i, first + k0 + i);
                 if k > 0 && stages.repeat[s] {
                     continue;
                 }
-                if let Some(arm) = stages.arms[s].as_ref() {
-                    sol.fill(arm, gcs, alive, &w.cost, table);
-                }
+                let Some(arm) = stages.arms[s].as_ref() else {
+                    before = None;
+                    continue;
+                };
+                let repeated = k + 1 < len && stages.repeat[s + 1];
+                let need = match before {
+                    Some(valid) if !repeated => {
+                        let span = span(stages.reach[s]);
+                        valid.map(|v| dilate(v, span))
+                    }
+                    _ => [ALL_CELLS; 2],
+                };
+                before = Some(sol.fill(arm, gcs, alive, &w.cost, table, need));
             }
         },
     );
+}
+
+/// A set of grid cells, bit `g` for cell `g`.
+type Cells = u128;
+
+/// Every cell of the grid.
+const ALL_CELLS: Cells = (1 << GRID) - 1;
+
+/// The cells within `span` of a cell of `cells`, around the circle.
+fn dilate(cells: Cells, span: usize) -> Cells {
+    if span >= GRID / 2 {
+        return ALL_CELLS;
+    }
+    let mut out = cells;
+    for d in 1..=span {
+        let left = ((cells << d) | (cells >> (GRID - d))) & ALL_CELLS;
+        let right = ((cells >> d) | (cells << (GRID - d))) & ALL_CELLS;
+        out |= left | right;
+    }
+    out
+}
+
+/// How many cells ψ can move from one stage to the next with `reach` (rad).
+fn span(reach: f64) -> usize {
+    ((reach / CELL + 1e-9).floor() as usize).min(GRID / 2)
 }
 
 /// `(sin ψ, cos ψ)` of every grid arm angle.
@@ -299,12 +341,13 @@ impl GridTrig {
 }
 
 impl Search {
-    /// Adds the next stage: the solutions of configuration `n`, reached from
+    /// Adds the next stage: the solutions of configuration `n` (`gc`), reached from
     /// the current stage's nodes within `reach`, `poses` poses later.
     fn advance(
         &mut self,
         solutions: &GridSolutions,
         n: usize,
+        gc: GlobalConfig,
         reach: f64,
         poses: f64,
         w: &PlanWeights,
@@ -312,10 +355,12 @@ impl Search {
         let mut cur = std::mem::take(&mut self.cur);
         cur.clear();
         let mut from = [u16::MAX; GRID];
+        let span = span(reach);
         for (g, from_g) in from.iter_mut().enumerate() {
             let psi = cell_psi(g);
-            let node = solutions.at(g, n).and_then(|(q, c)| {
-                let (total, a) = best_predecessor(&self.prev, psi, &q, reach, poses, w)?;
+            let node = solutions.at(g, n, gc).and_then(|(q, c)| {
+                let (total, a) =
+                    best_predecessor(&self.prev, g, &q, span, reach, poses * w.max_joint_step, w)?;
                 *from_g = a as u16;
                 Some(Node {
                     q,
@@ -350,12 +395,19 @@ fn start_nodes(
         return gcs.iter().map(|_| vec![(0.0, None)]).collect();
     };
     let mut solutions = GridSolutions::default();
-    solutions.fill(arm, gcs, &vec![true; gcs.len()], &w.cost, table);
+    solutions.fill(
+        arm,
+        gcs,
+        &vec![true; gcs.len()],
+        &w.cost,
+        table,
+        [ALL_CELLS; 2],
+    );
     (0..gcs.len())
         .map(|n| {
             (0..GRID)
                 .map(|g| {
-                    let node = solutions.at(g, n).map(|(q, c)| Node {
+                    let node = solutions.at(g, n, gcs[n]).map(|(q, c)| Node {
                         q,
                         total: w.period * c,
                     });
@@ -367,18 +419,23 @@ fn start_nodes(
 }
 
 /// The valid solutions of every configuration of `gcs` at every grid arm
-/// angle of one stage pose, with their costs `c(q)`.
+/// angle of one stage pose, with their costs `c(q)`: per cell the solution
+/// of each elbow sign's (+, ±, +) configuration, whose flips are the others.
 #[derive(Default)]
 struct GridSolutions {
-    /// `[cell · gcs.len() + configuration]`.
-    nodes: Vec<Option<(Joints, f64)>>,
+    /// `[cell][elbow]`, elbow 0 for + and 1 for −.
+    base: Vec<[Joints; 2]>,
+    /// `[cell · gcs.len() + configuration]`: `c(q)`, `None` where not valid.
+    cost: Vec<Option<f64>>,
     configs: usize,
 }
 
 impl GridSolutions {
     /// One solve per elbow sign and cell: the other configurations are its
     /// shoulder and wrist flips (2.23), which also share `|sin q2|`, `|sin q6|`.
-    /// Configurations not `alive` are left `None`.
+    /// Configurations not `alive`, and cells not in `need` (per elbow sign,
+    /// `[+, −]`), are left `None`. Returns the cells with a valid solution,
+    /// per elbow sign.
     fn fill(
         &mut self,
         arm: &ArmPose,
@@ -386,19 +443,23 @@ impl GridSolutions {
         alive: &[bool],
         cost: &ArmAngleCost,
         table: &GridTrig,
-    ) {
-        self.nodes.clear();
-        self.nodes.reserve(GRID * gcs.len());
+        need: [Cells; 2],
+    ) -> [Cells; 2] {
+        self.base.clear();
+        self.cost.clear();
+        self.cost.reserve(GRID * gcs.len());
         self.configs = gcs.len();
-        for &(s, c) in &table.0 {
+        let mut valid: [Cells; 2] = [0; 2];
+        for (g, &(s, c)) in table.0.iter().enumerate() {
             let mut base: [Option<(Joints, [f64; 2])>; 2] = [None, None];
             for (gc, &on) in gcs.iter().zip(alive) {
-                if !on {
-                    self.nodes.push(None);
+                let e = usize::from(gc.elbow < 0);
+                if !on || need[e] >> g & 1 == 0 {
+                    self.cost.push(None);
                     continue;
                 }
-                let (q0, sines) = *base[usize::from(gc.elbow < 0)].get_or_insert_with(|| {
-                    let q = arm.solve_sin_cos(
+                let (q0, sines) = *base[e].get_or_insert_with(|| {
+                    arm.solve_grid(
                         s,
                         c,
                         GlobalConfig {
@@ -406,22 +467,28 @@ impl GridSolutions {
                             elbow: gc.elbow,
                             wrist: 1,
                         },
-                    );
-                    (q, ArmAngleCost::hinge_sines(&q))
+                    )
                 });
                 let q = flipped(q0, gc.shoulder < 0, gc.wrist < 0);
-                self.nodes.push(
-                    arm.check(&q)
-                        .ok()
-                        .map(|()| (q, cost.of_with_sines(&q, sines))),
-                );
+                if arm.check(&q).is_err() {
+                    self.cost.push(None);
+                    continue;
+                }
+                self.cost.push(Some(cost.of_with_sines(&q, sines)));
+                valid[e] |= 1 << g;
             }
+            self.base
+                .push(base.map(|b| b.map_or_else(Joints::zeros, |(q, _)| q)));
         }
+        valid
     }
 
-    /// The solution and cost of configuration `n` (index into `gcs`) at cell `g`.
-    fn at(&self, g: usize, n: usize) -> Option<(Joints, f64)> {
-        self.nodes[g * self.configs + n]
+    /// The solution and cost of configuration `n` (index into `gcs`, `gc`)
+    /// at cell `g`.
+    fn at(&self, g: usize, n: usize, gc: GlobalConfig) -> Option<(Joints, f64)> {
+        let c = self.cost[g * self.configs + n]?;
+        let q0 = self.base[g][usize::from(gc.elbow < 0)];
+        Some((flipped(q0, gc.shoulder < 0, gc.wrist < 0), c))
     }
 }
 
@@ -474,22 +541,22 @@ fn finish(
     })
 }
 
-/// The cheapest way to reach the node at `psi` (joints `q`) from the
-/// previous stage: (total cost, index of the predecessor). On a grid stage
-/// only the cells within `reach` are looked at; the start stage has one node.
+/// The cheapest way to reach the node at grid cell `g` (joints `q`) from
+/// the previous stage: (total cost, index of the predecessor). On a grid
+/// stage only the cells within `span` of `g` are looked at; the start
+/// stage has one node, looked at if within `reach`. A joint may move at
+/// most `max_step`.
 fn best_predecessor(
     prev: &[(f64, Option<Node>)],
-    psi: f64,
+    g: usize,
     q: &Joints,
+    span: usize,
     reach: f64,
-    poses: f64,
+    max_step: f64,
     w: &PlanWeights,
 ) -> Option<(f64, usize)> {
-    let max_step = poses * w.max_joint_step;
     let grid = prev.len() == GRID;
     let (first, count) = if grid {
-        let g = ((psi + PI) / CELL).round() as usize % GRID;
-        let span = ((reach / CELL + 1e-9).floor() as usize).min(GRID / 2);
         // −span..=span around g, each cell once even when span = GRID/2
         ((g + GRID - span) % GRID, (2 * span + 1).min(GRID))
     } else {
@@ -501,7 +568,7 @@ fn best_predecessor(
         let (pa, Some(node)) = &prev[a] else {
             continue;
         };
-        if !grid && circ_dist(*pa, psi) > reach + 1e-9 {
+        if !grid && circ_dist(*pa, cell_psi(g)) > reach + 1e-9 {
             continue;
         }
         let Some(travel) = travel(&node.q, q, max_step, &w.inverse_velocity) else {

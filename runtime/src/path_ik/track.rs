@@ -62,15 +62,16 @@ pub(super) fn track(
             range.start,
             GRAIN,
             &|first, chunk: &mut [Prepared]| {
-                let mut last: Option<ArmPose> = None;
-                for (i, slot) in chunk.iter_mut().enumerate() {
+                for i in 0..chunk.len() {
                     let k = first + i;
-                    let arm = match last {
-                        Some(a) if same_bits(&poses[k - 1], &poses[k]) => Ok(a),
-                        _ => ArmPose::new_for_elbow(model, &poses[k], &cfg.ik, gc.elbow),
+                    let repeat = i > 0
+                        && matches!(chunk[i - 1], Some(Ok(_)))
+                        && same_bits(&poses[k - 1], &poses[k]);
+                    chunk[i] = if repeat {
+                        chunk[i - 1].clone()
+                    } else {
+                        Some(ArmPose::new_for_elbow(model, &poses[k], &cfg.ik, gc.elbow))
                     };
-                    last = arm.as_ref().ok().copied();
-                    *slot = Some(arm);
                 }
             },
         );

@@ -29,4 +29,8 @@ mod plan;
 pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, check};
 
 /// Bumped whenever the check's output for the same inputs changes.
-pub const VERSION: u32 = 2;
+/// 3: the arm-angle plan's grid is solved with an `atan2` within a few ulp
+/// of the standard library's (the same plans on every job the tests run
+/// and on the 10,000-stroke bench, bit for bit; a plan could differ only
+/// where two grid paths cost the same to the last bits).
+pub const VERSION: u32 = 3;

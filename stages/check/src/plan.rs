@@ -295,7 +295,7 @@ fn smooth_arm_angle(
         let half = ((w / period) / 2.0).round() as usize;
         let smooth = box_filter(&box_filter(&box_filter(&unwrapped, half), half), half);
         // Each pose is prepared where it is solved rather than all of them
-        // kept for every window: an `ArmPose` is 1.1 kB, gigabytes over the
+        // kept for every window: an `ArmPose` is 632 bytes, gigabytes over the
         // millions of samples of a long plan, while preparing one costs
         // less than reading it back from memory. Usually the widest window
         // succeeds and every pose is prepared once, as before. Parallel in
@@ -311,12 +311,14 @@ fn smooth_arm_angle(
                 let mut last: Option<(&Transform, ArmPose)> = None;
                 let mut out = Vec::with_capacity(poses.len());
                 for (pose, &p) in poses.iter().zip(smooth) {
-                    let arm = match last {
+                    let arm = match &mut last {
                         Some((prev, arm)) if same_bits(prev, pose) => arm,
-                        _ => ArmPose::new_for_elbow(model, pose, ik, gc.elbow)
-                            .map_err(|_| Miss::Pose)?,
+                        _ => {
+                            let arm = ArmPose::new_for_elbow(model, pose, ik, gc.elbow)
+                                .map_err(|_| Miss::Pose)?;
+                            &last.insert((pose, arm)).1
+                        }
                     };
-                    last = Some((pose, arm));
                     out.push(arm.solve_checked(p, gc).map_err(|_| Miss::Psi)?);
                 }
                 Ok(out)
@@ -536,6 +538,11 @@ fn torque(
     pose: &Transform,
     force: f64,
 ) -> Joints {
+    if force == 0.0 {
+        // Jᵀ·0 = 0: the same torques, without the Jacobian (all of the
+        // travel, three quarters of a pen-plotter plan).
+        return model.rnea(q, qd, qdd);
+    }
     let z = pose.rotation.column(2).into_owned();
     let f = z * force;
     let h = Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
