@@ -279,12 +279,14 @@ pub struct ArmPose {
     prepared: u8,
 }
 
-/// `R_0^3(q1, q2, q3)` of the thesis DH table (2.17), all entries.
+/// `R_0^3(q1, q2, q3)` of the thesis DH table (2.17), all entries (the
+/// solver uses [`r03_sin_cos`] with its cached sines; the tests, this).
+#[cfg(test)]
 fn r03(q1: f64, q2: f64, q3: f64) -> Matrix3<f64> {
     r03_sin_cos(q1.sin_cos(), q2.sin_cos(), q3.sin_cos())
 }
 
-/// [`r03`] from `(sin, cos)` of each angle.
+/// `R_0^3` of the thesis DH table (2.17) from `(sin, cos)` of each angle.
 fn r03_sin_cos((s1, c1): (f64, f64), (s2, c2): (f64, f64), (s3, c3): (f64, f64)) -> Matrix3<f64> {
     Matrix3::new(
         c1 * c2 * c3 - s1 * s3,

@@ -29,7 +29,7 @@
 //! UV is in metres with UV area = 3D area (flatten's contract), but a
 //! conformal map's scale varies over a curved chart: a UV scale s is s·ℓ on
 //! the surface, ℓ the chart's local length scale under the pattern
-//! ([`lift::ChartView::local_length_scale`]). Searches run in UV; sizes the
+//! (`lift::ChartView::local_length_scale`). Searches run in UV; sizes the
 //! user gives or is told are surface sizes (ℓ at the pattern's centre).
 
 mod distortion;
