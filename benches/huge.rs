@@ -78,7 +78,9 @@ fn job(dir: &Path, name: &str, n: usize) -> JobFile {
 
 fn run(job: &JobFile, cache: &Cache) -> RunOutcome {
     let opts = RunOptions {
-        until: None,
+        // What is timed: the plan through `check`, not `execute` (which would
+        // simulate the whole 7.7 h drawing).
+        until: Some("check"),
         force: &[],
         lock_timeout: Duration::from_secs(60),
         observer: None,
