@@ -80,15 +80,32 @@ fn wait_preview(b: &Browser) {
     );
 }
 
-/// Moves the size slider `n` times (small drags), waiting for each preview;
-/// the latencies the page measured for them, ms.
-fn slider_latencies(b: &Browser, n: usize) -> Vec<f64> {
+/// Moves the size slider `n` times (small drags ending at sizes spread over
+/// `sizes_mm`, placed from the slider's own min, max and width, so the test
+/// does not depend on the page's layout), waiting for each preview and
+/// calling `after_each` then; the latencies the page measured for them, ms.
+fn slider_latencies(
+    b: &Browser,
+    n: usize,
+    sizes_mm: (f64, f64),
+    after_each: impl Fn(&Browser, f64),
+) -> Vec<f64> {
     let size = b.find("#size");
+    let geometry: Vec<f64> = serde_json::from_value(b.eval(
+        "const e = document.getElementById('size'); \
+         return [Number(e.min), Number(e.max), e.getBoundingClientRect().width]",
+    ))
+    .unwrap();
+    let [min, max, width] = geometry[..] else {
+        panic!("slider geometry {geometry:?}")
+    };
     let before = b.eval("return window.padTimings.length").as_u64().unwrap() as usize;
     for i in 0..n {
-        let x = -60 + 12 * (i as i64 % 10);
-        b.actions(drag(&size, x, x + 6));
+        let target = sizes_mm.0 + (sizes_mm.1 - sizes_mm.0) * (i % 10) as f64 / 9.0;
+        let x = (((target - min) / (max - min) - 0.5) * width).round() as i64;
+        b.actions(drag(&size, x - 6, x));
         wait_preview(b);
+        after_each(b, target);
     }
     let all: Vec<f64> = serde_json::from_value(b.eval("return window.padTimings")).unwrap();
     all[before..].to_vec()
@@ -192,7 +209,7 @@ fn draw_place_resize_and_save_in_chromium() {
         .collect();
 
     // Move the size slider.
-    let latencies = slider_latencies(&b, 12);
+    let latencies = slider_latencies(&b, 12, (20.0, 80.0), |_, _| {});
     eprintln!("pad_e2e: rabbit, slider → preview: {}", summary(&latencies));
     let size: f64 = b
         .eval("return document.getElementById('size').value")
@@ -317,8 +334,15 @@ fn slider_to_preview_on_the_stanford_bunny() {
         t0.elapsed().as_secs_f64() * 1e3
     );
     wait_preview(&b);
-    let latencies = slider_latencies(&b, 20);
+    // Sizes that fit at this anchor (the job's 30 mm and around it; at
+    // 133 mm the pattern would leave the chart, and the page shows map's
+    // refusal instead of a preview, which is not what this test times).
+    let latencies = slider_latencies(&b, 20, (20.0, 45.0), |b, target| {
+        let error = b.eval("return document.getElementById('error').textContent");
+        assert_eq!(
+            error, "",
+            "the bunny previews without error at ~{target:.0} mm"
+        );
+    });
     eprintln!("pad_e2e: bunny, slider → preview: {}", summary(&latencies));
-    let error = b.eval("return document.getElementById('error').textContent");
-    assert_eq!(error, "", "the bunny previews without error");
 }
