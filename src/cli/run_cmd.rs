@@ -4,6 +4,7 @@ use std::cell::RefCell;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use nalgebra::Vector3;
 use serde_json::json;
 
 use robodraw::cache::Cache;
@@ -11,9 +12,10 @@ use robodraw::job::JobFile;
 use robodraw::live::{LiveOptions, LiveView};
 use robodraw::pipeline::{Event, RunOptions, RunOutcome, Status};
 use robodraw::stages::PIPELINE;
+use robodraw_execute::{FaultRecord, LogRow, Observer, RunStart};
 
 use super::Failure;
-use super::output::{Output, round6};
+use super::output::{Output, Progress, round6};
 
 /// The options of `robodraw run`.
 pub struct RunArgs<'a> {
@@ -39,22 +41,23 @@ pub fn run(job: &JobFile, cache_dir: &Path, args: &RunArgs<'_>) -> Result<u8, Fa
         job.display,
         cache_dir.display()
     ));
-    let live = args.live.as_ref().map(start_live).transpose()?;
+    let watchers = RefCell::new(Watchers {
+        progress: out.progress(),
+        live: args.live.as_ref().map(start_live).transpose()?,
+    });
     let opts = RunOptions {
         until: args.until,
         force: args.force,
         lock_timeout: args.lock_timeout,
-        observer: live
-            .as_ref()
-            .map(|v| v as &RefCell<dyn robodraw_execute::Observer>),
+        observer: Some(&watchers),
     };
     let outcome = {
         let out = &mut out;
         PIPELINE.run(job, &cache, &opts, &mut |event| on_event(out, event))?
     };
     out.finish();
-    if let (Some(view), Some(o)) = (live, &args.live) {
-        finish_live(view.into_inner(), o, job, &outcome)?;
+    if let (Some(view), Some(o)) = (watchers.into_inner().live, &args.live) {
+        finish_live(view, o, job, &outcome)?;
     }
     let ok = outcome.ok();
     let ran = outcome
@@ -77,15 +80,45 @@ pub fn run(job: &JobFile, cache_dir: &Path, args: &RunArgs<'_>) -> Result<u8, Fa
     Ok(if ok { 0 } else { 1 })
 }
 
+/// Everything that watches the execute stage run: the progress bar and,
+/// with `--live`, the live view.
+struct Watchers {
+    progress: Progress,
+    live: Option<LiveView>,
+}
+
+impl Observer for Watchers {
+    fn started(&mut self, start: &RunStart<'_>) {
+        self.progress.started(start);
+        if let Some(l) = &mut self.live {
+            l.started(start);
+        }
+    }
+
+    fn logged(&mut self, row: &LogRow, ink: &[Vec<Vector3<f64>>]) {
+        self.progress.logged(row, ink);
+        if let Some(l) = &mut self.live {
+            l.logged(row, ink);
+        }
+    }
+
+    fn fault(&mut self, fault: &FaultRecord) {
+        self.progress.fault(fault);
+        if let Some(l) = &mut self.live {
+            l.fault(fault);
+        }
+    }
+}
+
 /// Starts the live view's server and says where to point Foxglove.
-fn start_live(o: &LiveOptions) -> Result<RefCell<LiveView>, Failure> {
+fn start_live(o: &LiveOptions) -> Result<LiveView, Failure> {
     let view = LiveView::start(o).map_err(|e| Failure::environment(format!("error: {e}")))?;
     eprintln!(
         "live view: open {} in Foxglove (Open connection → Foxglove WebSocket); paced at {}× real time",
         view.url(o.addr),
         o.speed
     );
-    Ok(RefCell::new(view))
+    Ok(view)
 }
 
 /// After the run: replays a cached execute, then serves until the last

@@ -215,6 +215,10 @@ pub struct RunStart<'a> {
     pub mesh: &'a Mesh,
     /// The nominal robot model the controller uses.
     pub model: &'a RobotModel,
+    /// Simulated seconds the run is expected to last: the approach and the
+    /// plan (a run that settles or retracts ends a little later; one that
+    /// faults, earlier). For progress bars.
+    pub expected_s: f64,
 }
 
 /// Watches a run as it goes; every method only reads.
@@ -275,6 +279,7 @@ pub fn execute_observed(
             object_true: t_true,
             mesh: inputs.mesh,
             model: inputs.model,
+            expected_s: exec.approach_duration() + inputs.trajectory.duration(),
         });
     }
     let mut timing = StepTiming::default();

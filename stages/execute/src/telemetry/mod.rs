@@ -272,6 +272,7 @@ pub fn messages(
         object_true: poses.truth,
         mesh,
         model,
+        expected_s: exec.metrics.duration_s,
     });
     let mut faults = exec.faults.iter().peekable();
     for row in &exec.log {
@@ -336,6 +337,7 @@ mod tests {
             object_true: Isometry3::identity(),
             mesh: &mesh,
             model: &model,
+            expected_s: 0.0,
         };
         let (t, scene) = Telemetry::start(&start);
         let topics: Vec<Topic> = scene.iter().map(|m| m.topic).collect();
