@@ -78,13 +78,23 @@ impl LiveOptions {
     }
 }
 
-/// Holds simulated time to wall time × speed.
+/// Holds simulated time to wall time × speed, and remembers how far it fell
+/// behind (a simulation, or a publisher, slower than the pace asked for).
 struct Pace {
     speed: f64,
     origin: Option<(Instant, f64)>,
+    worst_lag: Duration,
 }
 
 impl Pace {
+    fn new(speed: f64) -> Self {
+        Self {
+            speed,
+            origin: None,
+            worst_lag: Duration::ZERO,
+        }
+    }
+
     /// Sleeps until simulated time `t_s` is due.
     fn wait(&mut self, t_s: f64) {
         let (wall0, t0) = *self.origin.get_or_insert((Instant::now(), t_s));
@@ -92,6 +102,8 @@ impl Pace {
         let now = Instant::now();
         if due > now {
             std::thread::sleep(due - now);
+        } else {
+            self.worst_lag = self.worst_lag.max(now - due);
         }
     }
 }
@@ -135,10 +147,7 @@ impl LiveView {
             telemetry: None,
             scene: Vec::new(),
             scene_sent: Instant::now(),
-            pace: Pace {
-                speed: opts.speed,
-                origin: None,
-            },
+            pace: Pace::new(opts.speed),
         })
     }
 
@@ -148,6 +157,13 @@ impl LiveView {
             IpAddr::V6(a) => format!("ws://[{a}]:{}", self.server.port()),
             IpAddr::V4(a) => format!("ws://{a}:{}", self.server.port()),
         }
+    }
+
+    /// The most a message was sent after its due time: how far the run
+    /// fell behind the pace (a few ms is scheduling; more means the
+    /// simulation or the publishing is slower than `--live-speed`).
+    pub fn worst_lag(&self) -> Duration {
+        self.pace.worst_lag
     }
 
     /// Clients connected now.
@@ -203,5 +219,27 @@ impl Observer for LiveView {
 
     fn fault(&mut self, fault: &FaultRecord) {
         self.send(&Telemetry::fault(fault));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pace_sleeps_until_due_and_remembers_how_late_it_was() {
+        let mut pace = Pace::new(2.0);
+        let start = Instant::now();
+        pace.wait(1.0); // the origin: due at once
+        pace.wait(1.1); // 0.1 s simulated at 2×: 50 ms of wall time
+        assert!(start.elapsed() >= Duration::from_millis(50));
+        assert!(pace.worst_lag < Duration::from_millis(50));
+        std::thread::sleep(Duration::from_millis(80));
+        pace.wait(1.1); // due 80 ms ago
+        assert!(
+            pace.worst_lag >= Duration::from_millis(80),
+            "{:?}",
+            pace.worst_lag
+        );
     }
 }

@@ -80,6 +80,9 @@ pub fn run(job: &JobFile, cache_dir: &Path, args: &RunArgs<'_>) -> Result<u8, Fa
     Ok(if ok { 0 } else { 1 })
 }
 
+/// Lag behind the live view's pace that is more than scheduling noise, s.
+const LAG_WORTH_SAYING_S: f64 = 0.1;
+
 /// Everything that watches the execute stage run: the progress bar and,
 /// with `--live`, the live view.
 struct Watchers {
@@ -142,6 +145,19 @@ fn finish_live(
         }
         Some(_) => {}
         None => eprintln!("live view: the run stopped before execute; nothing to show"),
+    }
+    let lag = view.worst_lag().as_secs_f64();
+    if lag > LAG_WORTH_SAYING_S {
+        eprintln!(
+            "live view: fell behind {}× real time by up to {lag:.2} s (the simulation or the client is slower than that; try a lower --live-speed)",
+            o.speed
+        );
+    } else {
+        eprintln!(
+            "live view: kept {}× real time (largest lag {:.0} ms)",
+            o.speed,
+            lag * 1e3
+        );
     }
     if view.clients() > 0 {
         eprintln!("live view: the run is over; serving until the Foxglove client disconnects");
