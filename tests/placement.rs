@@ -156,17 +156,25 @@ fn a_size_that_does_not_fit_at_the_anchor_names_the_largest_and_the_nearest_anch
     // 200 mm is larger than the rabbit's any chart: no anchor fits it.
     assert!(err.contains("it fits nowhere on this chart"), "{err}");
     // A size that fits elsewhere on the chart gets the nearest anchor (the
-    // chart is the one segment cut for this size: its footprint is merged).
-    let job = rabbit_with(&sb, "size_mm = 130\n");
+    // chart is the one segment cut for this size: its footprint is merged,
+    // so which sizes fit at this anchor is not monotonic — 120 mm does not
+    // here, 130 mm does, on a chart cut differently), and that anchor works.
+    let job = rabbit_with(&sb, "size_mm = 120\n");
     let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map"]);
     common::assert_code(&out, 1);
     let err = common::stderr(&out);
-    assert!(
-        err.contains("it fits with the anchor at point_mm = ["),
-        "{err}"
-    );
     assert!(err.contains("mm away)"), "{err}");
     assert!(err.contains("placement.fit = \"shrink\""), "{err}");
+    let anchor = err
+        .split("it fits with the anchor at point_mm = ")
+        .nth(1)
+        .and_then(|s| s.split(']').next())
+        .unwrap_or_else(|| panic!("no nearest anchor in {err}"));
+    let moved = sb.rabbit_job(&format!(
+        "[placement]\nanchor = {{ point_mm = {anchor}] }}\nup = [0, 0, 1]\nsize_mm = 120\n"
+    ));
+    let out = sb.robodraw(&["run", moved.to_str().unwrap(), "--until", "map"]);
+    common::assert_code(&out, 0);
 }
 
 #[test]

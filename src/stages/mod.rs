@@ -86,7 +86,8 @@ static STAGES: [StageDef; 10] = [
         // 2: the artifact records the UV placement (scale, angle, mirror).
         // 3: the fit-inside placement (issue 11) and the artifact's `fit`.
         // 3: every stroke's distortion under both flattening methods.
-        version: 3,
+        // 4: without an anchor, charts whose ARAP folded are searched last.
+        version: 4,
         inputs: &["mesh", "flatten", "pattern"],
         summary: "place the pattern on a chart and lift it onto the surface (3.3)",
         artifact: "SurfaceStrokes",

@@ -48,7 +48,7 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::anchor::{Anchor, AnchorError, SnappedAnchor, snap};
-use crate::atlas::{Atlas, ChartUv};
+use crate::atlas::{ArapOutcome, Atlas, ChartUv};
 use crate::surface::{
     FitReport, FitRule, SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement,
 };
@@ -554,6 +554,38 @@ fn map_on(
     })
 }
 
+/// Of the candidates `(bound, chart)` in descending order of bound, the one
+/// with the largest pattern that fits: `(width, chart, fit, margin unit)`.
+/// Capped by γ without a size, by the box fit (nothing larger can fit)
+/// with one.
+fn largest_fit<'a>(
+    atlas: &'a Atlas,
+    pat: &PatternGeom,
+    p: &Placement,
+    order: Vec<(f64, Oriented<'a>)>,
+) -> Option<(f64, Oriented<'a>, Fit, f64)> {
+    let gamma = if p.size.is_some() { 1.0 } else { p.gamma };
+    let mut best: Option<(f64, Oriented, Fit, f64)> = None;
+    for (bound, o) in order {
+        if best.as_ref().is_some_and(|b| bound <= b.0) {
+            break;
+        }
+        let chart = &atlas.charts[o.index];
+        let edges = boundary_segments(&chart.uv, &chart.triangles);
+        let fitter = Fitter::new(&edges, &o.view.loc);
+        let turned = o.turned(pat, p.margin);
+        let Some(fit) = fitter.largest(&turned, o.gamma_fit(gamma)) else {
+            continue;
+        };
+        let ell = o.length_scale(fit.centre, fit.scale);
+        let width = fit.scale * ell * pat.width;
+        if best.as_ref().is_none_or(|b| width > b.0) {
+            best = Some((width, o, fit, turned.margin()));
+        }
+    }
+    best
+}
+
 /// No anchor: the chart and placement with the largest pattern that fits
 /// (at most the γ fit), or, with `size`, where that size has most room.
 ///
@@ -596,27 +628,14 @@ fn search_charts<'a>(
         }));
     }
     order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.index.cmp(&b.1.index)));
-    // The largest that fits: capped by γ without a size, by the box fit
-    // (nothing larger can fit) with one.
-    let gamma = if p.size.is_some() { 1.0 } else { p.gamma };
-    let mut best: Option<(f64, Oriented, Fit, f64)> = None;
-    for (bound, o) in order {
-        if best.as_ref().is_some_and(|b| bound <= b.0) {
-            break;
-        }
-        let chart = &atlas.charts[o.index];
-        let edges = boundary_segments(&chart.uv, &chart.triangles);
-        let fitter = Fitter::new(&edges, &o.view.loc);
-        let turned = o.turned(pat, p.margin);
-        let Some(fit) = fitter.largest(&turned, o.gamma_fit(gamma)) else {
-            continue;
-        };
-        let ell = o.length_scale(fit.centre, fit.scale);
-        let width = fit.scale * ell * pat.width;
-        if best.as_ref().is_none_or(|b| width > b.0) {
-            best = Some((width, o, fit, turned.margin()));
-        }
-    }
+    // Charts whose ARAP refinement folded keep their LSCM map and its length
+    // error: under `flatten.method = "arap"` they are searched only when no
+    // other chart holds the pattern (a smaller length-true drawing is what
+    // the method was asked for; under "lscm" no chart is set aside).
+    let (kept, set_aside): (Vec<_>, Vec<_>) = order
+        .into_iter()
+        .partition(|(_, o)| atlas.charts[o.index].arap.outcome != ArapOutcome::Folded);
+    let best = largest_fit(atlas, pat, p, kept).or_else(|| largest_fit(atlas, pat, p, set_aside));
     let Some((width, o, fit, margin_unit)) = best else {
         return Err(MapError::NoRoom {
             charts: atlas.charts.len(),
