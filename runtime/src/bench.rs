@@ -216,3 +216,39 @@ pub fn measure(model: &RobotModel, cfg: &BenchConfig) -> Vec<BenchResult> {
         })
         .collect()
 }
+
+/// The TOPP-RA benchmark's path (`benches/toppra.rs`, the peer script
+/// `benches/peers/toppra.sh`): a smooth synthetic travel of all seven joints
+/// between two drawing-like configurations, with a weave on every joint so
+/// that `q''` is not zero; `s ∈ [0, 1]`. Returns `(q, q', q'')` at `s`;
+/// every `q` is within the iiwa's position limits.
+pub fn toppra_path_at(s: f64) -> ([f64; 7], [f64; 7], [f64; 7]) {
+    use std::f64::consts::TAU;
+    const QA: [f64; 7] = [-0.6, 0.5, 0.3, -1.4, -0.4, 0.9, 0.2];
+    const QB: [f64; 7] = [0.7, 0.9, -0.4, -0.8, 0.5, 1.3, -0.6];
+    const WEAVE: [f64; 7] = [0.1, 0.08, 0.15, 0.1, 0.2, 0.2, 0.3];
+    const CYCLES: [f64; 7] = [1.0, 2.0, 1.0, 2.0, 3.0, 2.0, 3.0];
+    let (mut q, mut dq, mut ddq) = ([0.0; 7], [0.0; 7], [0.0; 7]);
+    for j in 0..7 {
+        let w = TAU * CYCLES[j];
+        q[j] = QA[j] + (QB[j] - QA[j]) * s + WEAVE[j] * (w * s).sin();
+        dq[j] = (QB[j] - QA[j]) + WEAVE[j] * w * (w * s).cos();
+        ddq[j] = -WEAVE[j] * w * w * (w * s).sin();
+    }
+    (q, dq, ddq)
+}
+
+/// [`toppra_path_at`] on `points` uniform grid points of `[0, 1]`: the grid
+/// and the sampled path.
+pub fn toppra_path(points: usize) -> (Vec<f64>, crate::toppra::JointPath) {
+    assert!(points >= 2);
+    let grid: Vec<f64> = (0..points)
+        .map(|i| i as f64 / (points - 1) as f64)
+        .collect();
+    let mut path = crate::toppra::JointPath::with_capacity(7, points);
+    for &s in &grid {
+        let (q, dq, ddq) = toppra_path_at(s);
+        path.push(&q, &dq, &ddq);
+    }
+    (grid, path)
+}

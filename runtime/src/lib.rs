@@ -32,6 +32,7 @@ pub mod path_ik;
 pub mod plant;
 pub mod sim;
 pub mod spatial;
+pub mod toppra;
 pub mod urdf;
 
 pub use dynamics::FlexibleJoints;
