@@ -252,3 +252,25 @@ pub fn toppra_path(points: usize) -> (Vec<f64>, crate::toppra::JointPath) {
     }
     (grid, path)
 }
+
+/// The TOPP-RA benchmark's problem: [`toppra_path`] on `points` grid points
+/// with the iiwa's joint velocity limits, the acceleration limits of
+/// robot.md §1.2 and the torque limits scaled by `torque_scale` (1: the
+/// KUKA limits, which this path does not reach; 0.25: the shoulder's
+/// binds), at rest at both ends. This is the whole parameterisation's
+/// input work: the torque coefficients are 2 RNEA calls and g(q) a point.
+pub fn toppra_problem(
+    model: &RobotModel,
+    path: &crate::toppra::JointPath,
+    grid: &[f64],
+    torque_scale: f64,
+) -> crate::toppra::Problem {
+    use crate::toppra::{
+        IIWA14_ACCELERATION_LIMITS, Problem, joint_acceleration, joint_torque, joint_velocity,
+    };
+    let torque = model.limits().effort.map(|t| t * torque_scale);
+    Problem::at_rest(grid.to_vec())
+        .with_first_order(joint_velocity(path, &model.limits().velocity))
+        .with_second_order(joint_acceleration(path, &IIWA14_ACCELERATION_LIMITS))
+        .with_second_order(joint_torque(model, path, &torque, &[]))
+}

@@ -111,7 +111,8 @@ pub fn joint_acceleration(path: &JointPath, limits: &[f64]) -> SecondOrder {
 /// `|τ_j| ≤ τ_j,max` with the rigid-body dynamics (2.36) along the path,
 /// `τ = M q' u + (M q'' + C(q, q') q') x + g − Jᵀw` (eq. 27), the
 /// coefficients by RNEA calls as in toppra: `a = rnea(q, 0, q') − g`,
-/// `b = rnea(q, q', q'') − g`, `c = g − J(q)ᵀ w`. `wrench` is the wrench the
+/// `b = rnea(q, q', q'') − g`, `c = g − J(q)ᵀ w`. (One RNEA sweep carrying
+/// all three motions was tried: no faster than the three calls.) `wrench` is the wrench the
 /// tool receives from the environment in the base frame, `[f; m]` (the
 /// `check` stage's sign: `τ = rnea − Jᵀ w`), one per grid point or empty
 /// (none). The motion's torque is linear in `(u, x)` only because `w` does

@@ -55,7 +55,7 @@ impl Line {
 
 /// Below this `|a|` a row is taken as a bound on `x` alone: `|a u|` is then
 /// negligible for any `u` a robot can reach, while `1/a` would overflow.
-const TINY_A: f64 = 1e-200;
+pub(crate) const TINY_A: f64 = 1e-200;
 
 /// A contradiction: the rows (and bound) that no `(u, x)` satisfies together.
 pub(crate) type Certificate = [Option<Tag>; 3];
@@ -148,7 +148,9 @@ impl StageLp {
         }
     }
 
-    /// The feasible `u` at `x`: `[L(x), U(x)]` (empty if `L > U`).
+    /// The feasible `u` at `x`: `[L(x), U(x)]` (empty if `L > U`); the
+    /// forward pass computes its upper end straight from the rows.
+    #[cfg(test)]
     pub(crate) fn u_range(&self, x: f64) -> (f64, f64) {
         let hi = self
             .upper
@@ -217,37 +219,51 @@ impl StageLp {
     }
 
     /// The upper line that is smallest just past `x` in the walk's direction
-    /// (at +∞: the smallest slope).
+    /// (at +∞: the smallest slope). Plain compare-and-keep loops: this is
+    /// the solver's inner loop, and a generic `min_by` on tuples was most
+    /// of its time.
     fn active_upper(&self, x: f64, dir: f64) -> Option<Line> {
-        let key = |l: &Line| {
-            if x.is_finite() {
-                (l.at(x), -dir * l.r)
-            } else {
-                (l.r, l.p)
+        let mut lines = self.upper.iter();
+        let mut best = *lines.next()?;
+        if x.is_finite() {
+            let mut best_v = best.at(x);
+            for l in lines {
+                let v = l.at(x);
+                if v < best_v || (v == best_v && dir * l.r > dir * best.r) {
+                    (best, best_v) = (*l, v);
+                }
             }
-        };
-        self.upper.iter().copied().min_by(|a, b| {
-            key(a)
-                .partial_cmp(&key(b))
-                .unwrap_or(std::cmp::Ordering::Equal)
-        })
+        } else {
+            for l in lines {
+                if l.r < best.r || (l.r == best.r && l.p < best.p) {
+                    best = *l;
+                }
+            }
+        }
+        Some(best)
     }
 
     /// The lower line that is largest just past `x` in the walk's direction
     /// (at +∞: the largest slope).
     fn active_lower(&self, x: f64, dir: f64) -> Option<Line> {
-        let key = |l: &Line| {
-            if x.is_finite() {
-                (l.at(x), -dir * l.r)
-            } else {
-                (l.r, l.p)
+        let mut lines = self.lower.iter();
+        let mut best = *lines.next()?;
+        if x.is_finite() {
+            let mut best_v = best.at(x);
+            for l in lines {
+                let v = l.at(x);
+                if v > best_v || (v == best_v && dir * l.r < dir * best.r) {
+                    (best, best_v) = (*l, v);
+                }
             }
-        };
-        self.lower.iter().copied().max_by(|a, b| {
-            key(a)
-                .partial_cmp(&key(b))
-                .unwrap_or(std::cmp::Ordering::Equal)
-        })
+        } else {
+            for l in lines {
+                if l.r > best.r || (l.r == best.r && l.p > best.p) {
+                    best = *l;
+                }
+            }
+        }
+        Some(best)
     }
 }
 

@@ -302,7 +302,7 @@ pub fn parameterize(problem: &Problem) -> Result<TimeLaw, ToppraError> {
     validate(problem)?;
     let mut lp = StageLp::with_capacity(rows(problem) + 1);
     let k = controllable_sets(problem, &mut lp)?;
-    let (x, u) = forward_pass(problem, &k, &mut lp)?;
+    let (x, u) = forward_pass(problem, &k)?;
     TimeLaw::new(problem.grid.clone(), x, u, k)
 }
 
@@ -423,11 +423,7 @@ fn within(x: f64, [lo, hi]: [f64; 2]) -> bool {
 
 /// The forward pass (eq. 15): the largest admissible `u_i` that keeps
 /// `x_{i+1}` in `K_{i+1}`; returns `(x, u)`.
-fn forward_pass(
-    p: &Problem,
-    k: &[[f64; 2]],
-    lp: &mut StageLp,
-) -> Result<(Vec<f64>, Vec<f64>), ToppraError> {
+fn forward_pass(p: &Problem, k: &[[f64; 2]]) -> Result<(Vec<f64>, Vec<f64>), ToppraError> {
     let n = p.grid.len() - 1;
     if !within(p.x_start, k[0]) {
         return Err(ToppraError::StartNotControllable {
@@ -440,8 +436,7 @@ fn forward_pass(
     let mut u = vec![0.0; n];
     x[0] = p.x_start.clamp(k[0][0], k[0][1]);
     for i in 0..n {
-        load_stage(p, i, Some(k[i + 1]), lp);
-        let (_, u_max) = lp.u_range(x[i]);
+        let u_max = largest_u(p, i, k[i + 1], x[i]);
         if !u_max.is_finite() {
             return Err(ToppraError::Unbounded {
                 index: i,
@@ -456,6 +451,30 @@ fn forward_pass(
         u[i] = (x[i + 1] - x[i]) / (2.0 * delta);
     }
     Ok((x, u))
+}
+
+/// The largest `u` at grid point `i` with `x` fixed (eq. 15): the smallest
+/// upper bound of the rows and of `x + 2Δu ≤ K_{i+1}`. Straight from the
+/// coefficients — with `x` fixed there is no polygon to build.
+fn largest_u(p: &Problem, i: usize, next: [f64; 2], x: f64) -> f64 {
+    let delta = p.grid[i + 1] - p.grid[i];
+    let mut u_max = (next[1] - x) / (2.0 * delta);
+    for c in &p.second_order {
+        let r = i * c.dim..(i + 1) * c.dim;
+        for (j, ((&a, &b), &cc)) in c.a[r.clone()]
+            .iter()
+            .zip(&c.b[r.clone()])
+            .zip(&c.c[r])
+            .enumerate()
+        {
+            if a.abs() < lp::TINY_A {
+                continue; // a bound on x alone, kept by x ∈ K_i
+            }
+            let bound = if a > 0.0 { c.hi[j] } else { c.lo[j] };
+            u_max = u_max.min((bound - cc - b * x) / a);
+        }
+    }
+    u_max
 }
 
 /// The error for a contradiction at grid point `i`.
