@@ -14,6 +14,9 @@
 //! - [`plant`] steps the rigid or flexible-joint arm with friction (RK4).
 //! - [`ik`](mod@ik) is the analytic arm-angle IK (2.1.2) with feasible ψ intervals;
 //!   [`path_ik`] tracks one configuration and a continuous ψ along a path.
+//! - [`toppra`] is the time-optimal path parameterisation by reachability
+//!   analysis (Pham & Pham 2018) over a joint path, with velocity,
+//!   acceleration, torque and Cartesian speed constraints.
 //! - [`bench`](mod@bench) times every algorithm (criterion benches, `robodraw robot bench`).
 //!
 //! Units are SI throughout; `T_a_b` maps frame-b coordinates to frame a;
