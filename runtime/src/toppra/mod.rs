@@ -283,7 +283,9 @@ pub enum ToppraError {
         s: f64,
     },
     /// The greedy law comes to rest inside the path (`ṡ = 0` at two
-    /// neighbouring grid points): it would take forever.
+    /// neighbouring grid points): it would take forever. A grid of a single
+    /// interval with rest at both ends always stalls (one constant `s̈`
+    /// cannot start and stop), so such a problem needs two intervals or more.
     #[error(
         "the path stalls between grid points {index} and {} (s = {s:.6}): the limits leave no speed there",
         index + 1
@@ -446,7 +448,13 @@ fn forward_pass(p: &Problem, k: &[[f64; 2]]) -> Result<(Vec<f64>, Vec<f64>), Top
         let delta = p.grid[i + 1] - p.grid[i];
         // x_i ∈ K_i guarantees a u in range; rounding can put x_{i+1} an
         // ulp outside K_{i+1}, so it is clamped and u made consistent.
-        let next = (x[i] + 2.0 * delta * u_max).clamp(k[i + 1][0], k[i + 1][1]);
+        let raw = x[i] + 2.0 * delta * u_max;
+        debug_assert!(
+            within(raw, [k[i + 1][0], f64::INFINITY]),
+            "grid point {i}: x_(i+1) = {raw} below K_(i+1) = {:?}",
+            k[i + 1]
+        );
+        let next = raw.clamp(k[i + 1][0], k[i + 1][1]);
         x[i + 1] = next.max(0.0);
         u[i] = (x[i + 1] - x[i]) / (2.0 * delta);
     }
