@@ -151,13 +151,17 @@ fn a_run_killed_at_any_moment_leaves_a_cache_the_next_run_accepts() {
             let verify = sb.robodraw(&["cache", "verify"]);
             assert_code(&verify, 0);
         }
-        let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+        // The next run goes up to `check` only: the kills come within
+        // 350 ms, while planning, and stray files are cleared at the start
+        // of any run; simulating the whole drawing after each of them
+        // would only make the suite slower.
+        let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "check", "--json"]);
         assert_code(&out, 0);
         // Whatever the killed run was writing is gone after the next run.
         let stray = std::fs::read_dir(sb.cache().join("tmp")).unwrap().count();
         assert_eq!(stray, 0, "files left in tmp/ after a kill at {delay_ms} ms");
     }
-    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--json"]);
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "check", "--json"]);
     assert!(stage_statuses(&out).iter().all(|(_, s)| s == "cached"));
 }
 

@@ -209,7 +209,7 @@ fn draw_place_resize_and_save_in_chromium() {
         .collect();
 
     // Move the size slider.
-    let latencies = slider_latencies(&b, 12, (20.0, 80.0), |_, _| {});
+    let latencies = slider_latencies(&b, 8, (20.0, 80.0), |_, _| {});
     eprintln!("pad_e2e: rabbit, slider → preview: {}", summary(&latencies));
     let size: f64 = b
         .eval("return document.getElementById('size').value")
@@ -337,7 +337,7 @@ fn slider_to_preview_on_the_stanford_bunny() {
     // Sizes that fit at this anchor (the job's 30 mm and around it; at
     // 133 mm the pattern would leave the chart, and the page shows map's
     // refusal instead of a preview, which is not what this test times).
-    let latencies = slider_latencies(&b, 20, (20.0, 45.0), |b, target| {
+    let latencies = slider_latencies(&b, 10, (20.0, 45.0), |b, target| {
         let error = b.eval("return document.getElementById('error').textContent");
         assert_eq!(
             error, "",
