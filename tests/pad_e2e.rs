@@ -139,7 +139,7 @@ fn luminance_spread(png_bytes: &[u8]) -> f64 {
 }
 
 fn run_json(cache: &Path, job: &Path, until: &str) -> Vec<Value> {
-    let out = Command::new(env!("CARGO_BIN_EXE_robodraw"))
+    let out = Command::new(pad_support::robodraw_bin())
         .arg("--cache")
         .arg(cache)
         .args(["run", "--until", until, "--json"])

@@ -11,6 +11,16 @@ use std::time::Duration;
 
 use serde_json::Value;
 
+/// The binary the pad tests run: this build's, or the one named by
+/// `ROBODRAW_PAD_E2E_BIN` (to measure the page's latency on a release
+/// build: `ROBODRAW_PAD_E2E_BIN=target/release/robodraw cargo test --test
+/// pad_e2e -- --nocapture`).
+pub fn robodraw_bin() -> std::path::PathBuf {
+    std::env::var_os("ROBODRAW_PAD_E2E_BIN")
+        .map(Into::into)
+        .unwrap_or_else(|| env!("CARGO_BIN_EXE_robodraw").into())
+}
+
 /// A running `robodraw pad`; killed on drop.
 pub struct Pad {
     pub child: Child,
@@ -21,7 +31,7 @@ pub struct Pad {
 impl Pad {
     /// Starts `robodraw pad job --port 0` and reads the URL it prints.
     pub fn start(job: &Path, cache: &Path) -> Pad {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_robodraw"))
+        let mut child = Command::new(robodraw_bin())
             .arg("--cache")
             .arg(cache)
             .args(["pad", "--port", "0"])
