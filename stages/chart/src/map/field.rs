@@ -375,6 +375,59 @@ impl<'e> EdgeGrid<'e> {
     }
 }
 
+impl EdgeGrid<'_> {
+    /// A lower bound on the distance from `p` to every boundary edge, exact
+    /// (the distance to the nearest edge) when that edge is within about
+    /// `reach`: the cells are searched ring by ring around `p`'s until the
+    /// nearest edge found is closer than any cell not searched yet, or the
+    /// rings pass `reach`. 0 for a point outside the edges' bounding box.
+    pub fn clearance(&self, p: [f64; 2], reach: f64) -> f64 {
+        let x = (p[0] - self.lo[0]) / self.cell;
+        let y = (p[1] - self.lo[1]) / self.cell;
+        if !(x >= 0.0 && y >= 0.0 && x < self.nx as f64 && y < self.ny as f64) {
+            return 0.0;
+        }
+        let (ci, cj) = (x as usize, y as usize);
+        let rings = ((reach / self.cell).ceil().max(1.0) as usize).min(self.nx.max(self.ny));
+        let near = |i: usize, j: usize| {
+            let c = j * self.nx + i;
+            self.items[self.start[c] as usize..self.start[c + 1] as usize]
+                .iter()
+                .map(|&e| {
+                    let [a, b] = self.edges[e as usize];
+                    segment_distance(p, a, b)
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut best = f64::INFINITY;
+        for r in 0..=rings {
+            let (i0, i1) = (ci.saturating_sub(r), (ci + r).min(self.nx - 1));
+            let (j0, j1) = (cj.saturating_sub(r), (cj + r).min(self.ny - 1));
+            for j in j0..=j1 {
+                if j.abs_diff(cj) == r {
+                    for i in i0..=i1 {
+                        best = best.min(near(i, j));
+                    }
+                } else {
+                    // Inside the ring's rows only its two end cells.
+                    if ci >= r {
+                        best = best.min(near(ci - r, j));
+                    }
+                    if r > 0 && ci + r < self.nx {
+                        best = best.min(near(ci + r, j));
+                    }
+                }
+            }
+            // A cell r + 1 rings away is at least r cells from p.
+            let unseen = r as f64 * self.cell;
+            if best <= unseen {
+                return best;
+            }
+        }
+        best.min(rings as f64 * self.cell)
+    }
+}
+
 /// Distance from `p` to segment `a b` in the plane.
 pub(crate) fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let ab = [b[0] - a[0], b[1] - a[1]];
@@ -472,5 +525,25 @@ mod tests {
         assert!(!g.clear([0.7, 0.5], 0.11), "the hole's edge at u = 0.6");
         assert!(g.clear([0.7, 0.5], 0.099));
         assert!(g.clear([1.0, 0.5], 0.0), "a radius of 0 is always clear");
+    }
+
+    #[test]
+    fn the_clearance_is_a_lower_bound_and_exact_within_reach() {
+        let edges = square_with_hole();
+        let g = EdgeGrid::new(&edges);
+        for k in 0..=60 {
+            for l in 0..=60 {
+                let p = [-0.1 + 1.2 * k as f64 / 60.0, -0.1 + 1.2 * l as f64 / 60.0];
+                let d = exact(&edges, p);
+                let inside_box = (0.0..=1.0).contains(&p[0]) && (0.0..=1.0).contains(&p[1]);
+                for reach in [0.0, 0.05, 0.3, 2.0] {
+                    let c = g.clearance(p, reach);
+                    assert!(c <= d, "{p:?} reach {reach}: {c} > exact {d}");
+                    if reach >= 2.0 && inside_box {
+                        assert_eq!(c, d, "{p:?}");
+                    }
+                }
+            }
+        }
     }
 }

@@ -198,13 +198,20 @@ fn vertex_normals(mesh: &Mesh, chart: &ChartUv) -> Vec<[f64; 3]> {
 
 /// Edges of exactly one triangle, as local vertex pairs.
 pub(crate) fn boundary_edges(tris: &[[u32; 3]]) -> Vec<[u32; 2]> {
-    let mut all: Vec<[u32; 2]> = tris
+    // Each edge as one u64 (smaller vertex in the high half), so that the
+    // sort compares integers: the same order as sorting the pairs.
+    let mut all: Vec<u64> = tris
         .iter()
-        .flat_map(|t| (0..3).map(move |k| [t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])]))
+        .flat_map(|t| {
+            (0..3).map(move |k| {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                (u64::from(a.min(b)) << 32) | u64::from(a.max(b))
+            })
+        })
         .collect();
     all.sort_unstable();
     all.chunk_by(|a, b| a == b)
         .filter(|run| run.len() == 1)
-        .map(|run| run[0])
+        .map(|run| [(run[0] >> 32) as u32, run[0] as u32])
         .collect()
 }

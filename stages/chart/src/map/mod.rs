@@ -367,7 +367,10 @@ struct PatternGeom {
     /// no width (a vertical line's width is rounding noise, 1e-17 m for a
     /// line at x = 100 mm: widths below 1e-9 of the height count as 0).
     width: f64,
-    shape: Shape,
+    /// The search's view of the points, built on first use (an anchor with
+    /// a size that fits needs none).
+    shape: std::sync::OnceLock<Shape>,
+    points: Vec<[f64; 2]>,
 }
 
 impl PatternGeom {
@@ -381,8 +384,14 @@ impl PatternGeom {
             hi,
             centre,
             width: if w0 > 1e-9 * h0 { w0 } else { h0 },
-            shape: Shape::new(&points, centre),
+            shape: std::sync::OnceLock::new(),
+            points,
         })
+    }
+
+    fn shape(&self) -> &Shape {
+        self.shape
+            .get_or_init(|| Shape::new(&self.points, self.centre))
     }
 
     /// Pattern scale that makes the pattern `w` wide (1 for a point).
@@ -443,7 +452,7 @@ impl<'a> Oriented<'a> {
     /// The turned shape with the job's margin.
     fn turned(&self, pat: &PatternGeom, margin: f64) -> Turned {
         let m = Similarity::new(1.0, self.theta, self.mirror, [0.0; 2], [0.0; 2]).m;
-        Turned::new(&pat.shape, m, margin * self.extent[0].max(self.extent[1]))
+        Turned::new(pat.shape(), m, margin * self.extent[0].max(self.extent[1]))
     }
 
     /// Surface metres per UV metre around `centre` for a pattern at UV
@@ -482,10 +491,21 @@ pub fn map(
     strokes: &Strokes,
     p: &Placement,
 ) -> Result<SurfaceStrokes, MapError> {
+    // What does not depend on the flattening is prepared once for both.
+    validate(p)?;
+    if atlas.charts.is_empty() {
+        return Err(MapError::EmptyAtlas);
+    }
+    let pat = PatternGeom::new(strokes)?;
+    let snapped = p.anchor.as_ref().map(|a| snap(mesh, a)).transpose()?;
     let other_atlas = distortion::swapped(atlas);
     let (main, other) = rayon::join(
-        || map_on(mesh, atlas, strokes, p),
-        || other_atlas.as_ref().map(|a| map_on(mesh, a, strokes, p)),
+        || map_on(mesh, atlas, strokes, p, &pat, snapped.as_ref()),
+        || {
+            other_atlas
+                .as_ref()
+                .map(|a| map_on(mesh, a, strokes, p, &pat, snapped.as_ref()))
+        },
     );
     let mut main = main?;
     // The other method may not fit where this one does: then it has no figures.
@@ -494,21 +514,19 @@ pub fn map(
     Ok(main)
 }
 
-/// [`map`] on one flattening, without the comparison.
+/// [`map`] on one flattening, without the comparison (`p` validated,
+/// `atlas` not empty, `pat` the pattern's and `snapped` its anchor's).
 fn map_on(
     mesh: &Mesh,
     atlas: &Atlas,
     strokes: &Strokes,
     p: &Placement,
+    pat: &PatternGeom,
+    snapped: Option<&SnappedAnchor>,
 ) -> Result<SurfaceStrokes, MapError> {
-    validate(p)?;
-    if atlas.charts.is_empty() {
-        return Err(MapError::EmptyAtlas);
-    }
-    let pat = PatternGeom::new(strokes)?;
-    let placed = match &p.anchor {
-        Some(a) => at_anchor(mesh, atlas, strokes, &pat, &snap(mesh, a)?, p)?,
-        None => search_charts(mesh, atlas, &pat, p)?,
+    let placed = match snapped {
+        Some(s) => at_anchor(mesh, atlas, strokes, pat, s, p)?,
+        None => search_charts(mesh, atlas, pat, p)?,
     };
     let Placed {
         chart: o,

@@ -66,24 +66,36 @@ impl Shape {
         let (lo, hi) = bbox(&ordered);
         let diag = (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
         let cell = THIN * diag;
-        let far_first = |v: &mut Vec<[f64; 2]>| {
-            v.sort_by(|a, b| b[0].hypot(b[1]).total_cmp(&a[0].hypot(a[1])));
+        // Farthest first, ties in the given order (the keys computed once:
+        // a comparison sort that takes `hypot` per comparison was a third
+        // of an anchored map).
+        let far_first = |v: Vec<[f64; 2]>| -> Vec<[f64; 2]> {
+            let mut keyed: Vec<(f64, usize)> = v
+                .iter()
+                .enumerate()
+                .map(|(i, q)| (q[0].hypot(q[1]), i))
+                .collect();
+            keyed.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            keyed.into_iter().map(|(_, i)| v[i]).collect()
         };
-        let mut all = ordered.clone();
-        far_first(&mut all);
-        let (mut coarse, coarse_slack) = if cell > 0.0 {
+        let all = far_first(ordered.clone());
+        let (coarse, coarse_slack) = if cell > 0.0 {
             let key = |p: &[f64; 2]| {
                 (
                     ((p[1] - lo[1]) / cell).floor() as i64,
                     ((p[0] - lo[0]) / cell).floor() as i64,
                 )
             };
-            let mut idx: Vec<usize> = (0..ordered.len()).collect();
-            idx.sort_by_key(|&i| (key(&ordered[i]), i));
+            // The first point (stroke order) of every occupied cell.
+            let mut keyed: Vec<((i64, i64), usize)> = ordered
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (key(p), i))
+                .collect();
+            keyed.sort_unstable();
             let mut kept = Vec::new();
             let mut last = None;
-            for i in idx {
-                let k = key(&ordered[i]);
+            for (k, i) in keyed {
                 if last != Some(k) {
                     kept.push(ordered[i]);
                     last = Some(k);
@@ -93,7 +105,7 @@ impl Shape {
         } else {
             (ordered.clone(), 0.0)
         };
-        far_first(&mut coarse);
+        let coarse = far_first(coarse);
         Shape {
             ordered,
             all,
@@ -199,7 +211,10 @@ impl<'a> Fitter<'a> {
             let v = self.field.at([c[0] + s * q[0], c[1] + s * q[1]]) - offset;
             if v < worst {
                 worst = v;
-                if worst < floor {
+                // −∞ (a point off the grid) cannot get worse: without this a
+                // centre off the chart read every point while the best so
+                // far was still −∞.
+                if worst < floor || worst == f64::NEG_INFINITY {
                     break;
                 }
             }
@@ -219,20 +234,37 @@ impl<'a> Fitter<'a> {
         enough: f64,
     ) -> ([f64; 2], f64) {
         let mut best = ([0.0; 2], f64::NEG_INFINITY);
-        let try_at = |c: [f64; 2], best: &mut ([f64; 2], f64)| {
-            let v = self.value(t, which, c, s, best.1);
-            if v > best.1 {
+        // Candidates whose value is below `floor` are dropped as soon as one
+        // point shows it (their value is then not exact, so never kept).
+        let try_at = |c: [f64; 2], best: &mut ([f64; 2], f64), floor: f64| {
+            let f = best.1.max(floor);
+            let v = self.value(t, which, c, s, f);
+            if v >= f && v > best.1 {
                 *best = (c, v);
             }
         };
+        let mut floor = f64::NEG_INFINITY;
         if let Some(c) = warm {
-            try_at(c, &mut best);
+            try_at(c, &mut best, floor);
             if best.1 >= enough {
                 return best;
             }
+        } else {
+            // Without a warm start the scan began with nothing to compare
+            // with, so every centre until a good one read many points. The
+            // value of one scanned node (the deepest of the stride) is a
+            // floor that drops nothing the scan could return: the answer is
+            // the first node reaching `enough` or, when none does, the
+            // first of the largest value, which is at least that node's.
+            if let Some((c, _)) = self.field.inside_nodes(2).fold(None, |b, (p, d)| match b {
+                Some((_, bd)) if bd >= d => b,
+                _ => Some((p, d)),
+            }) {
+                floor = self.value(t, which, c, s, f64::NEG_INFINITY).min(enough);
+            }
         }
         for c in self.field.grid_nodes(2) {
-            try_at(c, &mut best);
+            try_at(c, &mut best, floor);
             if best.1 >= enough {
                 return best;
             }
@@ -255,7 +287,11 @@ impl<'a> Fitter<'a> {
         while step > self.field.spacing() / 16.0 && best.1 < enough {
             let from = best.0;
             for d in dirs {
-                try_at([from[0] + step * d[0], from[1] + step * d[1]], &mut best);
+                try_at(
+                    [from[0] + step * d[0], from[1] + step * d[1]],
+                    &mut best,
+                    floor,
+                );
             }
             if best.0 == from {
                 step *= 0.5;
@@ -458,21 +494,53 @@ impl<'a> Fitter<'a> {
 
     /// Every point located in a chart triangle and clear of the boundary by
     /// the margin.
+    ///
+    /// A point tested this way also gives a disc around it that holds no
+    /// boundary edge ([`EdgeGrid::clearance`], exact): that open disc lies
+    /// inside the chart (it holds an inside point and meets no boundary
+    /// edge; the chart does not fold, `check_chart`). So a following point
+    /// in that disc is in a triangle without being located, and one whose
+    /// margin disc lies in it also clears every boundary edge (triangle
+    /// inequality) without being tested. Points are located only when they
+    /// leave the last disc, which a dense pattern seldom does; the answer
+    /// is the same as locating and testing every point.
     pub fn fits_exactly(&self, t: &Turned, fit: Fit) -> bool {
+        // Relative safety on the disc tests, far above rounding.
+        const SAFE: f64 = 1.0 + 1e-9;
         let r = fit.scale * t.margin;
         let mut hint = None;
+        // The last disc: centre, and the squared distances from it within
+        // which a point passes (its margin disc inside) or is inside.
+        let mut safe: Option<([f64; 2], f64, f64)> = None;
         for q in &t.ordered {
             let p = [
                 fit.centre[0] + fit.scale * q[0],
                 fit.centre[1] + fit.scale * q[1],
             ];
-            match self.loc.locate_near(p, hint) {
-                Some(hit) => hint = Some(hit.tri),
-                None => return false,
+            let mut inside = false;
+            if let Some((c, pass2, inside2)) = safe {
+                let d2 = (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2);
+                if d2 < pass2 {
+                    continue;
+                }
+                inside = d2 < inside2;
             }
-            if !self.edges.clear(p, r) {
+            if !inside {
+                match self.loc.locate_near(p, hint) {
+                    Some(hit) => hint = Some(hit.tri),
+                    None => return false,
+                }
+            }
+            // Look as far as the field says the boundary is, and a cell more.
+            let reach = self.field.at(p).max(0.0) + 2.0 * self.field.spacing();
+            let room = self.edges.clearance(p, reach);
+            if room < r && !self.edges.clear(p, r) {
                 return false;
             }
+            safe = (room > 0.0).then(|| {
+                let pass = (room / SAFE - r).max(0.0);
+                (p, pass * pass, (room / SAFE).powi(2))
+            });
         }
         true
     }
@@ -631,6 +699,67 @@ mod tests {
             best.scale <= 1.0 / 1.04 + 1e-9 && best.scale > 0.9,
             "{best:?}"
         );
+    }
+
+    /// The exact test point by point, without the discs that skip points.
+    fn fits_point_by_point(f: &Fitter, t: &Turned, fit: Fit) -> bool {
+        let r = fit.scale * t.margin;
+        t.ordered.iter().all(|q| {
+            let p = [
+                fit.centre[0] + fit.scale * q[0],
+                fit.centre[1] + fit.scale * q[1],
+            ];
+            f.loc.locate(p).is_some() && f.edges.clear(p, r)
+        })
+    }
+
+    #[test]
+    fn skipping_points_inside_a_clear_disc_gives_the_same_answer() {
+        // The square with a hole and the L; dense outlines and a filled
+        // disc, at many centres and scales around the limit.
+        let charts = [
+            chart(20, 1.0, |c| {
+                (0.4..0.6).contains(&c[0]) && (0.4..0.6).contains(&c[1])
+            }),
+            chart(20, 1.0, |c| c[0] > 0.5 && c[1] > 0.5),
+        ];
+        let circle: Vec<[f64; 2]> = (0..400)
+            .map(|k| {
+                let a = k as f64 / 400.0 * std::f64::consts::TAU;
+                [0.5 * a.cos(), 0.5 * a.sin()]
+            })
+            .collect();
+        let disc: Vec<[f64; 2]> = (-20..=20)
+            .flat_map(|i| (-20..=20).map(move |j| [i as f64 / 40.0, j as f64 / 40.0]))
+            .filter(|p| p[0].hypot(p[1]) <= 0.5)
+            .collect();
+        let mut passes = 0;
+        let mut cases = 0;
+        for (uv, tris) in &charts {
+            let edges = boundary_segments(uv, tris);
+            let loc = Locator::new(uv, tris);
+            let f = Fitter::new(&edges, &loc);
+            for pts in [square_outline(), circle.clone(), disc.clone()] {
+                for margin in [0.0, 0.02] {
+                    let t = Turned::new(&Shape::new(&pts, [0.0, 0.0]), IDENTITY, margin);
+                    for i in 0..=12 {
+                        for j in 0..=12 {
+                            for s in [0.1, 0.2, 0.3, 0.45, 0.6] {
+                                let fit = Fit {
+                                    centre: [i as f64 / 12.0, j as f64 / 12.0],
+                                    scale: s,
+                                };
+                                let want = fits_point_by_point(&f, &t, fit);
+                                assert_eq!(f.fits_exactly(&t, fit), want, "{fit:?}");
+                                passes += usize::from(want);
+                                cases += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(passes > 100 && passes < cases - 100, "{passes} of {cases}");
     }
 
     #[test]
