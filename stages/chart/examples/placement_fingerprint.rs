@@ -1,9 +1,9 @@
 //! Prints a fingerprint (hash of the Debug form: every f64 to its last bit)
 //! of `map` on the bunny's bench cases and the shared meshes' default
 //! placements, so that a speed-up of the search can be checked to find the
-//! same placement: `ROBODRAW_EXTRA_MESHES=../shared/meshes cargo test -p
-//! robodraw-chart --release --test placement_fingerprint -- --nocapture`
-//! before and after. Skipped without the meshes.
+//! same placement: `ROBODRAW_EXTRA_MESHES=../shared/meshes cargo run -p
+//! robodraw-chart --release --example placement_fingerprint` before and
+//! after. A tool for that comparison, not a test: it asserts nothing.
 
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::PathBuf;
@@ -64,11 +64,10 @@ fn print(label: &str, r: &Result<robodraw_chart::SurfaceStrokes, robodraw_chart:
     }
 }
 
-#[test]
-fn fingerprints() {
+fn main() {
     let Some(bunny) = mesh("stanford-bunny.obj") else {
-        eprintln!("skipped: set ROBODRAW_EXTRA_MESHES");
-        return;
+        eprintln!("set ROBODRAW_EXTRA_MESHES to the folder with stanford-bunny.obj");
+        std::process::exit(2);
     };
     let strokes = spiral();
     let whole = flatten(
