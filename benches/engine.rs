@@ -3,6 +3,11 @@
 //! follows up to `check` run, segment and flatten are cache hits), and the
 //! `execute` stage of the rabbit job alone (the simulated drawing).
 //!
+//! `replan_job/*` is the same re-plan on the jobs issue 13's target names
+//! (`jobs/rabbit.toml`, and the bunny of `tests/real_meshes.rs` with its
+//! pose), in process: the figure to hold against `robodraw run`'s wall time
+//! (`benches/replan.sh`), which adds a process start and cold memory.
+//!
 //! `ROBODRAW_EXTRA_MESHES=/path/to/meshes cargo bench --bench engine` adds
 //! the Stanford bunny; without it only the project's rabbit is measured.
 
@@ -81,6 +86,27 @@ fn bench_mesh(c: &mut Criterion, name: &str, mesh: &Path, units: &str, anchor_mm
     });
 }
 
+/// Re-plans from `map` on (rotation only) of a whole job file's text, in
+/// which `{rotation}` stands for `placement.rotation_deg`.
+fn bench_replan_job(c: &mut Criterion, name: &str, text: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::create(&dir.path().join("cache")).unwrap();
+    let path = dir.path().join(format!("{name}.toml"));
+    let write = |rotation: f64| {
+        std::fs::write(&path, text.replace("{rotation}", &rotation.to_string())).unwrap();
+        JobFile::load(&path).unwrap()
+    };
+    run(&write(0.0), &cache);
+    let mut k = 0u64;
+    c.bench_function(&format!("replan_job/{name}"), |b| {
+        b.iter(|| {
+            // A rotation never used before: map and what follows rerun.
+            k += 1;
+            run(&write(k as f64 * 1e-3), &cache)
+        })
+    });
+}
+
 /// The rabbit job's `execute` stage: the whole simulated drawing (approach,
 /// 22.7 s of plan, hold) at 8 kHz, everything before it cached.
 fn bench_execute(c: &mut Criterion) {
@@ -106,10 +132,27 @@ fn benches(c: &mut Criterion) {
         "mm",
         [-5.0, 38.0, 40.0],
     );
+    let rabbit = std::fs::read_to_string(repo().join("jobs/rabbit.toml"))
+        .unwrap()
+        .replace(
+            "../examples",
+            &repo().join("examples").display().to_string(),
+        )
+        .replace("size_mm = 40", "size_mm = 40\nrotation_deg = {rotation}");
+    bench_replan_job(c, "rabbit", &rabbit);
     match std::env::var_os("ROBODRAW_EXTRA_MESHES") {
         Some(dir) => {
             let bunny = Path::new(&dir).join("stanford-bunny.obj");
             bench_mesh(c, "bunny", &bunny, "m", [-3.0, 75.0, 58.8]);
+            // tests/real_meshes.rs's bunny case: the smiley at its back.
+            let text = format!(
+                "[object]\nmesh = \"{}\"\nunits = \"m\"\n[pattern]\nfile = \"{}\"\n\
+                 [placement]\nanchor = {{ point_mm = [-25.3, 126.2, 11.5] }}\nsize_mm = 30\nrotation_deg = {{rotation}}\n\
+                 [pose.fixed]\nposition_mm = [650, -150, 24]\nquaternion = [0.7071067811865476, 0.7071067811865476, 0, 0]\n",
+                bunny.display(),
+                repo().join("examples/smiley.svg").display(),
+            );
+            bench_replan_job(c, "bunny", &text);
         }
         None => eprintln!("skipped: bunny benchmarks: ROBODRAW_EXTRA_MESHES is unset"),
     }
