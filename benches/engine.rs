@@ -139,6 +139,10 @@ fn benches(c: &mut Criterion) {
             &repo().join("examples").display().to_string(),
         )
         .replace("size_mm = 40", "size_mm = 40\nrotation_deg = {rotation}");
+    assert!(
+        rabbit.contains("{rotation}"),
+        "jobs/rabbit.toml has no `size_mm = 40` line to put the rotation after"
+    );
     bench_replan_job(c, "rabbit", &rabbit);
     match std::env::var_os("ROBODRAW_EXTRA_MESHES") {
         Some(dir) => {
