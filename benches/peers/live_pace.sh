@@ -10,10 +10,9 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 job="${1:-$root/jobs/rabbit.toml}"
 speed="${2:-1}"
-venv="${LIVE_VENV:-/tmp/robodraw-live-venv}"
+. "$root/benches/peers/venv.sh"
+venv="$(peer_venv "${LIVE_VENV:-/tmp/robodraw-live-venv}" websockets websockets)"
 port="${LIVE_PORT:-8799}"
-[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/python" -c "import websockets" 2>/dev/null || "$venv/bin/pip" install -q websockets
 cd "$root"
 cargo build --release --quiet
 err="$(mktemp)"

@@ -11,9 +11,8 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 job="${1:-$root/jobs/rabbit.toml}"
-venv="${ROSBAGS_VENV:-/tmp/rosbags-venv}"
-[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/python" -c "import rosbags" 2>/dev/null || "$venv/bin/pip" install -q rosbags
+. "$root/benches/peers/venv.sh"
+venv="$(peer_venv "${ROSBAGS_VENV:-/tmp/rosbags-venv}" rosbags rosbags)"
 out="$(mktemp -d /tmp/robodraw-handoff.XXXXXX)"
 trap 'rm -rf "$out"' EXIT
 cd "$root"

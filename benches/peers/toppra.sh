@@ -11,9 +11,8 @@
 # `toppra_export` (which also times ours, min and median of 200 runs).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
-venv="${TOPPRA_VENV:-/tmp/toppra-venv}"
-[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-"$venv/bin/python" -c "import toppra" 2>/dev/null || "$venv/bin/pip" install -q toppra
+. "$root/benches/peers/venv.sh"
+venv="$(peer_venv "${TOPPRA_VENV:-/tmp/toppra-venv}" toppra toppra)"
 out="$(mktemp /tmp/robodraw-toppra.XXXXXX.json)"
 trap 'rm -f "$out"' EXIT
 cd "$root"
