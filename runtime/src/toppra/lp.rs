@@ -326,6 +326,20 @@ mod tests {
         (-3.0..3.0f64, -3.0..3.0f64, 0.01..2.0f64, 0.01..2.0f64)
     }
 
+    /// The rows of [`row_through`] placed through `(u0, x0)`, and a row
+    /// bounding u, so that the polygon is bounded in u and holds the point.
+    fn rows_through(rows: &[(f64, f64, f64, f64)], u0: f64, x0: f64) -> Vec<(f64, f64, f64, f64)> {
+        let mut rs: Vec<_> = rows
+            .iter()
+            .map(|&(a, b, below, above)| {
+                let v = a * u0 + b * x0;
+                (a, b, v - below, v + above)
+            })
+            .collect();
+        rs.push((1.0, 0.0, u0 - 10.0, u0 + 10.0));
+        rs
+    }
+
     proptest! {
         /// The Newton walk finds the same extreme x as enumerating every
         /// vertex, on random polygons that contain a known point.
@@ -336,15 +350,7 @@ mod tests {
             x_hi_slack in 0.0..5.0f64,
             rows in proptest::collection::vec(row_through(), 1..12),
         ) {
-            let mut rs: Vec<(f64, f64, f64, f64)> = rows
-                .iter()
-                .map(|&(a, b, below, above)| {
-                    let v = a * u0 + b * x0;
-                    (a, b, v - below, v + above)
-                })
-                .collect();
-            // bound u so that the polygon is bounded
-            rs.push((1.0, 0.0, u0 - 10.0, u0 + 10.0));
+            let rs = rows_through(&rows, u0, x0);
             let x_hi = x0 + x_hi_slack;
             let lp = lp_of(&rs, x_hi);
             let [lo, hi] = brute_extremes(&rs, x_hi, 1e-12).unwrap();
@@ -366,15 +372,8 @@ mod tests {
             x0 in 0.0..3.0f64,
             rows in proptest::collection::vec(row_through(), 1..8),
         ) {
-            let mut rs: Vec<(f64, f64, f64, f64)> = rows
-                .iter()
-                .map(|&(a, b, below, above)| {
-                    let v = a * u0 + b * x0;
-                    (a, b, v - below, v + above)
-                })
-                .collect();
-            // u and x both bounded by rows (not by a cap)
-            rs.push((1.0, 0.0, u0 - 10.0, u0 + 10.0));
+            let mut rs = rows_through(&rows, u0, x0);
+            // x bounded by a row too (not by a cap)
             rs.push((1.0, 1.0, u0 + x0 - 7.0, u0 + x0 + 7.0));
             let lp = lp_of(&rs, f64::INFINITY);
             let [_, hi] = brute_extremes(&rs, 1e6, 1e-12).unwrap();

@@ -333,25 +333,8 @@ fn torque_that_gravity_alone_breaks_is_refused_with_joint_and_place() {
     assert!(g2 > 50.0, "the test needs a loaded shoulder: {g2}");
     let mut torque = model.limits().effort;
     torque[1] = 0.5 * g2;
-    let problem = Problem::at_rest(grid)
-        .with_first_order(joint_velocity(&path, &model.limits().velocity))
-        .with_second_order(joint_acceleration(&path, &IIWA14_ACCELERATION_LIMITS))
-        .with_second_order(joint_torque(&model, &path, &torque, &[]));
-    let err = parameterize(&problem).unwrap_err();
-    let ToppraError::Infeasible {
-        index,
-        s,
-        cause,
-        ref with,
-    } = err
-    else {
-        panic!("{err:?}")
-    };
-    let shoulder = Cause::Limit {
-        limit: Limit::JointTorque,
-        joint: Some(2),
-    };
-    assert!(cause == shoulder || with.contains(&shoulder), "{err}");
+    let (err, index, s) =
+        refused_at_the_shoulder(&model, &path, grid, &torque, &IIWA14_ACCELERATION_LIMITS);
     // the backward pass meets the last grid point first
     assert_eq!((index, s), (100, 1.0));
     let msg = err.to_string();
@@ -389,10 +372,27 @@ fn infeasible_stretch_inside_the_path_is_named_where_it_ends() {
     torque[1] = 0.6 * g(100);
     let mut accel = IIWA14_ACCELERATION_LIMITS;
     accel[1] = 0.5;
-    let problem = Problem::at_rest(grid.clone())
-        .with_first_order(joint_velocity(&path, &model.limits().velocity))
-        .with_second_order(joint_acceleration(&path, &accel))
-        .with_second_order(joint_torque(&model, &path, &torque, &[]));
+    let (err, index, s) = refused_at_the_shoulder(&model, &path, grid.clone(), &torque, &accel);
+    assert!(index > 100 && index < 200, "{err}");
+    assert_eq!(s, grid[index]);
+    // gravity alone exceeds the limit there, and not at the path's end
+    assert!(g(index) > torque[1] && g(200) < torque[1], "{err}");
+}
+
+/// Parameterises `path` under the joint velocity, `accel` and `torque`
+/// limits, which must be infeasible because of joint 2's torque; the error
+/// and where the backward pass met it (grid index and s).
+fn refused_at_the_shoulder(
+    model: &RobotModel,
+    path: &JointPath,
+    grid: Vec<f64>,
+    torque: &[f64; N_JOINTS],
+    accel: &[f64; N_JOINTS],
+) -> (ToppraError, usize, f64) {
+    let problem = Problem::at_rest(grid)
+        .with_first_order(joint_velocity(path, &model.limits().velocity))
+        .with_second_order(joint_acceleration(path, accel))
+        .with_second_order(joint_torque(model, path, torque, &[]));
     let err = parameterize(&problem).unwrap_err();
     let ToppraError::Infeasible {
         index,
@@ -403,15 +403,12 @@ fn infeasible_stretch_inside_the_path_is_named_where_it_ends() {
     else {
         panic!("{err:?}")
     };
-    assert!(index > 100 && index < 200, "{err}");
-    assert_eq!(s, grid[index]);
-    // gravity alone exceeds the limit there, and not at the path's end
-    assert!(g(index) > torque[1] && g(200) < torque[1], "{err}");
     let shoulder = Cause::Limit {
         limit: Limit::JointTorque,
         joint: Some(2),
     };
     assert!(cause == shoulder || with.contains(&shoulder), "{err}");
+    (err, index, s)
 }
 
 #[test]
