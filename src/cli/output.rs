@@ -47,6 +47,7 @@ impl Output {
         Progress {
             slot: self.spinner.clone(),
             wall: Instant::now(),
+            shown: None,
         }
     }
 
@@ -113,6 +114,9 @@ impl Drop for Output {
 pub struct Progress {
     slot: Slot,
     wall: Instant,
+    /// Tenths of a simulated second the message last showed: it is written
+    /// only when that figure changes (10 Hz), not for every 100 Hz log row.
+    shown: Option<i64>,
 }
 
 impl Progress {
@@ -125,6 +129,7 @@ impl Progress {
 impl Observer for Progress {
     fn started(&mut self, start: &RunStart<'_>) {
         self.wall = Instant::now();
+        self.shown = None;
         let Some(bar) = self.bar() else { return };
         bar.set_style(
             ProgressStyle::with_template("  execute    [{wide_bar}] {msg}, eta {eta}")
@@ -140,6 +145,11 @@ impl Observer for Progress {
         let Some(bar) = self.bar() else { return };
         let length = bar.length().unwrap_or(1);
         bar.set_position(((row.t * 1e3).round().max(0.0) as u64).min(length));
+        let tenths = (row.t * 10.0).round() as i64;
+        if self.shown == Some(tenths) {
+            return;
+        }
+        self.shown = Some(tenths);
         let wall = self.wall.elapsed().as_secs_f64();
         bar.set_message(format!(
             "{:.1} of {:.1} s simulated, {:.1}× real time",
