@@ -307,16 +307,9 @@ pub enum Anchor {
     },
 }
 
-/// How `flatten` maps a chart to the plane.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum FlattenMethod {
-    /// Least-squares conformal maps (thesis 3.1).
-    Lscm,
-    /// LSCM refined as rigid as possible (lengths kept).
-    #[default]
-    Arap,
-}
+/// How `flatten` maps a chart to the plane: the chart library's own enum,
+/// so the job and the atlas cannot disagree on the methods.
+pub use robodraw_chart::FlattenMethod;
 
 /// Where pen normals come from.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]

@@ -133,10 +133,7 @@ pub fn flatten_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     let charts = ctx.input::<Charts>("segment")?;
     let f = &ctx.job.job.flatten;
     let cfg = robodraw_chart::FlattenConfig {
-        method: match f.method {
-            job::FlattenMethod::Lscm => robodraw_chart::FlattenMethod::Lscm,
-            job::FlattenMethod::Arap => robodraw_chart::FlattenMethod::Arap,
-        },
+        method: f.method,
         max_qc_mean: f.max_qc_mean,
         max_area_p99: f.max_area_p99,
         ..Default::default()
