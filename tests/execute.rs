@@ -42,6 +42,19 @@ fn metrics(sb: &Sandbox, extra: &str) -> Value {
     ] {
         assert!(out_dir.join(f).is_file(), "{f} missing");
     }
+    let csv = std::fs::read_to_string(out_dir.join("joints.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for col in ["force_estimated_n", "tracking_z_mm", "abs_error_optical_mm"] {
+        assert!(header.contains(&col), "joints.csv has no {col}: {header:?}");
+    }
+    for (i, l) in lines.enumerate() {
+        assert_eq!(
+            l.split(',').count(),
+            header.len(),
+            "joints.csv row {i}: {l}"
+        );
+    }
     serde_json::from_slice(&std::fs::read(out_dir.join("metrics.json")).unwrap()).unwrap()
 }
 

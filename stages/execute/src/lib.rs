@@ -269,8 +269,15 @@ pub fn execute_observed(
         q_start,
     );
     let (planned, pen_axis) = planned_path(inputs.trajectory, &t_0_j);
-    let mut rec = Recorder::new(settings, inputs.target_force_n, period, t_true.inverse());
-    let limit_s = exec.approach_duration() + inputs.trajectory.duration() + 30.0;
+    let expected_s = exec.approach_duration() + inputs.trajectory.duration();
+    let mut rec = Recorder::new(
+        settings,
+        inputs.target_force_n,
+        period,
+        t_true.inverse(),
+        expected_s,
+    );
+    let limit_s = expected_s + 30.0;
     if let Some(o) = observer.as_deref_mut() {
         o.started(&RunStart {
             mode: settings.mode,
@@ -279,7 +286,7 @@ pub fn execute_observed(
             object_true: t_true,
             mesh: inputs.mesh,
             model: inputs.model,
-            expected_s: exec.approach_duration() + inputs.trajectory.duration(),
+            expected_s,
         });
     }
     let mut timing = StepTiming::default();

@@ -180,7 +180,9 @@ pub fn ink_obj(e: &Execution) -> String {
 }
 
 /// `joints.csv`: t, q1…q7, τ measured 1…7, τ commanded 1…7, force true /
-/// estimated / desired, mode.
+/// estimated / desired, mode, then the errors of the log row: observer
+/// residual, tracking error x/y/z, orientation error, and the absolute pen
+/// error of the encoder-only and the optically corrected estimate.
 pub fn joints_csv(e: &Execution) -> String {
     let mut s = String::from("t_s");
     for i in 1..=7 {
@@ -192,7 +194,11 @@ pub fn joints_csv(e: &Execution) -> String {
     for i in 1..=7 {
         let _ = write!(s, ",tau{i}_commanded_nm");
     }
-    s.push_str(",force_true_n,force_estimated_n,force_desired_n,mode\n");
+    s.push_str(
+        ",force_true_n,force_estimated_n,force_desired_n,mode,residual_nm,\
+         tracking_x_mm,tracking_y_mm,tracking_z_mm,orientation_error_deg,\
+         abs_error_encoder_mm,abs_error_optical_mm\n",
+    );
     for r in &e.log {
         let _ = write!(s, "{:.6}", r.t);
         for v in r.q {
@@ -201,10 +207,18 @@ pub fn joints_csv(e: &Execution) -> String {
         for v in r.tau_measured.iter().chain(&r.tau_commanded) {
             let _ = write!(s, ",{v:.4}");
         }
+        let _ = write!(
+            s,
+            ",{:.4},{:.4},{:.4},{:.4},{:.4}",
+            r.force_true, r.force_estimated, r.force_desired, r.mode, r.residual_nm
+        );
+        for v in r.tracking_mm {
+            let _ = write!(s, ",{v:.4}");
+        }
         let _ = writeln!(
             s,
-            ",{:.4},{:.4},{:.4},{:.4}",
-            r.force_true, r.force_estimated, r.force_desired, r.mode
+            ",{:.4},{:.4},{:.4}",
+            r.orientation_error_deg, r.abs_error_encoder_mm, r.abs_error_optical_mm
         );
     }
     s

@@ -106,21 +106,26 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// A recorder; `object_from_base` is the inverse of the *true* object pose.
+    /// A recorder; `object_from_base` is the inverse of the *true* object
+    /// pose. The log is sized for a run of `expected_s` seconds, so it is
+    /// not copied as it grows (hundreds of rows a second, 600 bytes each).
     pub fn new(
         s: &ExecuteSettings,
         target: f64,
         period: f64,
         object_from_base: Isometry3<f64>,
+        expected_s: f64,
     ) -> Self {
+        let log_every = ((1.0 / (s.log_rate_hz * period)).round() as u64).max(1);
+        let rows = (expected_s / (period * log_every as f64)).ceil() as usize + 1;
         Self {
             mode: s.mode,
             target,
             ink_threshold: s.sim.ink_threshold_n,
             object_from_base,
-            log_every: ((1.0 / (s.log_rate_hz * period)).round() as u64).max(1),
+            log_every,
             ticks: 0,
-            log: Vec::new(),
+            log: Vec::with_capacity(rows),
             ink: Vec::new(),
             ink_points: 0,
             inking: false,
