@@ -185,7 +185,7 @@ pub fn pattern_svg(pattern: &PadPattern) -> String {
         if stroke.points.len() == 1 {
             d.push_str(" Z");
         }
-        let pressure: Vec<String> = stroke.pressure.iter().map(|p| num3(*p)).collect();
+        let pressure: Vec<String> = stroke.pressure.iter().map(|p| num(*p)).collect();
         let _ = writeln!(
             s,
             r#"    <path id="stroke-{i}" d="{d}" data-robodraw-pressure="{}"/>"#,
@@ -196,12 +196,9 @@ pub fn pattern_svg(pattern: &PadPattern) -> String {
     s
 }
 
-/// A length in mm to 1 µm, without trailing zeros (and never `-0`).
+/// A length in mm to 1 µm (a pressure to 0.001), without trailing zeros
+/// (and never `-0`).
 fn num(v: f64) -> String {
-    trim(format!("{:.3}", v))
-}
-
-fn num3(v: f64) -> String {
     trim(format!("{:.3}", v))
 }
 
