@@ -223,8 +223,17 @@ const CHECK_CONFIGS: [[f64; N_JOINTS]; 4] = [
 
 impl RobotModel {
     /// The built-in iiwa 14 R820 on the floor with the thesis pen.
+    ///
+    /// Parsed once per process (about a millisecond: the URDF text, the
+    /// frames and inertias) and cloned after that: `check` and `execute`
+    /// each need one, and a re-plan should not pay for parsing twice.
     pub fn iiwa14() -> Self {
-        Self::from_urdf(crate::urdf::IIWA14_URDF).expect("the built-in URDF is valid")
+        static BUILT_IN: std::sync::OnceLock<RobotModel> = std::sync::OnceLock::new();
+        BUILT_IN
+            .get_or_init(|| {
+                Self::from_urdf(crate::urdf::IIWA14_URDF).expect("the built-in URDF is valid")
+            })
+            .clone()
     }
 
     /// Loads a 7-joint S-R-S arm from URDF text (floor mount, thesis pen).
