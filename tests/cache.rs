@@ -62,6 +62,68 @@ fn a_changed_rotation_reruns_only_map_and_what_follows() {
     }
 }
 
+/// Issue 12: `segment` reads the size only through the footprint disc, whose
+/// width is `size_mm` rounded up to a √2 ladder (…, 32, 45.25, 64 mm, …):
+/// 40 → 44 mm stays on the 45.25 mm rung, so `segment` and `flatten` are
+/// cached and only `map` on reruns; 44 → 50 mm crosses to the 64 mm rung.
+#[test]
+fn a_size_within_one_footprint_rung_keeps_segment_and_flatten_cached() {
+    let sb = Sandbox::new();
+    let placement = |size: u32| {
+        format!("[placement]\nanchor = {{ point_mm = [-5, 38, 40] }}\nsize_mm = {size}\n")
+    };
+    let job = sb.rabbit_job(&placement(40));
+    assert_code(
+        &sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map"]),
+        0,
+    );
+
+    let job = sb.rabbit_job(&placement(44));
+    let plan = sb.robodraw(&["plan", job.to_str().unwrap(), "--json"]);
+    assert_code(&plan, 0);
+    let lines = json_lines(&plan);
+    let status = |stage: &str| {
+        lines
+            .iter()
+            .find(|l| l["stage"] == stage)
+            .unwrap_or_else(|| panic!("no {stage} in {lines:?}"))
+            .clone()
+    };
+    assert_eq!(status("segment")["status"], "cached", "{lines:?}");
+    assert_eq!(status("flatten")["status"], "cached", "{lines:?}");
+    assert_eq!(
+        status("map")["reason"],
+        "job key `placement.size_mm` changed from 40.0 to 44.0"
+    );
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map", "--json"]);
+    assert_code(&out, 0);
+    let statuses = stage_statuses(&out);
+    for (stage, status) in &statuses {
+        let expect = if stage == "map" { "ran" } else { "cached" };
+        assert_eq!(status, expect, "{stage}: {statuses:?}");
+    }
+
+    // The next rung: segment runs again, and says why.
+    let job = sb.rabbit_job(&placement(50));
+    let plan = sb.robodraw(&["plan", job.to_str().unwrap(), "--json"]);
+    let segment = json_lines(&plan)
+        .into_iter()
+        .find(|l| l["stage"] == "segment")
+        .unwrap();
+    let reason = segment["reason"].as_str().unwrap_or_default().to_string();
+    assert!(
+        reason.contains("placement.footprint_width_mm") && reason.contains("to 64.0"),
+        "{segment}"
+    );
+    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map", "--json"]);
+    assert_code(&out, 0);
+    let statuses = stage_statuses(&out);
+    assert!(
+        statuses.contains(&("segment".into(), "ran".into())),
+        "{statuses:?}"
+    );
+}
+
 #[test]
 fn a_changed_pattern_spacing_reruns_the_pattern_stage_and_what_reads_it() {
     let sb = Sandbox::new();

@@ -1,4 +1,18 @@
 //! Stages `segment`, `flatten` and `map` (thesis 3.1–3.3).
+//!
+//! What goes into each stage's cache key besides its inputs' digests:
+//!
+//! - `segment`: `segment.*`, and for the footprint merge (3.2.2) the
+//!   placement anchor and `placement.size_mm` *rounded up to the footprint
+//!   ladder* ([`footprint_width_mm`]), not the size itself: the footprint
+//!   disc is what segment reads of the size, and a disc a little larger than
+//!   the pattern covers it as well, so every size within one rung of the
+//!   ladder shares the `segment` and `flatten` artifacts (issue 12: the
+//!   pad's size slider re-ran both for every new value). Without an anchor
+//!   or a size there is no footprint and no placement key at all. The
+//!   rotation is not read: the footprint is a disc.
+//! - `flatten`: `flatten.*` only.
+//! - `map`: all of `placement`, the exact size included.
 
 use serde_json::{Value, json};
 
@@ -16,14 +30,66 @@ use crate::pipeline::{Artifacts, ExportFile, ExportOptions, StageCtx, StageError
 // ---- segment ---------------------------------------------------------------
 
 /// `segment` reads `segment.*` and, for the footprint merge (3.2.2), the
-/// anchor and size — not the rotation: the footprint is a disc, so a
-/// rotation changes nothing here.
+/// anchor and the footprint's width ([`footprint_width_mm`]: the size rounded
+/// up to the ladder) — not the exact size, so that sizes within one rung
+/// share the artifact, and not the rotation: the footprint is a disc, so a
+/// rotation changes nothing here. Without an anchor or a size there is no
+/// footprint, and neither goes into the key.
+///
+/// The disc's radius also depends on the pattern's aspect ratio, which the
+/// key has through the `pattern` input's digest; so the width, not the
+/// radius, is what is rounded here, where only the job is known. The
+/// radius is half the diagonal at that width, and rounding the width up by
+/// a factor rounds the radius up by the same factor.
 pub fn segment_params(job: &JobFile) -> Value {
     let p = &job.job.placement;
+    let placement = match (&p.anchor, p.size_mm) {
+        (Some(anchor), Some(size)) => json!({
+            "anchor": anchor,
+            "footprint_width_mm": footprint_width_mm(size),
+        }),
+        _ => Value::Null,
+    };
     json!({
         "segment": job.job.segment,
-        "placement": { "anchor": p.anchor, "size_mm": p.size_mm },
+        "placement": placement,
     })
+}
+
+/// Rungs of the footprint ladder per doubling of the size: 2, so rungs are
+/// √2 apart.
+///
+/// Each new rung re-runs `segment` and `flatten` (0.3–1 s on the Stanford
+/// bunny); within a rung only `map` and what follows run. A coarser ladder
+/// means fewer re-segments while the pad's slider is dragged but a disc
+/// larger than needed — by up to the rung ratio in radius, twice the area
+/// at √2 — which may merge a neighbouring chart that the pattern does not
+/// reach, and a larger chart flattens with more distortion. √2 keeps the
+/// slider's 5–200 mm to 11 rungs (a drag over 20–45 mm to 3: 22.6, 32,
+/// 45.3 mm) while the disc's radius stays below 1.42× the pattern's half
+/// diagonal; rungs 2× apart would halve the re-segments but let the disc
+/// reach 2× (4× the area), and 2^¼ would double them for a 1.19× disc.
+pub const FOOTPRINT_RUNGS_PER_OCTAVE: f64 = 2.0;
+
+/// `size_mm` rounded up to the footprint ladder 1 mm · 2^(k / 2) (k an
+/// integer, [`FOOTPRINT_RUNGS_PER_OCTAVE`]): the smallest rung ≥ `size_mm`,
+/// so the disc at this width still covers the pattern. A size on a rung is
+/// kept exactly (32 mm stays 32 mm). Sizes that are not positive and finite
+/// (the job refuses them) are returned as they are.
+pub fn footprint_width_mm(size_mm: f64) -> f64 {
+    if !(size_mm.is_finite() && size_mm > 0.0) {
+        return size_mm;
+    }
+    let rung = |k: f64| (k / FOOTPRINT_RUNGS_PER_OCTAVE).exp2();
+    let mut k = (size_mm.log2() * FOOTPRINT_RUNGS_PER_OCTAVE).ceil();
+    // log2 rounds: never return a rung below the size, nor skip one above.
+    while rung(k) < size_mm {
+        k += 1.0;
+    }
+    while rung(k - 1.0) >= size_mm {
+        k -= 1.0;
+    }
+    rung(k)
 }
 
 fn anchor(a: &job::Anchor) -> Anchor {
@@ -37,11 +103,14 @@ fn anchor(a: &job::Anchor) -> Anchor {
 }
 
 /// The disc the placed pattern covers: the anchor and half the diagonal of
-/// the pattern's bounding box at `size_mm` width. Without an anchor or a
-/// size the placement search (map) chooses the chart and nothing is merged.
+/// the pattern's bounding box at the footprint width (`size_mm` rounded up
+/// to the ladder, [`footprint_width_mm`]), so at least half the diagonal at
+/// `size_mm` and less than √2 times it. Without an
+/// anchor or a size the placement search (map) chooses the chart and
+/// nothing is merged.
 fn footprint(job: &JobFile, strokes: &Strokes) -> Option<Footprint> {
     let p = &job.job.placement;
-    let (a, size) = (p.anchor.as_ref()?, p.size_mm? * 1e-3);
+    let (a, size) = (p.anchor.as_ref()?, footprint_width_mm(p.size_mm?) * 1e-3);
     let [w, h] = strokes.info.size;
     let [[x0, y0], [x1, y1]] = strokes.info.bounds;
     let (bw, bh) = if x1 > x0 { (x1 - x0, y1 - y0) } else { (w, h) };
@@ -398,4 +467,58 @@ pub fn map_export(
         },
         artifact_json::<SurfaceStrokes>(artifacts, "map")?,
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_footprint_width_is_the_smallest_rung_not_below_the_size() {
+        assert_eq!(footprint_width_mm(32.0), 32.0);
+        assert_eq!(footprint_width_mm(1.0), 1.0);
+        assert_eq!(footprint_width_mm(0.5), 0.5);
+        let mut size = 0.3;
+        while size < 500.0 {
+            let w = footprint_width_mm(size);
+            assert!(w >= size, "{size} → {w}");
+            assert!(
+                w < size * std::f64::consts::SQRT_2 * (1.0 + 1e-12),
+                "{size} → {w}"
+            );
+            // A rung: 2^(k / 2) for an integer k.
+            let k = (w.log2() * FOOTPRINT_RUNGS_PER_OCTAVE).round();
+            assert!((w - (k / FOOTPRINT_RUNGS_PER_OCTAVE).exp2()).abs() <= 1e-12 * w);
+            size *= 1.013;
+        }
+        // 40 and 45 mm share the rung 45.25 mm; 46 mm is on the next (64 mm).
+        assert_eq!(footprint_width_mm(40.0), footprint_width_mm(45.0));
+        assert_eq!(footprint_width_mm(46.0), 64.0);
+        assert!((footprint_width_mm(40.0) - 32.0 * std::f64::consts::SQRT_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn segment_params_hold_the_rung_not_the_size() {
+        let rabbit = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/rabbit.toml");
+        let rabbit = JobFile::load(&rabbit).unwrap_or_else(|d| panic!("{d}"));
+        assert!(rabbit.job.placement.anchor.is_some());
+        let job = |size: f64| {
+            let mut j = rabbit.clone();
+            j.job.placement.size_mm = Some(size);
+            j
+        };
+        assert_eq!(segment_params(&job(33.0)), segment_params(&job(45.0)));
+        assert_ne!(segment_params(&job(33.0)), segment_params(&job(46.0)));
+        assert_ne!(segment_params(&job(32.0)), segment_params(&job(33.0)));
+        let p = segment_params(&job(33.0));
+        assert_eq!(
+            p["placement"]["footprint_width_mm"],
+            json!(footprint_width_mm(33.0))
+        );
+        assert!(p["placement"].get("size_mm").is_none(), "{p}");
+        // No anchor: no footprint, so no placement key at all.
+        let mut free = job(33.0);
+        free.job.placement.anchor = None;
+        assert!(segment_params(&free)["placement"].is_null());
+    }
 }

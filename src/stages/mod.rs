@@ -57,7 +57,9 @@ static STAGES: [StageDef; 10] = [
     StageDef {
         name: "segment",
         // 2: slivers left by the footprint merge and the splits join a neighbour.
-        version: 2,
+        // 3: the footprint disc is sized from `placement.size_mm` rounded up to
+        //    a √2 ladder, and only that rung is in the key (issue 12).
+        version: 3,
         inputs: &["mesh", "pattern"],
         summary: "cut the surface into charts along features (3.2)",
         artifact: "Charts",
