@@ -9,7 +9,9 @@
 //! The slider-to-preview latencies the page measures (`window.padTimings`,
 //! from the `input` event to the frame that shows the new mapping) are
 //! printed, on the rabbit and, with `ROBODRAW_EXTRA_MESHES`, on the
-//! Stanford bunny: figures for the README, not assertions.
+//! Stanford bunny, all together and split by whether the preview found
+//! `segment` cached (`window.padSegmentCached`: the size stayed on its
+//! footprint rung, issue 12): figures for the README, not assertions.
 
 mod common;
 mod pad_support;
@@ -80,16 +82,50 @@ fn wait_preview(b: &Browser) {
     );
 }
 
+/// The latencies of slider moves, ms, and for each whether its preview
+/// found `segment` cached (the size stayed on the footprint's rung).
+struct Latencies {
+    ms: Vec<f64>,
+    segment_cached: Vec<bool>,
+}
+
+impl Latencies {
+    /// All of them, then those with `segment` cached and those re-segmented.
+    fn summary(&self) -> String {
+        let pick = |cached: bool| -> Vec<f64> {
+            self.ms
+                .iter()
+                .zip(&self.segment_cached)
+                .filter(|&(_, &c)| c == cached)
+                .map(|(&ms, _)| ms)
+                .collect()
+        };
+        let part = |v: Vec<f64>| {
+            if v.is_empty() {
+                "n 0".into()
+            } else {
+                summary(&v)
+            }
+        };
+        format!(
+            "{}; segment cached (same footprint rung): {}; segment ran: {}",
+            summary(&self.ms),
+            part(pick(true)),
+            part(pick(false))
+        )
+    }
+}
+
 /// Moves the size slider `n` times (small drags ending at sizes spread over
 /// `sizes_mm`, placed from the slider's own min, max and width, so the test
 /// does not depend on the page's layout), waiting for each preview and
-/// calling `after_each` then; the latencies the page measured for them, ms.
+/// calling `after_each` then; the latencies the page measured for them.
 fn slider_latencies(
     b: &Browser,
     n: usize,
     sizes_mm: (f64, f64),
     after_each: impl Fn(&Browser, f64),
-) -> Vec<f64> {
+) -> Latencies {
     let size = b.find("#size");
     let geometry: Vec<f64> = serde_json::from_value(b.eval(
         "const e = document.getElementById('size'); \
@@ -108,7 +144,13 @@ fn slider_latencies(
         after_each(b, target);
     }
     let all: Vec<f64> = serde_json::from_value(b.eval("return window.padTimings")).unwrap();
-    all[before..].to_vec()
+    let cached: Vec<bool> =
+        serde_json::from_value(b.eval("return window.padSegmentCached")).unwrap();
+    assert_eq!(all.len(), cached.len());
+    Latencies {
+        ms: all[before..].to_vec(),
+        segment_cached: cached[before..].to_vec(),
+    }
 }
 
 fn summary(ms: &[f64]) -> String {
@@ -210,7 +252,7 @@ fn draw_place_resize_and_save_in_chromium() {
 
     // Move the size slider.
     let latencies = slider_latencies(&b, 8, (20.0, 80.0), |_, _| {});
-    eprintln!("pad_e2e: rabbit, slider → preview: {}", summary(&latencies));
+    eprintln!("pad_e2e: rabbit, slider → preview: {}", latencies.summary());
     let size: f64 = b
         .eval("return document.getElementById('size').value")
         .as_str()
@@ -344,5 +386,5 @@ fn slider_to_preview_on_the_stanford_bunny() {
             "the bunny previews without error at ~{target:.0} mm"
         );
     });
-    eprintln!("pad_e2e: bunny, slider → preview: {}", summary(&latencies));
+    eprintln!("pad_e2e: bunny, slider → preview: {}", latencies.summary());
 }

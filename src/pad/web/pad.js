@@ -20,8 +20,10 @@ const state = {
   inFlight: false,
   changedAt: 0,         // performance.now() of the newest change
   timings: [],          // change → preview drawn, ms
+  segmentCached: [],    // per timing: whether that preview's `segment` was cached
 };
 window.padTimings = state.timings;
+window.padSegmentCached = state.segmentCached;
 
 // ---------------------------------------------------------------- API
 
@@ -319,6 +321,7 @@ async function plan() {
       showPlan(preview, false);
       await new Promise((r) => requestAnimationFrame(() => { render(); r(); }));
       state.timings.push(performance.now() - started);
+      state.segmentCached.push((preview.stages || []).some((s) => s.stage === 'segment' && s.status === 'cached'));
       document.body.dataset.preview = gen;
       ok = preview.ok;
     }
