@@ -267,10 +267,23 @@ fn arap_halves_the_length_error_where_lscm_exceeds_5_percent() {
                             .fold(0.0, f64::max)
                     };
                 let (corner_l, corner_a) = (corner(|d| d.lscm), corner(|d| d.arap));
+                // Issue 11: the p99 over every corner of all strokes.
+                let p99 = surface.corner_angle_error_p99;
+                let deg = |d: Option<f64>| d.map_or("—".into(), |d| format!("{d:.2}°"));
                 eprintln!(
-                    "{} {name} {pattern}: {} strokes, worst |length error| LSCM {worst_l:.1} %, ARAP {worst_a:.1} %; worst corner LSCM {corner_l:.1}°, ARAP {corner_a:.1}°",
+                    "{} {name} {pattern}: {} strokes, worst |length error| LSCM {worst_l:.1} %, ARAP {worst_a:.1} %; worst corner LSCM {corner_l:.1}°, ARAP {corner_a:.1}°; corner p99 over every corner LSCM {}, ARAP {}",
                     case.file,
                     surface.distortion.len(),
+                    deg(p99.lscm),
+                    deg(p99.arap),
+                );
+                // The chart's own method (ARAP) always has one; LSCM may not
+                // fit where ARAP does.
+                let p99_a = p99.arap.expect("the chart's own method has a p99");
+                assert!(
+                    p99_a <= corner_a + 1e-12 && p99.lscm.is_none_or(|p| p <= corner_l + 1e-12),
+                    "{} {name} {pattern}: a percentile above the worst corner: {p99:?}",
+                    case.file
                 );
                 assert!(
                     corner_a <= corner_l.max(5.0),

@@ -396,7 +396,8 @@ fn shrink_warning(fit: &FitReport) -> Option<String> {
 const LISTED_STROKES: usize = 12;
 
 /// Every stroke's length error and worst corner under both flattenings
-/// (the first [`LISTED_STROKES`] one by one, then the worst of all).
+/// (the first [`LISTED_STROKES`] one by one, then the worst of all), and
+/// the 99th percentile of the corner error over all corners together.
 fn distortion_notes(surface: &SurfaceStrokes, strokes: &Strokes) -> Vec<String> {
     use robodraw_chart::MethodDistortion;
     let fmt = |d: Option<MethodDistortion>| match d {
@@ -436,6 +437,12 @@ fn distortion_notes(surface: &SurfaceStrokes, strokes: &Strokes) -> Vec<String> 
         surface.distortion.len(),
         fmt(worst(|d| d.lscm)),
         fmt(worst(|d| d.arap))
+    ));
+    let p99 = |d: Option<f64>| d.map_or("—".to_string(), |d| format!("{d:.1}°"));
+    out.push(format!(
+        "  corner error p99 over every corner of all strokes: {} | {}",
+        p99(surface.corner_angle_error_p99.lscm),
+        p99(surface.corner_angle_error_p99.arap)
     ));
     out
 }

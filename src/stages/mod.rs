@@ -89,7 +89,8 @@ static STAGES: [StageDef; 10] = [
         // 3: the fit-inside placement (issue 11) and the artifact's `fit`.
         // 3: every stroke's distortion under both flattening methods.
         // 4: without an anchor, charts whose ARAP folded are searched last.
-        version: 4,
+        // 5: the artifact's `corner_angle_error_p99` over every corner (issue 11).
+        version: 5,
         inputs: &["mesh", "flatten", "pattern"],
         summary: "place the pattern on a chart and lift it onto the surface (3.3)",
         artifact: "SurfaceStrokes",

@@ -23,6 +23,6 @@ pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
 pub use map::{FitMode, MapError, NearestAnchor, NormalMode, Outside, Placement, map};
 pub use segment::{Footprint, SegmentConfig, SegmentError, segment};
 pub use surface::{
-    FitReport, FitRule, MethodDistortion, StrokeDistortion, SurfacePoint, SurfaceStroke,
-    SurfaceStrokes, UvPlacement,
+    CornerAngleP99, FitReport, FitRule, MethodDistortion, StrokeDistortion, SurfacePoint,
+    SurfaceStroke, SurfaceStrokes, UvPlacement,
 };

@@ -24,6 +24,27 @@ pub struct SurfaceStrokes {
     /// (index = pattern stroke), so that the choice of `flatten.method` is
     /// visible.
     pub distortion: Vec<StrokeDistortion>,
+    /// The 99th percentile of the corner angle error over every corner of
+    /// every stroke together, under both flattening methods (issue 11):
+    /// `distortion` has each stroke's worst corner, which one bad corner
+    /// sets; this says how the pattern's corners fare as a whole.
+    #[serde(default)]
+    pub corner_angle_error_p99: CornerAngleP99,
+}
+
+/// The 99th percentile (nearest rank: the smallest error that at least
+/// 99 % of the corners do not exceed) of the change of the turning angle
+/// over all the pattern's corners on the surface, degrees, per flattening
+/// method; corners measured as for [`SurfaceStroke::max_corner_angle_error_deg`].
+/// `None` where that method's map of the chart is not available (ARAP
+/// folded the chart) or the pattern did not fit on it; 0 when no stroke has
+/// a corner (every stroke shorter than 3 points).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CornerAngleP99 {
+    /// Under least-squares conformal maps, degrees.
+    pub lscm: Option<f64>,
+    /// Under the ARAP refinement, degrees.
+    pub arap: Option<f64>,
 }
 
 /// How the placement was chosen (issue 11): the rule, the scale against the

@@ -96,6 +96,7 @@ impl Body {
             fit: robodraw_chart::FitReport::AS_GIVEN,
             method: robodraw_chart::FlattenMethod::Lscm,
             distortion: Vec::new(),
+            corner_angle_error_p99: Default::default(),
         }
     }
 }
@@ -168,6 +169,7 @@ pub fn cast(mesh: &Mesh, strokes: &[Vec<[f64; 2]>], cast: Cast) -> SurfaceStroke
         fit: robodraw_chart::FitReport::AS_GIVEN,
         method: robodraw_chart::FlattenMethod::Lscm,
         distortion: Vec::new(),
+        corner_angle_error_p99: Default::default(),
     }
 }
 

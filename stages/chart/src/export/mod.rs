@@ -355,6 +355,7 @@ mod tests {
             fit: crate::surface::FitReport::AS_GIVEN,
             method: crate::atlas::FlattenMethod::Lscm,
             distortion: Vec::new(),
+            corner_angle_error_p99: Default::default(),
         };
         (mesh, chart, strokes)
     }

@@ -8,7 +8,9 @@
 //!   polyline measured in the tangent plane at that point (the two segments
 //!   projected onto it, signed about the point's normal); the largest
 //!   difference, in degrees. Signs are comparable because the placement
-//!   never mirrors the pattern as seen from outside.
+//!   never mirrors the pattern as seen from outside. Over every corner of
+//!   all strokes together, the 99th percentile of the difference
+//!   ([`percentile_99`]).
 
 //!
 //! Both flattening methods: [`compare`] places the pattern a second time on
@@ -128,16 +130,16 @@ pub(crate) fn length_ratio(surface: &[SurfacePoint], pattern: &[[f64; 2]], scale
     }
 }
 
-/// Largest difference of turning angles, degrees (0 for fewer than 3 points).
-/// `closed`: the stroke's last point returns to its first, which is then a
-/// corner too.
-pub(crate) fn max_corner_error_deg(
+/// The difference of turning angles at every corner, degrees (none for
+/// fewer than 3 points). `closed`: the stroke's last point returns to its
+/// first, which is then a corner too.
+pub(crate) fn corner_errors_deg(
     surface: &[SurfacePoint],
     pattern: &[[f64; 2]],
     closed: bool,
-) -> f64 {
+) -> Vec<f64> {
     let n = surface.len();
-    let mut worst = 0.0f64;
+    let mut out = Vec::with_capacity(n);
     let mut corner = |a: usize, b: usize, c: usize| {
         let tp = turn_2d(pattern[a], pattern[b], pattern[c]);
         let ts = turn_3d(
@@ -147,7 +149,7 @@ pub(crate) fn max_corner_error_deg(
             surface[b].normal,
         );
         if let (Some(tp), Some(ts)) = (tp, ts) {
-            worst = worst.max(wrap(ts - tp).abs());
+            out.push(wrap(ts - tp).abs().to_degrees());
         }
     };
     for k in 1..n.saturating_sub(1) {
@@ -157,7 +159,18 @@ pub(crate) fn max_corner_error_deg(
     if closed && returns {
         corner(n - 2, 0, 1);
     }
-    worst.to_degrees()
+    out
+}
+
+/// The 99th percentile of `errors` by nearest rank (the ⌈0.99 n⌉-th
+/// smallest), 0 for none. NaNs sort last.
+pub(crate) fn percentile_99(mut errors: Vec<f64>) -> f64 {
+    if errors.is_empty() {
+        return 0.0;
+    }
+    errors.sort_by(f64::total_cmp);
+    let rank = (0.99 * errors.len() as f64).ceil() as usize;
+    errors[rank.clamp(1, errors.len()) - 1]
 }
 
 fn wrap(a: f64) -> f64 {

@@ -48,9 +48,9 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::anchor::{Anchor, AnchorError, SnappedAnchor, snap};
-use crate::atlas::{ArapOutcome, Atlas, ChartUv};
+use crate::atlas::{ArapOutcome, Atlas, ChartUv, FlattenMethod};
 use crate::surface::{
-    FitReport, FitRule, SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement,
+    CornerAngleP99, FitReport, FitRule, SurfacePoint, SurfaceStroke, SurfaceStrokes, UvPlacement,
 };
 use field::boundary_segments;
 use lift::ChartView;
@@ -507,15 +507,42 @@ pub fn map(
                 .map(|a| map_on(mesh, a, strokes, p, &pat, snapped.as_ref()))
         },
     );
-    let mut main = main?;
+    let (mut main, main_corners) = main?;
     // The other method may not fit where this one does: then it has no figures.
-    let other = other.and_then(Result::ok);
-    distortion::compare(&mut main, other.as_ref(), strokes.strokes.len());
+    let other = other
+        .and_then(Result::ok)
+        .filter(|(o, _)| o.method != main.method);
+    distortion::compare(
+        &mut main,
+        other.as_ref().map(|(o, _)| o),
+        strokes.strokes.len(),
+    );
+    let mine = Some(distortion::percentile_99(main_corners));
+    let theirs = other.map(|(_, corners)| distortion::percentile_99(corners));
+    main.corner_angle_error_p99 = match main.method {
+        FlattenMethod::Lscm => CornerAngleP99 {
+            lscm: mine,
+            arap: theirs,
+        },
+        FlattenMethod::Arap => CornerAngleP99 {
+            lscm: theirs,
+            arap: mine,
+        },
+    };
     Ok(main)
 }
 
+/// What [`Lifter`] makes of the strokes: the surface strokes, and the
+/// corner angle error of every corner of them, degrees.
+#[derive(Default)]
+struct Lifted {
+    strokes: Vec<SurfaceStroke>,
+    corner_errors_deg: Vec<f64>,
+}
+
 /// [`map`] on one flattening, without the comparison (`p` validated,
-/// `atlas` not empty, `pat` the pattern's and `snapped` its anchor's).
+/// `atlas` not empty, `pat` the pattern's and `snapped` its anchor's); with
+/// the corner angle error of every corner, degrees.
 fn map_on(
     mesh: &Mesh,
     atlas: &Atlas,
@@ -523,7 +550,7 @@ fn map_on(
     p: &Placement,
     pat: &PatternGeom,
     snapped: Option<&SnappedAnchor>,
-) -> Result<SurfaceStrokes, MapError> {
+) -> Result<(SurfaceStrokes, Vec<f64>), MapError> {
     let placed = match snapped {
         Some(s) => at_anchor(mesh, atlas, strokes, pat, s, p)?,
         None => search_charts(mesh, atlas, pat, p)?,
@@ -551,11 +578,11 @@ fn map_on(
         atlas,
         chart_index: o.index,
     };
-    let mut out = Vec::new();
+    let mut out = Lifted::default();
     for (si, stroke) in strokes.strokes.iter().enumerate() {
         lifter.stroke(si, stroke, &mut out)?;
     }
-    Ok(SurfaceStrokes {
+    let surface = SurfaceStrokes {
         chart: atlas.charts[o.index].id,
         placement: UvPlacement {
             scale,
@@ -565,11 +592,13 @@ fn map_on(
             pattern_centre: pat.centre,
             uv_centre: centre,
         },
-        strokes: out,
+        strokes: out.strokes,
         fit,
         method: atlas.charts[o.index].method,
         distortion: Vec::new(),
-    })
+        corner_angle_error_p99: CornerAngleP99::default(),
+    };
+    Ok((surface, out.corner_errors_deg))
 }
 
 /// Of the candidates `(bound, chart)` in descending order of bound, the one
@@ -1040,7 +1069,7 @@ impl Lifter<'_, '_> {
         &self,
         si: usize,
         stroke: &robodraw_pattern::Stroke,
-        out: &mut Vec<SurfaceStroke>,
+        out: &mut Lifted,
     ) -> Result<(), MapError> {
         let mut piece = Piece::default();
         let mut cut = false;
@@ -1084,27 +1113,25 @@ impl Lifter<'_, '_> {
         piece: Piece,
         stroke: &robodraw_pattern::Stroke,
         closed: bool,
-        out: &mut Vec<SurfaceStroke>,
+        out: &mut Lifted,
     ) {
         let keep =
             piece.surface.len() >= 2 || (piece.surface.len() == 1 && stroke.points.len() == 1);
         if !keep {
             return;
         }
-        out.push(SurfaceStroke {
+        let corners = distortion::corner_errors_deg(&piece.surface, &piece.pattern, closed);
+        out.strokes.push(SurfaceStroke {
             pattern_stroke: si as u32,
             length_ratio: distortion::length_ratio(
                 &piece.surface,
                 &piece.pattern,
                 self.surface_scale,
             ),
-            max_corner_angle_error_deg: distortion::max_corner_error_deg(
-                &piece.surface,
-                &piece.pattern,
-                closed,
-            ),
+            max_corner_angle_error_deg: corners.iter().copied().fold(0.0, f64::max),
             points: piece.surface,
         });
+        out.corner_errors_deg.extend(corners);
     }
 
     /// Where the segment from UV point `inside` to `outside` leaves the

@@ -781,3 +781,89 @@ fn a_vertical_line_off_the_origin_is_sized_by_its_height() {
     let length = norm(sub(p[p.len() - 1].position, p[0].position));
     assert!((length - 0.04).abs() < 1e-9, "{length}");
 }
+
+#[test]
+fn the_corner_error_p99_is_by_nearest_rank() {
+    assert_eq!(distortion::percentile_99(vec![]), 0.0);
+    assert_eq!(distortion::percentile_99(vec![5.0]), 5.0);
+    let hundred: Vec<f64> = (1..=100).rev().map(f64::from).collect();
+    assert_eq!(distortion::percentile_99(hundred), 99.0);
+    let many: Vec<f64> = (1..=1000).map(f64::from).collect();
+    assert_eq!(distortion::percentile_99(many), 990.0);
+    // One bad corner among many does not set it (it sets the worst corner).
+    let mut one_bad = vec![1.0; 199];
+    one_bad.push(40.0);
+    assert_eq!(distortion::percentile_99(one_bad), 1.0);
+}
+
+/// Issue 11: the p99 over every corner of all strokes, under both methods.
+#[test]
+fn the_corner_error_p99_covers_every_corner_under_both_methods() {
+    use crate::surface::{MethodDistortion, StrokeDistortion};
+    let placement = Placement {
+        anchor: Some(Anchor::Point([0.1, 0.08, 0.0])),
+        size: Some(0.06),
+        ..Default::default()
+    };
+    let pattern = dense(&zigzag(), 40);
+    // On a plane, every corner is kept exactly.
+    let mesh = testmesh::grid(13, 11, 0.2, 0.16);
+    let flat = map(
+        &mesh,
+        &atlas_with(&mesh, |p| [p[0], p[1]]),
+        &pattern,
+        &placement,
+    )
+    .unwrap();
+    assert!(
+        flat.corner_angle_error_p99.lscm.unwrap() < 1e-6,
+        "{:?}",
+        flat.corner_angle_error_p99
+    );
+    // No ARAP map in this atlas: no ARAP figure.
+    assert_eq!(flat.corner_angle_error_p99.arap, None);
+
+    // A bumpy surface, with a second (stretched) flattening standing in for ARAP.
+    let (mesh, mut atlas) = bumpy();
+    let chart = &mut atlas.charts[0];
+    chart.alternative = Some(crate::atlas::AlternativeUv {
+        method: crate::atlas::FlattenMethod::Arap,
+        uv: mesh
+            .positions
+            .iter()
+            .map(|p| [p[0], 0.7 * p[1] + 0.3 * p[0] * p[0]])
+            .collect(),
+        metrics: chart.metrics.clone(),
+    });
+    let on_bumps = Placement {
+        anchor: Some(Anchor::Point([
+            0.1,
+            0.08,
+            0.02 * 1.2f64.sin() * 0.72f64.cos(),
+        ])),
+        ..placement
+    };
+    let out = map(&mesh, &atlas, &pattern, &on_bumps).unwrap();
+    let p99 = out.corner_angle_error_p99;
+    let (lscm, arap) = (p99.lscm.unwrap(), p99.arap.unwrap());
+    let worst = |pick: fn(&StrokeDistortion) -> Option<MethodDistortion>| {
+        out.distortion
+            .iter()
+            .filter_map(pick)
+            .map(|d| d.max_corner_angle_error_deg)
+            .fold(0.0, f64::max)
+    };
+    let corners: usize = out
+        .strokes
+        .iter()
+        .map(|s| s.points.len().saturating_sub(2))
+        .sum();
+    assert!(corners > 200, "{corners} corners");
+    for (p, w) in [(lscm, worst(|d| d.lscm)), (arap, worst(|d| d.arap))] {
+        assert!(p > 0.0 && p <= w, "p99 {p}° vs worst corner {w}°");
+    }
+    assert_ne!(
+        lscm, arap,
+        "the two flattenings place the corners differently"
+    );
+}
