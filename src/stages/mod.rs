@@ -57,7 +57,9 @@ static STAGES: [StageDef; 10] = [
     StageDef {
         name: "segment",
         // 2: slivers left by the footprint merge and the splits join a neighbour.
-        version: 2,
+        // 3: the footprint disc is sized from `placement.size_mm` rounded up to
+        //    a √2 ladder, and only that rung is in the key (issue 12).
+        version: 3,
         inputs: &["mesh", "pattern"],
         summary: "cut the surface into charts along features (3.2)",
         artifact: "Charts",
@@ -87,7 +89,8 @@ static STAGES: [StageDef; 10] = [
         // 3: the fit-inside placement (issue 11) and the artifact's `fit`.
         // 3: every stroke's distortion under both flattening methods.
         // 4: without an anchor, charts whose ARAP folded are searched last.
-        version: 4,
+        // 5: the artifact's `corner_angle_error_p99` over every corner (issue 11).
+        version: 5,
         inputs: &["mesh", "flatten", "pattern"],
         summary: "place the pattern on a chart and lift it onto the surface (3.3)",
         artifact: "SurfaceStrokes",
