@@ -87,6 +87,9 @@ fn wait_preview(b: &Browser) {
 struct Latencies {
     ms: Vec<f64>,
     segment_cached: Vec<bool>,
+    /// How long each render of the scene took meanwhile (the page's
+    /// share of the latency), ms.
+    render_ms: Vec<f64>,
 }
 
 impl Latencies {
@@ -108,10 +111,11 @@ impl Latencies {
             }
         };
         format!(
-            "{}; segment cached (same footprint rung): {}; segment ran: {}",
+            "{}; segment cached (same footprint rung): {}; segment ran: {}; renders: {}",
             summary(&self.ms),
             part(pick(true)),
-            part(pick(false))
+            part(pick(false)),
+            part(self.render_ms.clone())
         )
     }
 }
@@ -136,6 +140,7 @@ fn slider_latencies(
         panic!("slider geometry {geometry:?}")
     };
     let before = b.eval("return window.padTimings.length").as_u64().unwrap() as usize;
+    let renders_before = b.eval("return window.padRenderMs.length").as_u64().unwrap() as usize;
     for i in 0..n {
         let target = sizes_mm.0 + (sizes_mm.1 - sizes_mm.0) * (i % 10) as f64 / 9.0;
         let x = (((target - min) / (max - min) - 0.5) * width).round() as i64;
@@ -147,9 +152,11 @@ fn slider_latencies(
     let cached: Vec<bool> =
         serde_json::from_value(b.eval("return window.padSegmentCached")).unwrap();
     assert_eq!(all.len(), cached.len());
+    let renders: Vec<f64> = serde_json::from_value(b.eval("return window.padRenderMs")).unwrap();
     Latencies {
         ms: all[before..].to_vec(),
         segment_cached: cached[before..].to_vec(),
+        render_ms: renders[renders_before..].to_vec(),
     }
 }
 

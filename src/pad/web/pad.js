@@ -20,10 +20,12 @@ const state = {
   inFlight: false,
   changedAt: 0,         // performance.now() of the newest change
   timings: [],          // change → preview drawn, ms
+  renderMs: [],         // how long each render of the scene took, ms
   segmentCached: [],    // per timing: whether that preview's `segment` was cached
 };
 window.padTimings = state.timings;
 window.padSegmentCached = state.segmentCached;
+window.padRenderMs = state.renderMs;
 
 // ---------------------------------------------------------------- API
 
@@ -195,7 +197,9 @@ function render() {
     camera.updateProjectionMatrix();
   }
   sun.position.copy(camera.position);
+  const t0 = performance.now();
   renderer.render(scene, camera);
+  state.renderMs.push(performance.now() - t0);
 }
 controls.addEventListener('change', render);
 window.addEventListener('resize', () => { render(); redraw(); });
