@@ -199,7 +199,7 @@ function render() {
   sun.position.copy(camera.position);
   const t0 = performance.now();
   renderer.render(scene, camera);
-  state.renderMs.push(performance.now() - t0);
+  if (state.renderMs.length < 10000) state.renderMs.push(performance.now() - t0); // a diagnostic: bounded
 }
 controls.addEventListener('change', render);
 window.addEventListener('resize', () => { render(); redraw(); });
