@@ -90,6 +90,13 @@ struct Latencies {
     /// How long each render of the scene took meanwhile (the page's
     /// share of the latency), ms.
     render_ms: Vec<f64>,
+    /// Per move: the preview's round trip to the server, and the wait from
+    /// the preview shown to the next frame, ms.
+    request_ms: Vec<f64>,
+    frame_wait_ms: Vec<f64>,
+    /// Per move: from the change to its request (a request in flight
+    /// before it), ms.
+    queued_ms: Vec<f64>,
 }
 
 impl Latencies {
@@ -111,10 +118,15 @@ impl Latencies {
             }
         };
         format!(
-            "{}; segment cached (same footprint rung): {}; segment ran: {}; renders: {}",
+            "{}; segment cached (same footprint rung): {}; segment ran: {}; \
+             of which queued behind a request in flight: {}, the server round trip: {}, \
+             waiting for the frame: {}; render calls: {}",
             summary(&self.ms),
             part(pick(true)),
             part(pick(false)),
+            part(self.queued_ms.clone()),
+            part(self.request_ms.clone()),
+            part(self.frame_wait_ms.clone()),
             part(self.render_ms.clone())
         )
     }
@@ -153,10 +165,17 @@ fn slider_latencies(
         serde_json::from_value(b.eval("return window.padSegmentCached")).unwrap();
     assert_eq!(all.len(), cached.len());
     let renders: Vec<f64> = serde_json::from_value(b.eval("return window.padRenderMs")).unwrap();
+    let per_move = |name: &str| -> Vec<f64> {
+        let v: Vec<f64> = serde_json::from_value(b.eval(&format!("return window.{name}"))).unwrap();
+        v[before..].to_vec()
+    };
     Latencies {
         ms: all[before..].to_vec(),
         segment_cached: cached[before..].to_vec(),
         render_ms: renders[renders_before..].to_vec(),
+        request_ms: per_move("padRequestMs"),
+        frame_wait_ms: per_move("padFrameWaitMs"),
+        queued_ms: per_move("padQueuedMs"),
     }
 }
 

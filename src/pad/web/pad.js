@@ -21,11 +21,17 @@ const state = {
   changedAt: 0,         // performance.now() of the newest change
   timings: [],          // change → preview drawn, ms
   renderMs: [],         // how long each render of the scene took, ms
+  queuedMs: [],         // per timing: from the change to its request (behind one in flight), ms
+  requestMs: [],        // per timing: the preview's round trip to the server, ms
+  frameWaitMs: [],      // per timing: from the preview shown to the next frame, ms
   segmentCached: [],    // per timing: whether that preview's `segment` was cached
 };
 window.padTimings = state.timings;
 window.padSegmentCached = state.segmentCached;
 window.padRenderMs = state.renderMs;
+window.padQueuedMs = state.queuedMs;
+window.padRequestMs = state.requestMs;
+window.padFrameWaitMs = state.frameWaitMs;
 
 // ---------------------------------------------------------------- API
 
@@ -320,11 +326,18 @@ async function plan() {
   const gen = state.generation, started = state.changedAt;
   let ok = false;
   try {
+    const asked = performance.now();
     const preview = await api('/api/plan', { ...edit(), until: 'map' });
     if (gen === state.generation) {
+      const answered = performance.now();
       showPlan(preview, false);
-      await new Promise((r) => requestAnimationFrame(() => { render(); r(); }));
+      const shown = performance.now();
+      let frame = 0;
+      await new Promise((r) => requestAnimationFrame(() => { frame = performance.now(); render(); r(); }));
       state.timings.push(performance.now() - started);
+      state.queuedMs.push(asked - started);
+      state.requestMs.push(answered - asked);
+      state.frameWaitMs.push(frame - shown);
       state.segmentCached.push((preview.stages || []).some((s) => s.stage === 'segment' && s.status === 'cached'));
       document.body.dataset.preview = gen;
       ok = preview.ok;
