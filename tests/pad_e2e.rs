@@ -93,6 +93,8 @@ struct Latencies {
     /// Per move: the preview's round trip to the server, and the wait from
     /// the preview shown to the next frame, ms.
     request_ms: Vec<f64>,
+    /// Per move: putting the preview into the page, ms.
+    show_ms: Vec<f64>,
     frame_wait_ms: Vec<f64>,
     /// Per move: from the change to its request (a request in flight
     /// before it), ms.
@@ -120,12 +122,13 @@ impl Latencies {
         format!(
             "{}; segment cached (same footprint rung): {}; segment ran: {}; \
              of which queued behind a request in flight: {}, the server round trip: {}, \
-             waiting for the frame: {}; render calls: {}",
+             putting it into the page: {}, waiting for the frame: {}; render calls: {}",
             summary(&self.ms),
             part(pick(true)),
             part(pick(false)),
             part(self.queued_ms.clone()),
             part(self.request_ms.clone()),
+            part(self.show_ms.clone()),
             part(self.frame_wait_ms.clone()),
             part(self.render_ms.clone())
         )
@@ -143,17 +146,19 @@ fn slider_latencies(
     after_each: impl Fn(&Browser, f64),
 ) -> Latencies {
     let size = b.find("#size");
-    let geometry: Vec<f64> = serde_json::from_value(b.eval(
-        "const e = document.getElementById('size'); \
-         return [Number(e.min), Number(e.max), e.getBoundingClientRect().width]",
-    ))
-    .unwrap();
-    let [min, max, width] = geometry[..] else {
-        panic!("slider geometry {geometry:?}")
-    };
     let before = b.eval("return window.padTimings.length").as_u64().unwrap() as usize;
     let renders_before = b.eval("return window.padRenderMs.length").as_u64().unwrap() as usize;
     for i in 0..n {
+        // Read before every drag: the panel's layout moves as the tables
+        // the previews fill grow (a scroll bar narrows the slider).
+        let geometry: Vec<f64> = serde_json::from_value(b.eval(
+            "const e = document.getElementById('size'); \
+             return [Number(e.min), Number(e.max), e.getBoundingClientRect().width]",
+        ))
+        .unwrap();
+        let [min, max, width] = geometry[..] else {
+            panic!("slider geometry {geometry:?}")
+        };
         let target = sizes_mm.0 + (sizes_mm.1 - sizes_mm.0) * (i % 10) as f64 / 9.0;
         let x = (((target - min) / (max - min) - 0.5) * width).round() as i64;
         b.actions(drag(&size, x - 6, x));
@@ -174,6 +179,7 @@ fn slider_latencies(
         segment_cached: cached[before..].to_vec(),
         render_ms: renders[renders_before..].to_vec(),
         request_ms: per_move("padRequestMs"),
+        show_ms: per_move("padShowMs"),
         frame_wait_ms: per_move("padFrameWaitMs"),
         queued_ms: per_move("padQueuedMs"),
     }
@@ -276,8 +282,11 @@ fn draw_place_resize_and_save_in_chromium() {
         .map(|v| v.trim().parse().unwrap())
         .collect();
 
-    // Move the size slider.
-    let latencies = slider_latencies(&b, 8, (20.0, 80.0), |_, _| {});
+    // Move the size slider, over sizes that map at the clicked anchor: from
+    // 65 mm on, the footprint's 90.5 mm rung merges a chart that `flatten`
+    // splits there and `map` refuses the size (it says so; the check the
+    // test waits for below then never comes).
+    let latencies = slider_latencies(&b, 8, (20.0, 60.0), |_, _| {});
     eprintln!("pad_e2e: rabbit, slider → preview: {}", latencies.summary());
     let size: f64 = b
         .eval("return document.getElementById('size').value")

@@ -23,6 +23,7 @@ const state = {
   renderMs: [],         // how long each render of the scene took, ms
   queuedMs: [],         // per timing: from the change to its request (behind one in flight), ms
   requestMs: [],        // per timing: the preview's round trip to the server, ms
+  showMs: [],           // per timing: putting the preview into the page (lines, tables, render), ms
   frameWaitMs: [],      // per timing: from the preview shown to the next frame, ms
   segmentCached: [],    // per timing: whether that preview's `segment` was cached
 };
@@ -31,6 +32,7 @@ window.padSegmentCached = state.segmentCached;
 window.padRenderMs = state.renderMs;
 window.padQueuedMs = state.queuedMs;
 window.padRequestMs = state.requestMs;
+window.padShowMs = state.showMs;
 window.padFrameWaitMs = state.frameWaitMs;
 
 // ---------------------------------------------------------------- API
@@ -330,13 +332,15 @@ async function plan() {
     const preview = await api('/api/plan', { ...edit(), until: 'map' });
     if (gen === state.generation) {
       const answered = performance.now();
-      showPlan(preview, false);
+      showPlan(preview, false); // renders
       const shown = performance.now();
       let frame = 0;
-      await new Promise((r) => requestAnimationFrame(() => { frame = performance.now(); render(); r(); }));
+      // The new mapping is on screen with the next frame.
+      await new Promise((r) => requestAnimationFrame(() => { frame = performance.now(); r(); }));
       state.timings.push(performance.now() - started);
       state.queuedMs.push(asked - started);
       state.requestMs.push(answered - asked);
+      state.showMs.push(shown - answered);
       state.frameWaitMs.push(frame - shown);
       state.segmentCached.push((preview.stages || []).some((s) => s.stage === 'segment' && s.status === 'cached'));
       document.body.dataset.preview = gen;
