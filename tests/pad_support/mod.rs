@@ -236,7 +236,31 @@ impl Browser {
 
     /// Starts chromedriver on a free port and a headless Chromium with
     /// software WebGL (SwiftShader: CI machines have no GPU).
+    ///
+    /// One start at a time (the tests of a binary run in parallel), and up
+    /// to three tries: a chromedriver that lost its port to another process
+    /// between [`free_port`] and its bind, or that closed the connection
+    /// while launching Chromium on a loaded machine (seen once in CI: an
+    /// empty answer to `POST /session`), is killed and started again. The
+    /// last try's failure is the test's.
     pub fn start(chromium: &Path, chromedriver: &Path) -> Browser {
+        static STARTING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _one = STARTING.lock().unwrap_or_else(|p| p.into_inner());
+        for _ in 0..2 {
+            let attempt = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                Self::start_once(chromium, chromedriver)
+            }));
+            if let Ok(b) = attempt {
+                return b;
+            }
+            eprintln!("chromedriver did not start a session; starting it again");
+        }
+        Self::start_once(chromium, chromedriver)
+    }
+
+    /// One try of [`Browser::start`]; panics if it fails (dropping the
+    /// half-made browser kills its chromedriver).
+    fn start_once(chromium: &Path, chromedriver: &Path) -> Browser {
         let port = free_port();
         let driver = Command::new(chromedriver)
             .arg(format!("--port={port}"))
