@@ -124,6 +124,31 @@ fn a_size_within_one_footprint_rung_keeps_segment_and_flatten_cached() {
     );
 }
 
+/// The rung's disc is up to √2 times the pattern's, and may merge a
+/// neighbouring chart that makes `flatten` split the anchor chart, so that
+/// the pattern straddles the split. On the rabbit's head at 65 mm the
+/// 90.5 mm rung does that; a disc at 65 mm does not. `map` then segments and
+/// flattens with the exact disc and places the pattern (it said "does not
+/// fit" before), while 60 mm on the 64 mm rung needs no second try.
+#[test]
+fn a_size_whose_rung_splits_the_anchor_chart_maps_on_the_exact_disc() {
+    let sb = Sandbox::new();
+    let placement = |size: u32| {
+        format!(
+            "[placement]\nanchor = {{ point_mm = [-7.78, -12.88, 82.25] }}\nsize_mm = {size}\nup = [0, 0, 1]\n"
+        )
+    };
+    let fallback = "segmented and flattened again with the disc at placement.size_mm = ";
+    for (size, falls_back) in [(60, false), (65, true)] {
+        let job = sb.rabbit_job(&placement(size));
+        let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map"]);
+        assert_code(&out, 0);
+        let text = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(text.contains(fallback), falls_back, "{size} mm: {text}");
+        assert!(text.contains("placed at"), "{size} mm: {text}");
+    }
+}
+
 #[test]
 fn a_changed_pattern_spacing_reruns_the_pattern_stage_and_what_reads_it() {
     let sb = Sandbox::new();

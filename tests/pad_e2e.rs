@@ -281,11 +281,13 @@ fn draw_place_resize_and_save_in_chromium() {
         .split(',')
         .map(|v| v.trim().parse().unwrap())
         .collect();
+    eprintln!("pad_e2e: rabbit, clicked anchor {anchor_mm:?} mm");
 
-    // Move the size slider, over sizes that map at the clicked anchor: from
-    // 65 mm on, the footprint's 90.5 mm rung merges a chart that `flatten`
-    // splits there and `map` refuses the size (it says so; the check the
-    // test waits for below then never comes).
+    // Move the size slider, over sizes that map at the clicked anchor
+    // (from 90 mm on the pattern straddles a chart that `flatten` splits
+    // there, and `map` refuses the size; from 65 mm the footprint's 90.5 mm
+    // rung splits it, and `map` segments and flattens once more with the
+    // disc at the exact size: slow, so not the drag measured here).
     let latencies = slider_latencies(&b, 8, (20.0, 60.0), |_, _| {});
     eprintln!("pad_e2e: rabbit, slider → preview: {}", latencies.summary());
     let size: f64 = b

@@ -12,7 +12,12 @@
 //!   or a size there is no footprint and no placement key at all. The
 //!   rotation is not read: the footprint is a disc.
 //! - `flatten`: `flatten.*` only.
-//! - `map`: all of `placement`, the exact size included.
+//! - `map`: all of `placement`, the exact size included, and `segment.*`
+//!   and `flatten.*`: when the rung's larger disc merged a neighbour that
+//!   made `flatten` split the anchor chart, and the pattern therefore does
+//!   not fit at the anchor (or only shrunk or clipped), `map` segments and
+//!   flattens again with the disc at the exact size and maps on that
+//!   ([`map_run`]); its artifact then depends on both configurations.
 
 use serde_json::{Value, json};
 
@@ -104,13 +109,14 @@ fn anchor(a: &job::Anchor) -> Anchor {
 
 /// The disc the placed pattern covers: the anchor and half the diagonal of
 /// the pattern's bounding box at the footprint width (`size_mm` rounded up
-/// to the ladder, [`footprint_width_mm`]), so at least half the diagonal at
-/// `size_mm` and less than √2 times it. Without an
+/// to the ladder by [`footprint_width_mm`], so at least half the diagonal
+/// at `size_mm` and less than √2 times it; or `size_mm` itself for map's
+/// exact-disc fallback). Without an
 /// anchor or a size the placement search (map) chooses the chart and
 /// nothing is merged.
-fn footprint(job: &JobFile, strokes: &Strokes) -> Option<Footprint> {
+fn footprint(job: &JobFile, strokes: &Strokes, width_mm: fn(f64) -> f64) -> Option<Footprint> {
     let p = &job.job.placement;
-    let (a, size) = (p.anchor.as_ref()?, footprint_width_mm(p.size_mm?) * 1e-3);
+    let (a, size) = (p.anchor.as_ref()?, width_mm(p.size_mm?) * 1e-3);
     let [w, h] = strokes.info.size;
     let [[x0, y0], [x1, y1]] = strokes.info.bounds;
     let (bw, bh) = if x1 > x0 { (x1 - x0, y1 - y0) } else { (w, h) };
@@ -121,11 +127,14 @@ fn footprint(job: &JobFile, strokes: &Strokes) -> Option<Footprint> {
     })
 }
 
-pub fn segment_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
-    let mesh = ctx.input::<MeshArtifact>("mesh")?;
-    let strokes = ctx.input::<Strokes>("pattern")?;
-    let s = &ctx.job.job.segment;
-    let cfg = robodraw_chart::SegmentConfig {
+/// `segment.*` with the footprint disc as wide as `width_mm(size_mm)`.
+fn segment_config(
+    job: &JobFile,
+    strokes: &Strokes,
+    width_mm: fn(f64) -> f64,
+) -> robodraw_chart::SegmentConfig {
+    let s = &job.job.segment;
+    robodraw_chart::SegmentConfig {
         feature_angle_deg: s.feature_angle_deg,
         search_depth: s.search_depth,
         continuation_ratio: s.continuation_ratio,
@@ -134,8 +143,14 @@ pub fn segment_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         max_normal_deviation_deg: s.max_normal_deviation_deg,
         max_chart_faces: s.max_chart_faces,
         min_chart_faces: s.min_chart_faces,
-        footprint: footprint(ctx.job, &strokes),
-    };
+        footprint: footprint(job, strokes, width_mm),
+    }
+}
+
+pub fn segment_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let mesh = ctx.input::<MeshArtifact>("mesh")?;
+    let strokes = ctx.input::<Strokes>("pattern")?;
+    let cfg = segment_config(ctx.job, &strokes, footprint_width_mm);
     let charts = robodraw_chart::segment(&mesh.mesh, &cfg)
         .map_err(|e| StageError::new(format!("segment: {e}")))?;
     ctx.note(format!(
@@ -197,17 +212,20 @@ pub fn flatten_params(job: &JobFile) -> Value {
     json!({ "flatten": job.job.flatten })
 }
 
-pub fn flatten_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
-    let mesh = ctx.input::<MeshArtifact>("mesh")?;
-    let charts = ctx.input::<Charts>("segment")?;
-    let f = &ctx.job.job.flatten;
-    let cfg = robodraw_chart::FlattenConfig {
+fn flatten_config(job: &JobFile) -> robodraw_chart::FlattenConfig {
+    let f = &job.job.flatten;
+    robodraw_chart::FlattenConfig {
         method: f.method,
         max_qc_mean: f.max_qc_mean,
         max_area_p99: f.max_area_p99,
         ..Default::default()
-    };
-    let atlas = robodraw_chart::flatten(&mesh.mesh, &charts, &cfg)
+    }
+}
+
+pub fn flatten_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    let mesh = ctx.input::<MeshArtifact>("mesh")?;
+    let charts = ctx.input::<Charts>("segment")?;
+    let atlas = robodraw_chart::flatten(&mesh.mesh, &charts, &flatten_config(ctx.job))
         .map_err(|e| StageError::new(format!("flatten: {e}")))?;
     let flipped: u32 = atlas.charts.iter().map(|c| c.metrics.flipped).sum();
     let worst = atlas
@@ -287,8 +305,14 @@ pub fn flatten_export(
 
 // ---- map -------------------------------------------------------------------
 
+/// All of `placement`, and `segment.*` and `flatten.*` for the exact-disc
+/// fallback of [`map_run`].
 pub fn map_params(job: &JobFile) -> Value {
-    json!({ "placement": job.job.placement })
+    json!({
+        "placement": job.job.placement,
+        "segment": job.job.segment,
+        "flatten": job.job.flatten,
+    })
 }
 
 pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
@@ -313,8 +337,22 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
             job::Normals::Face => NormalMode::Face,
         },
     };
-    let surface = robodraw_chart::map(&mesh.mesh, &atlas, &strokes, &placement)
-        .map_err(|e| StageError::new(format!("map: {e}")))?;
+    let mut surface = robodraw_chart::map(&mesh.mesh, &atlas, &strokes, &placement);
+    if rung_disc_cost_the_fit(ctx.job, &atlas, &surface) {
+        let charts = robodraw_chart::segment(&mesh.mesh, &segment_config(ctx.job, &strokes, |s| s))
+            .map_err(|e| StageError::new(format!("map: segment at the exact size: {e}")))?;
+        let exact = robodraw_chart::flatten(&mesh.mesh, &charts, &flatten_config(ctx.job))
+            .map_err(|e| StageError::new(format!("map: flatten at the exact size: {e}")))?;
+        let size = p.size_mm.unwrap_or_default();
+        ctx.note(format!(
+            "flatten split the anchor chart segmented for the footprint's {:.1} mm rung, and the \
+             pattern lost its fit there; segmented and flattened again with the disc at \
+             placement.size_mm = {size:.1}",
+            footprint_width_mm(size)
+        ));
+        surface = robodraw_chart::map(&mesh.mesh, &exact, &strokes, &placement);
+    }
+    let surface = surface.map_err(|e| StageError::new(format!("map: {e}")))?;
     let points: usize = surface.strokes.iter().map(|s| s.points.len()).sum();
     let worst_len = surface
         .strokes
@@ -349,6 +387,45 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         }
     ));
     Ok(StageOutput::new(surface))
+}
+
+/// Whether the rung's disc (larger than the pattern's, [`footprint_width_mm`])
+/// is to blame for a placement at the anchor that is refused, shrunk or
+/// clipped: the anchor's segment chart was split by `flatten` (a larger
+/// disc merges more, and a larger chart may not flatten in one piece), and
+/// the rung is above the exact size, so a disc at the exact size merges
+/// less. Then [`map_run`] tries that disc; its cost (`segment` and
+/// `flatten` once more, 0.3–1 s on the bunny) is paid only here.
+fn rung_disc_cost_the_fit(
+    job: &JobFile,
+    atlas: &Atlas,
+    surface: &Result<SurfaceStrokes, robodraw_chart::MapError>,
+) -> bool {
+    let p = &job.job.placement;
+    let (Some(_), Some(size)) = (&p.anchor, p.size_mm) else {
+        return false;
+    };
+    if footprint_width_mm(size) <= size {
+        return false;
+    }
+    let split = |chart: u32| {
+        let source = atlas
+            .charts
+            .iter()
+            .find(|c| c.id == chart)
+            .map(|c| c.source_chart);
+        atlas
+            .charts
+            .iter()
+            .filter(|c| Some(c.source_chart) == source)
+            .count()
+            > 1
+    };
+    match surface {
+        Err(robodraw_chart::MapError::DoesNotFitAtAnchor(e)) => e.split.1 > 1,
+        Ok(s) => matches!(s.fit.rule, FitRule::Shrunk | FitRule::Clipped) && split(s.chart),
+        Err(_) => false,
+    }
 }
 
 /// Which chart, how large and why (issue 11: "largest that fits: 0.62 of
