@@ -104,8 +104,11 @@ impl fmt::Display for Diagnostic {
 
 /// Longest word (run without spaces, e.g. a quoted value) shown in a message.
 const MAX_WORD: usize = 200;
-/// Longest line shown in a message.
-const MAX_LINE: usize = 400;
+/// Longest line shown in a message: well above the longest robodraw
+/// writes (map's refusal with the largest size, the nearest anchor and the
+/// split, ≈ 700 characters), so only a line of many short words a file
+/// brought in is cut.
+const MAX_LINE: usize = 2000;
 
 /// `message` safe for a terminal: control characters (a binary file's bytes
 /// quoted by a parser) escaped as `\xNN`, and long words and lines cut in
@@ -219,6 +222,15 @@ mod tests {
         assert!(long.starts_with("units `mmm"), "{long}");
         assert!(long.ends_with("mmm` (expected mm)"), "{long}");
         assert!(long.contains("…[49999819 characters cut]…"), "{long}");
+        let refusal =
+            "at placement.size_mm = 120.0 pattern stroke 0 falls 4.10 mm outside chart 1; \
+                       the largest size that fits at this anchor is placement.size_mm = 99.4; "
+                .repeat(5);
+        assert_eq!(
+            printable(&refusal),
+            refusal,
+            "a long message of words is whole"
+        );
         let spaced = printable(&"ab ".repeat(1000));
         assert!(spaced.chars().count() < MAX_LINE + 40, "{spaced}");
     }
