@@ -157,48 +157,59 @@ fn a_size_that_does_not_fit_at_the_anchor_names_the_largest_and_the_nearest_anch
     assert!(err.contains("it fits nowhere on this chart"), "{err}");
     // A size that fits elsewhere on the chart gets the nearest anchor, and
     // that anchor works. The chart is the one segment cut around this
-    // anchor for this size's footprint rung (√2 steps, so 105 mm shares the
-    // 128 mm rung's chart, 90.5–128 mm); moving the anchor re-cuts it around
-    // the new one, so the hint is not a promise: here, at a point on the
-    // flank above and behind the job's anchor, it holds for 105 mm (not for
-    // 110–125 mm, whose nearest anchors land where the re-cut chart is
-    // split by flatten). At the job's own anchor every size up to 128 mm
-    // fits, and 130 mm and more fit nowhere on that chart.
+    // anchor for this size's footprint rung; a job at the hinted anchor has
+    // its chart cut around that one instead, so map confirms the hint by
+    // cutting it so (issue 11: unconfirmed, the hints at 110–125 mm here
+    // failed). At 105 and 115 mm the hint holds; at 125 mm no anchor near
+    // this one does, and the message says so instead of naming one.
     let at = "[-28.725, 29.237, 59.244]";
-    let job = sb.rabbit_job(&format!(
-        "[placement]\nanchor = {{ point_mm = {at} }}\nup = [0, 0, 1]\nsize_mm = 105\n"
-    ));
-    let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "map"]);
-    common::assert_code(&out, 1);
-    let err = common::stderr(&out);
-    assert!(
-        err.contains("at placement.size_mm = 105.0 pattern stroke"),
-        "{err}"
-    );
-    let largest: f64 = err
-        .split("is placement.size_mm = ")
-        .nth(1)
-        .and_then(|s| s.split(|c: char| !(c.is_ascii_digit() || c == '.')).next())
-        .and_then(|s| s.trim_end_matches('.').parse().ok())
-        .unwrap_or_else(|| panic!("no largest size in {err}"));
-    assert!(largest > 10.0 && largest < 105.0, "{largest}");
-    assert!(err.contains("mm away)"), "{err}");
-    assert!(err.contains("placement.fit = \"shrink\""), "{err}");
-    let anchor = err
-        .split("it fits with the anchor at point_mm = ")
-        .nth(1)
-        .and_then(|s| s.split(']').next())
-        .unwrap_or_else(|| panic!("no nearest anchor in {err}"));
-    let moved = sb.rabbit_job(&format!(
-        "[placement]\nanchor = {{ point_mm = {anchor}] }}\nup = [0, 0, 1]\nsize_mm = 105\n"
-    ));
-    let out = sb.robodraw(&["run", moved.to_str().unwrap(), "--until", "map"]);
-    common::assert_code(&out, 0);
+    let job_at = |anchor: &str, size: f64| {
+        sb.rabbit_job(&format!(
+            "[placement]\nanchor = {{ point_mm = {anchor} }}\nup = [0, 0, 1]\nsize_mm = {size}\n"
+        ))
+    };
+    let mut largest = 0.0;
+    for (size, hinted) in [(105.0, true), (115.0, true), (125.0, false)] {
+        let out = sb.robodraw(&["run", job_at(at, size).to_str().unwrap(), "--until", "map"]);
+        common::assert_code(&out, 1);
+        let err = common::stderr(&out);
+        assert!(
+            err.contains(&format!("at placement.size_mm = {size:.1} pattern stroke")),
+            "{err}"
+        );
+        largest = err
+            .split("is placement.size_mm = ")
+            .nth(1)
+            .and_then(|s| s.split(|c: char| !(c.is_ascii_digit() || c == '.')).next())
+            .and_then(|s| s.trim_end_matches('.').parse().ok())
+            .unwrap_or_else(|| panic!("no largest size in {err}"));
+        assert!(largest > 10.0 && largest < size, "{largest}");
+        assert!(err.contains("placement.fit = \"shrink\""), "{err}");
+        let anchor = err
+            .split("it fits with the anchor at point_mm = ")
+            .nth(1)
+            .and_then(|s| s.split(']').next());
+        assert_eq!(anchor.is_some(), hinted, "{size} mm: {err}");
+        match anchor {
+            Some(anchor) => {
+                assert!(err.contains("mm away)"), "{err}");
+                let moved = job_at(&format!("{anchor}]"), size);
+                let out = sb.robodraw(&["run", moved.to_str().unwrap(), "--until", "map"]);
+                common::assert_code(&out, 0);
+            }
+            None => assert!(
+                err.contains("it fits near this anchor only on this chart, not on the chart segment cuts around those anchors"),
+                "{err}"
+            ),
+        }
+    }
     // The largest size named fits at the first anchor.
-    let ok = sb.rabbit_job(&format!(
-        "[placement]\nanchor = {{ point_mm = {at} }}\nup = [0, 0, 1]\nsize_mm = {largest}\n"
-    ));
-    let out = sb.robodraw(&["run", ok.to_str().unwrap(), "--until", "map"]);
+    let out = sb.robodraw(&[
+        "run",
+        job_at(at, largest).to_str().unwrap(),
+        "--until",
+        "map",
+    ]);
     common::assert_code(&out, 0);
 }
 

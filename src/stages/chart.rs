@@ -320,29 +320,8 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     let atlas = ctx.input::<Atlas>("flatten")?;
     let strokes = ctx.input::<Strokes>("pattern")?;
     let p = &ctx.job.job.placement;
-    let placement = Placement {
-        anchor: p.anchor.as_ref().map(anchor),
-        size: p.size_mm.map(|s| s * 1e-3),
-        gamma: p.gamma,
-        margin: p.margin,
-        fit: match p.fit {
-            job::Fit::Refuse => FitMode::Refuse,
-            job::Fit::Shrink => FitMode::Shrink,
-        },
-        rotation: p.rotation_deg.to_radians(),
-        up: p.up,
-        clip: p.clip,
-        normals: match p.normals {
-            job::Normals::Interpolated => NormalMode::Interpolated,
-            job::Normals::Face => NormalMode::Face,
-        },
-    };
-    let mut surface = robodraw_chart::map(&mesh.mesh, &atlas, &strokes, &placement);
-    if rung_disc_cost_the_fit(ctx.job, &atlas, &surface) {
-        let charts = robodraw_chart::segment(&mesh.mesh, &segment_config(ctx.job, &strokes, |s| s))
-            .map_err(|e| StageError::new(format!("map: segment at the exact size: {e}")))?;
-        let exact = robodraw_chart::flatten(&mesh.mesh, &charts, &flatten_config(ctx.job))
-            .map_err(|e| StageError::new(format!("map: flatten at the exact size: {e}")))?;
+    let placed = place(&mesh.mesh, &strokes, ctx.job, &atlas)?;
+    if placed.fell_back {
         let size = p.size_mm.unwrap_or_default();
         ctx.note(format!(
             "flatten split the anchor chart segmented for the footprint's {:.1} mm rung, and the \
@@ -350,8 +329,14 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
              placement.size_mm = {size:.1}",
             footprint_width_mm(size)
         ));
-        surface = robodraw_chart::map(&mesh.mesh, &exact, &strokes, &placement);
     }
+    let surface = match placed.surface {
+        Err(robodraw_chart::MapError::DoesNotFitAtAnchor(mut e)) => {
+            confirm_nearest(&mesh.mesh, &strokes, ctx.job, &mut e)?;
+            Err(robodraw_chart::MapError::DoesNotFitAtAnchor(e))
+        }
+        r => r,
+    };
     let surface = surface.map_err(|e| StageError::new(format!("map: {e}")))?;
     let points: usize = surface.strokes.iter().map(|s| s.points.len()).sum();
     let worst_len = surface
@@ -387,6 +372,124 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         }
     ));
     Ok(StageOutput::new(surface))
+}
+
+/// The chart library's placement settings from `placement.*`.
+fn placement(p: &job::Placement) -> Placement {
+    Placement {
+        anchor: p.anchor.as_ref().map(anchor),
+        size: p.size_mm.map(|s| s * 1e-3),
+        gamma: p.gamma,
+        margin: p.margin,
+        fit: match p.fit {
+            job::Fit::Refuse => FitMode::Refuse,
+            job::Fit::Shrink => FitMode::Shrink,
+        },
+        rotation: p.rotation_deg.to_radians(),
+        up: p.up,
+        clip: p.clip,
+        normals: match p.normals {
+            job::Normals::Interpolated => NormalMode::Interpolated,
+            job::Normals::Face => NormalMode::Face,
+        },
+    }
+}
+
+/// What [`place`] did.
+struct Placed {
+    surface: Result<SurfaceStrokes, robodraw_chart::MapError>,
+    /// The rung's atlas lost the fit and the exact disc's was used.
+    fell_back: bool,
+}
+
+/// The pattern placed as `job` says on `atlas` (segmented for the job's
+/// footprint rung), or on the atlas of the disc at the exact size when the
+/// rung's larger disc cost the fit ([`rung_disc_cost_the_fit`]).
+fn place(
+    mesh: &robodraw_mesh::Mesh,
+    strokes: &Strokes,
+    job: &JobFile,
+    atlas: &Atlas,
+) -> Result<Placed, StageError> {
+    let placement = placement(&job.job.placement);
+    let surface = robodraw_chart::map(mesh, atlas, strokes, &placement);
+    if !rung_disc_cost_the_fit(job, atlas, &surface) {
+        return Ok(Placed {
+            surface,
+            fell_back: false,
+        });
+    }
+    let exact = segment_and_flatten(mesh, strokes, job, |size| size)?;
+    Ok(Placed {
+        surface: robodraw_chart::map(mesh, &exact, strokes, &placement),
+        fell_back: true,
+    })
+}
+
+/// `segment` and `flatten` as their stages run them, with the footprint
+/// disc as wide as `width_mm(size_mm)`.
+fn segment_and_flatten(
+    mesh: &robodraw_mesh::Mesh,
+    strokes: &Strokes,
+    job: &JobFile,
+    width_mm: fn(f64) -> f64,
+) -> Result<Atlas, StageError> {
+    let charts = robodraw_chart::segment(mesh, &segment_config(job, strokes, width_mm))
+        .map_err(|e| StageError::new(format!("map: segment again: {e}")))?;
+    robodraw_chart::flatten(mesh, &charts, &flatten_config(job))
+        .map_err(|e| StageError::new(format!("map: flatten again: {e}")))
+}
+
+/// Tries of [`confirm_nearest`]: the hint, then up to two hints of the
+/// charts cut around the previous ones.
+const NEAREST_TRIES: usize = 3;
+
+/// The nearest anchor where the size fits is found on the chart cut for
+/// the job's anchor, but a job anchored there has its chart cut around the
+/// new anchor, which may differ (issue 11: on the rabbit at 110–125 mm the
+/// hinted anchor then failed). So the hint is confirmed here as that job
+/// would run (its rung's segment and flatten, then [`place`]), at the
+/// anchor rounded as the message prints it. If it does not hold, the
+/// re-cut chart's own hint is tried, up to [`NEAREST_TRIES`] anchors; the
+/// first that holds is named, with the distance summed along the way, and
+/// if none does the message says the nearby anchors did not hold.
+/// This costs one segment and flatten per try (0.3–1 s on the bunny), and
+/// only in a refusal.
+fn confirm_nearest(
+    mesh: &robodraw_mesh::Mesh,
+    strokes: &Strokes,
+    job: &JobFile,
+    e: &mut robodraw_chart::NotFitAtAnchor,
+) -> Result<(), StageError> {
+    let Some(first) = e.nearest.take() else {
+        return Ok(());
+    };
+    let (mut hint, mut distance) = (first, first.distance);
+    for _ in 0..NEAREST_TRIES {
+        let point_mm = hint.point.map(|c| (c * 1e4).round() / 10.0);
+        let mut moved = job.clone();
+        moved.job.placement.anchor = Some(job::Anchor::PointMm(point_mm));
+        let atlas = segment_and_flatten(mesh, strokes, &moved, footprint_width_mm)?;
+        match place(mesh, strokes, &moved, &atlas)?.surface {
+            Ok(_) => {
+                e.nearest = Some(robodraw_chart::NearestAnchor {
+                    point: point_mm.map(|c| c * 1e-3),
+                    distance,
+                });
+                return Ok(());
+            }
+            Err(robodraw_chart::MapError::DoesNotFitAtAnchor(next)) => match next.nearest {
+                Some(n) => {
+                    distance += n.distance;
+                    hint = n;
+                }
+                None => break,
+            },
+            Err(_) => break,
+        }
+    }
+    e.nearest_refuted = true;
+    Ok(())
 }
 
 /// Whether the rung's disc (larger than the pattern's, [`footprint_width_mm`])

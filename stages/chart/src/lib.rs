@@ -20,7 +20,9 @@ pub use atlas::{
 };
 pub use charts::Charts;
 pub use flatten::{FlattenConfig, FlattenError, flatten, flatten_faces};
-pub use map::{FitMode, MapError, NearestAnchor, NormalMode, Outside, Placement, map};
+pub use map::{
+    FitMode, MapError, NearestAnchor, NormalMode, NotFitAtAnchor, Outside, Placement, map,
+};
 pub use segment::{Footprint, SegmentConfig, SegmentError, segment};
 pub use surface::{
     CornerAngleP99, FitReport, FitRule, MethodDistortion, StrokeDistortion, SurfacePoint,

@@ -285,8 +285,12 @@ pub struct NotFitAtAnchor {
     pub largest: f64,
     /// `placement.margin`.
     pub margin: f64,
-    /// The nearest anchor at which the requested size fits.
+    /// The nearest anchor at which the requested size fits on this chart.
     pub nearest: Option<NearestAnchor>,
+    /// A nearest anchor was found on this chart, but the caller, who cut
+    /// the chart again around it as a job anchored there would, found that
+    /// the size does not fit there either, and dropped it from `nearest`.
+    pub nearest_refuted: bool,
     /// The segment chart the anchor's chart came from, and into how many
     /// charts flatten split it (> 1: it did not flatten in one piece).
     pub split: (u32, usize),
@@ -306,6 +310,7 @@ fn does_not_fit(e: &NotFitAtAnchor) -> String {
         largest,
         margin,
         nearest,
+        nearest_refuted,
         split: (source, parts),
     } = e;
     let mut s = match (requested, outside) {
@@ -344,6 +349,14 @@ fn does_not_fit(e: &NotFitAtAnchor) -> String {
                 n.point[1] * 1e3,
                 n.point[2] * 1e3,
                 n.distance * 1e3
+            )
+        }
+        (Some(w), None) if *nearest_refuted => {
+            s += &format!(
+                "; at size_mm = {:.1} it fits near this anchor only on this chart, not on the \
+                 chart segment cuts around those anchors: move the anchor to a larger, flatter \
+                 area or lower the size",
+                w * 1e3
             )
         }
         (Some(w), None) => {
@@ -860,6 +873,7 @@ fn at_anchor<'a>(
             largest: largest.map_or(0.0, |f| width_of(&f)),
             margin: p.margin,
             nearest,
+            nearest_refuted: false,
             split,
         })));
     }
@@ -874,6 +888,7 @@ fn at_anchor<'a>(
             largest: 0.0,
             margin: p.margin,
             nearest: None,
+            nearest_refuted: false,
             split,
         })));
     };
