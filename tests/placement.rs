@@ -62,6 +62,7 @@ fn run_until_map(job: &std::path::Path, cache: &std::path::Path) -> SurfaceStrok
         force: &[],
         lock_timeout: Duration::from_secs(60),
         observer: None,
+        stop: None,
     };
     let out = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
     if let Some(r) = out.reports.iter().find(|r| r.error.is_some()) {

@@ -94,6 +94,7 @@ fn every_real_mesh_runs_through_check_without_folds_and_with_a_conformal_anchor_
             force: &[],
             lock_timeout: Duration::from_secs(60),
             observer: None,
+            stop: None,
         };
         let out = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
         if let Some(r) = out.reports.iter().find(|r| r.error.is_some()) {

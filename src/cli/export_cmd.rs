@@ -88,6 +88,7 @@ fn run_until(
         force: &[],
         lock_timeout: Duration::from_secs(600),
         observer: None,
+        stop: None,
     };
     // The same warnings `run` prints: a repaired entry must not go unsaid.
     let outcome = PIPELINE.run(job, &cache, &opts, &mut |event| match event {

@@ -50,6 +50,7 @@ pub fn run(job: &JobFile, cache_dir: &Path, args: &RunArgs<'_>) -> Result<u8, Fa
         force: args.force,
         lock_timeout: args.lock_timeout,
         observer: Some(&watchers),
+        stop: None,
     };
     let outcome = {
         let out = &mut out;

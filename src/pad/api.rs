@@ -15,6 +15,7 @@
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -60,6 +61,10 @@ pub struct Pad {
     /// One run at a time from this server (the cache lock orders it with
     /// other processes).
     runs: Mutex<()>,
+    /// Plan requests received so far: a plan stops before its next stage
+    /// once a newer one has come ([`RunOptions::stop`]), so a slider's
+    /// preview never waits for the rest of an older background check.
+    plans: AtomicU64,
 }
 
 /// A failure to send back: the status and the message, worded as the CLI.
@@ -148,6 +153,7 @@ impl Pad {
                 addr.to_string(),
             ],
             runs: Mutex::new(()),
+            plans: AtomicU64::new(0),
         }
     }
 
@@ -197,12 +203,18 @@ impl Pad {
         Ok(format!("{DRAFT_DIR}/{name}"))
     }
 
-    fn run(&self, job: &JobFile, until: &str) -> Result<Value, ApiError> {
+    /// Runs `job` up to `until`. `plan`: the number of this plan request
+    /// (see [`Pad::plans`]), which stops when a newer one comes; `None`
+    /// (simulate) runs to the end. A stopped run answers `"stopped": true`.
+    fn run(&self, job: &JobFile, until: &str, plan: Option<u64>) -> Result<Value, ApiError> {
         let _one = self.runs.lock().unwrap_or_else(|p| p.into_inner());
         let cache = Cache::create(&self.cache).map_err(|e| environment(format!("error: {e}")))?;
+        let superseded = |n: u64| move || self.plans.load(Ordering::SeqCst) != n;
+        let stop = plan.map(superseded);
         let opts = RunOptions {
             until: Some(until),
             lock_timeout: LOCK_TIMEOUT,
+            stop: stop.as_ref().map(|f| f as &(dyn Fn() -> bool + Sync)),
             ..RunOptions::default()
         };
         let out = PIPELINE
@@ -435,6 +447,7 @@ async fn plan(
             robodraw::diag::printable(&req.until)
         )));
     }
+    let number = pad.plans.fetch_add(1, Ordering::SeqCst) + 1;
     blocking(move || {
         let job = match pad.edited(&req.settings, req.pattern.as_ref()) {
             Ok(job) => job,
@@ -444,7 +457,7 @@ async fn plan(
             }
             Err(e) => return Err(e),
         };
-        pad.run(&job, &req.until)
+        pad.run(&job, &req.until, Some(number))
     })
     .await
     .map(Json)
@@ -457,7 +470,7 @@ async fn simulate(
     let Json(req) = body?;
     blocking(move || {
         let job = pad.edited(&req.settings, req.pattern.as_ref())?;
-        pad.run(&job, "execute")
+        pad.run(&job, "execute", None)
     })
     .await
     .map(Json)

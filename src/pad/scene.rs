@@ -33,7 +33,7 @@ pub fn outcome(out: &RunOutcome) -> Value {
         .reports
         .iter()
         .find_map(|r| r.error.as_ref().map(|e| failure(r.stage, e)));
-    let mut v = json!({ "ok": out.ok(), "stages": stages, "error": error });
+    let mut v = json!({ "ok": out.ok(), "stages": stages, "error": error, "stopped": out.stopped });
     let a = &out.artifacts;
     if let Ok(m) = a.get::<SurfaceStrokes>("map") {
         v["map"] = mapped(&m);

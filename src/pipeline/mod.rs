@@ -381,16 +381,24 @@ pub struct RunOptions<'a> {
     pub lock_timeout: Duration,
     /// Watches the execute stage as it runs (the live view), if any.
     pub observer: Option<&'a RefCell<dyn robodraw_execute::Observer>>,
+    /// Asked before each stage: `true` ends the run there,
+    /// with the stages done so far ([`RunOutcome::stopped`]); a stage that
+    /// has begun always finishes, so nothing half-written is left. The pad
+    /// stops a background plan when a newer edit arrives, so the preview
+    /// waits for one stage at most, not for the rest of the plan.
+    pub stop: Option<&'a (dyn Fn() -> bool + Sync)>,
 }
 
 impl Default for RunOptions<'_> {
-    /// Every stage, nothing forced, a minute's wait for a lock, no observer.
+    /// Every stage, nothing forced, a minute's wait for a lock, no observer,
+    /// never stopped.
     fn default() -> Self {
         RunOptions {
             until: None,
             force: &[],
             lock_timeout: Duration::from_secs(60),
             observer: None,
+            stop: None,
         }
     }
 }
@@ -401,6 +409,8 @@ pub struct RunOutcome {
     pub reports: Vec<StageReport>,
     /// The artifacts of every stage that completed.
     pub artifacts: Artifacts,
+    /// The run was stopped ([`RunOptions::stop`]) before its last stage.
+    pub stopped: bool,
 }
 
 impl RunOutcome {
@@ -491,7 +501,12 @@ impl Pipeline {
         };
         let artifacts = Artifacts::default();
         let mut reports = Vec::new();
+        let mut stopped = false;
         for stage in selection {
+            if opts.stop.is_some_and(|stop| stop()) {
+                stopped = true;
+                break;
+            }
             let (report, components) = self.run_stage(
                 stage,
                 job,
@@ -517,7 +532,11 @@ impl Pipeline {
             }
         }
         cache.write_run(&job_id, &record)?;
-        Ok(RunOutcome { reports, artifacts })
+        Ok(RunOutcome {
+            reports,
+            artifacts,
+            stopped,
+        })
     }
 
     #[allow(clippy::too_many_arguments)]

@@ -106,6 +106,7 @@ impl World {
             force,
             lock_timeout: Duration::from_secs(5),
             observer: None,
+            stop: None,
         };
         let out = PIPE.run(job, &self.cache(), &opts, &mut |_| {}).unwrap();
         out.reports.iter().map(|r| (r.stage, r.status)).collect()
@@ -215,6 +216,7 @@ fn until_runs_only_the_needed_stages() {
         force: &[],
         lock_timeout: Duration::from_secs(5),
         observer: None,
+        stop: None,
     };
     let out = PIPE
         .run(&w.job(""), &w.cache(), &opts, &mut |_| {})
@@ -239,6 +241,7 @@ fn a_corrupt_blob_is_rebuilt() {
         force: &[],
         lock_timeout: Duration::from_secs(5),
         observer: None,
+        stop: None,
     };
     let out = PIPE
         .run(&job, &w.cache(), &opts, &mut |e| {
@@ -264,4 +267,27 @@ fn corrupt_every_blob(cache: &Path) {
             std::fs::write(&p, b).unwrap();
         }
     }
+}
+
+#[test]
+fn a_stopped_run_ends_before_the_next_stage_and_keeps_what_it_did() {
+    let w = World::new();
+    let job = w.job("");
+    // Asked before a, b and c: stop at the third question, before c.
+    let asked = std::sync::atomic::AtomicUsize::new(0);
+    let stop = || asked.fetch_add(1, std::sync::atomic::Ordering::SeqCst) >= 2;
+    let opts = RunOptions {
+        stop: Some(&stop),
+        lock_timeout: Duration::from_secs(5),
+        ..RunOptions::default()
+    };
+    let out = PIPE.run(&job, &w.cache(), &opts, &mut |_| {}).unwrap();
+    assert!(out.stopped);
+    let done: Vec<_> = out.reports.iter().map(|r| (r.stage, r.status)).collect();
+    assert_eq!(done, vec![("a", Ran), ("b", Ran)]);
+    // What the stopped run stored is cached; only c is left to run.
+    assert_eq!(
+        w.run(&job, &[]),
+        vec![("a", Cached), ("b", Cached), ("c", Ran)]
+    );
 }

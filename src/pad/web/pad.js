@@ -17,7 +17,10 @@ const state = {
   patternDirty: false,  // false: the job's own pattern file is used
   history: [], future: [],
   generation: 0,        // bumped by every change
-  inFlight: false,
+  // One preview and one background check may be in flight at once: the
+  // server stops the check before its next stage when the preview comes.
+  previewInFlight: false,
+  checkInFlight: false,
   changedAt: 0,         // performance.now() of the newest change
   timings: [],          // change → preview drawn, ms
   renderMs: [],         // how long each render of the scene took, ms
@@ -323,8 +326,8 @@ function changed() {
 const CHECK_DELAY_MS = 150;
 
 async function plan() {
-  if (state.inFlight) return; // the answer's handler asks again for the newest state
-  state.inFlight = true;
+  if (state.previewInFlight) return; // the answer's handler asks again for the newest state
+  state.previewInFlight = true;
   const gen = state.generation, started = state.changedAt;
   let ok = false;
   try {
@@ -350,24 +353,30 @@ async function plan() {
     showError(err.message);
     document.body.dataset.preview = gen;
   } finally {
-    state.inFlight = false;
+    state.previewInFlight = false;
   }
   if (gen !== state.generation) plan();
   else if (ok) setTimeout(() => planCheck(gen), CHECK_DELAY_MS);
 }
 
 async function planCheck(gen) {
-  if (gen !== state.generation || state.inFlight) return;
-  state.inFlight = true;
+  if (gen !== state.generation || state.checkInFlight) return;
+  state.checkInFlight = true;
   try {
     const full = await api('/api/plan', { ...edit(), until: 'check' });
-    if (gen === state.generation) { showPlan(full, true); document.body.dataset.checked = gen; }
+    // A check stopped by a newer preview is that preview's to follow.
+    if (gen === state.generation && !full.stopped) { showPlan(full, true); document.body.dataset.checked = gen; }
   } catch (err) {
     if (gen === state.generation) showError(err.message);
   } finally {
-    state.inFlight = false;
+    state.checkInFlight = false;
   }
-  if (gen !== state.generation) plan();
+  // A preview that finished while this check ran asked for its own check
+  // and was turned away: ask again for the newest state.
+  if (gen !== state.generation && !state.previewInFlight) {
+    const newest = state.generation;
+    setTimeout(() => planCheck(newest), CHECK_DELAY_MS);
+  }
 }
 
 function showPlan(p, full) {
