@@ -58,6 +58,7 @@ fn run_with(job: &JobFile, cache: &Cache, until: Option<&str>, force: &[String])
         force,
         lock_timeout: Duration::from_secs(60),
         observer: None,
+        stop: None,
     };
     let out = PIPELINE.run(job, cache, &opts, &mut |_| {}).unwrap();
     assert!(

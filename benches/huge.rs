@@ -84,6 +84,7 @@ fn run(job: &JobFile, cache: &Cache) -> RunOutcome {
         force: &[],
         lock_timeout: Duration::from_secs(60),
         observer: None,
+        stop: None,
     };
     PIPELINE.run(job, cache, &opts, &mut |_| {}).unwrap()
 }

@@ -51,6 +51,7 @@ fn every_stage_of_every_example_job_matches_its_golden_artifact() {
             force: &[],
             lock_timeout: Duration::from_secs(60),
             observer: None,
+            stop: None,
         };
         let outcome = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
         for report in &outcome.reports {
