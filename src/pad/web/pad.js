@@ -243,15 +243,31 @@ async function loadMesh() {
   document.body.dataset.mesh = 'ready';
 }
 
+// One material per colour, made once: a new one per preview was never
+// disposed, and each is a program lookup for the renderer.
+const lineMaterials = new Map();
+function lineMaterial(colour) {
+  if (!lineMaterials.has(colour)) lineMaterials.set(colour, new THREE.LineBasicMaterial({ color: colour, depthTest: true }));
+  return lineMaterials.get(colour);
+}
+
+// All of a layer's polylines as one LineSegments (a vertex pair per
+// segment): one buffer and one draw call per layer, however many strokes.
 function setLines(group, lines, colour) {
   for (const c of [...group.children]) { c.geometry.dispose(); group.remove(c); }
-  const mat = new THREE.LineBasicMaterial({ color: colour, depthTest: true });
-  for (const l of lines || []) {
-    if (l.length < 2) continue;
-    const g = new THREE.BufferGeometry();
-    g.setAttribute('position', new THREE.Float32BufferAttribute(l.flat(), 3));
-    group.add(new THREE.Line(g, mat));
+  let n = 0;
+  for (const l of lines || []) if (l.length >= 2) n += l.length - 1;
+  if (n === 0) return;
+  const xyz = new Float32Array(n * 6);
+  let k = 0;
+  for (const l of lines) {
+    for (let i = 0; i + 1 < l.length; i++) {
+      xyz.set(l[i], k); xyz.set(l[i + 1], k + 3); k += 6;
+    }
   }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
+  group.add(new THREE.LineSegments(g, lineMaterial(colour)));
 }
 
 // A click (not a drag) on the surface sets the anchor.
