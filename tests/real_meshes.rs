@@ -210,10 +210,10 @@ fn map_on(
 /// is at most half of it. Angles: on every placement the worst corner-angle
 /// error under ARAP is within 5°, or — where even the conformal map, which
 /// is the best there is for angles, bends a corner by more — no worse than
-/// LSCM's (the bunny's default placement, a smiley as large as the chart:
-/// 7.0° LSCM, 5.7° ARAP; the back's curvature under so large a pattern is
-/// what bends it). The 99th percentile of the strokes' worst corners is
-/// printed. Prints the table the README quotes.
+/// LSCM's (spot's default placement, a smiley as large as the chart, 557 mm:
+/// 8.5° LSCM, 7.4° ARAP at one corner where a stroke crosses a fold of the
+/// coarse mesh). The 99th percentile over every corner is within 5° on
+/// every placement (issue 11). Prints the table the README quotes.
 #[test]
 fn arap_halves_the_length_error_where_lscm_exceeds_5_percent() {
     let Some(dir) = extra_meshes("arap_halves_the_length_error_where_lscm_exceeds_5_percent")
@@ -281,6 +281,15 @@ fn arap_halves_the_length_error_where_lscm_exceeds_5_percent() {
                 // The chart's own method (ARAP) always has one; LSCM may not
                 // fit where ARAP does.
                 let p99_a = p99.arap.expect("the chart's own method has a p99");
+                // Issue 11's angle target, over every corner: ≤ 5°. (Before
+                // map kept pattern.spacing_mm on the surface, spot's smiley,
+                // drawn 2–10× its page size, had its points 2–10 mm apart
+                // and its p99 at 5.1°; now 0.5–1.1°.)
+                assert!(
+                    p99_a <= 5.0,
+                    "{} {name} {pattern}: corner p99 under ARAP {p99_a:.2}° > 5°",
+                    case.file
+                );
                 assert!(
                     p99_a <= corner_a + 1e-12 && p99.lscm.is_none_or(|p| p <= corner_l + 1e-12),
                     "{} {name} {pattern}: a percentile above the worst corner: {p99:?}",

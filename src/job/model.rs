@@ -118,7 +118,9 @@ pub enum MeshFormat {
 pub struct Pattern {
     /// SVG file or JSON stroke list, relative to the job file.
     pub file: String,
-    /// Distance between resampled stroke points, mm.
+    /// Distance between resampled stroke points, mm: on the page when the
+    /// pattern is read, and kept on the surface where the placed pattern is
+    /// larger than drawn (`map` inserts points between).
     #[serde(default = "default_spacing_mm")]
     pub spacing_mm: f64,
     /// Largest deviation when curves are flattened to polylines, mm.

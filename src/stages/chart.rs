@@ -12,7 +12,8 @@
 //!   or a size there is no footprint and no placement key at all. The
 //!   rotation is not read: the footprint is a disc.
 //! - `flatten`: `flatten.*` only.
-//! - `map`: all of `placement`, the exact size included, and `segment.*`
+//! - `map`: all of `placement`, the exact size included, `pattern.spacing_mm`
+//!   (points are inserted where the placed pattern is larger than drawn), and `segment.*`
 //!   and `flatten.*`: when the rung's larger disc merged a neighbour that
 //!   made `flatten` split the anchor chart, and the pattern therefore does
 //!   not fit at the anchor (or only shrunk or clipped), `map` segments and
@@ -305,11 +306,13 @@ pub fn flatten_export(
 
 // ---- map -------------------------------------------------------------------
 
-/// All of `placement`, and `segment.*` and `flatten.*` for the exact-disc
-/// fallback of [`map_run`].
+/// All of `placement`, `pattern.spacing_mm` (kept on the surface: points
+/// are inserted where the placed pattern is larger than drawn), and
+/// `segment.*` and `flatten.*` for the exact-disc fallback of [`map_run`].
 pub fn map_params(job: &JobFile) -> Value {
     json!({
         "placement": job.job.placement,
+        "spacing_mm": job.job.pattern.spacing_mm,
         "segment": job.job.segment,
         "flatten": job.job.flatten,
     })
@@ -374,9 +377,12 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     Ok(StageOutput::new(surface))
 }
 
-/// The chart library's placement settings from `placement.*`.
-fn placement(p: &job::Placement) -> Placement {
+/// The chart library's placement settings from `placement.*`, with
+/// `pattern.spacing_mm` kept on the surface.
+fn placement(job: &JobFile) -> Placement {
+    let p = &job.job.placement;
     Placement {
+        spacing: Some(job.job.pattern.spacing_mm * 1e-3),
         anchor: p.anchor.as_ref().map(anchor),
         size: p.size_mm.map(|s| s * 1e-3),
         gamma: p.gamma,
@@ -411,7 +417,7 @@ fn place(
     job: &JobFile,
     atlas: &Atlas,
 ) -> Result<Placed, StageError> {
-    let placement = placement(&job.job.placement);
+    let placement = placement(job);
     let surface = robodraw_chart::map(mesh, atlas, strokes, &placement);
     if !rung_disc_cost_the_fit(job, atlas, &surface) {
         return Ok(Placed {

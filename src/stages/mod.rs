@@ -90,7 +90,9 @@ static STAGES: [StageDef; 10] = [
         // 3: every stroke's distortion under both flattening methods.
         // 4: without an anchor, charts whose ARAP folded are searched last.
         // 5: the artifact's `corner_angle_error_p99` over every corner (issue 11).
-        version: 5,
+        // 6: `pattern.spacing_mm` kept on the surface (points inserted where
+        //    the placed pattern is larger than drawn); the exact-disc fallback.
+        version: 6,
         inputs: &["mesh", "flatten", "pattern"],
         summary: "place the pattern on a chart and lift it onto the surface (3.3)",
         artifact: "SurfaceStrokes",

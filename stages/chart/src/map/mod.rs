@@ -32,6 +32,7 @@
 //! (`lift::ChartView::local_length_scale`). Searches run in UV; sizes the
 //! user gives or is told are surface sizes (ℓ at the pattern's centre).
 
+mod densify;
 mod distortion;
 pub(crate) mod field;
 mod lift;
@@ -110,6 +111,11 @@ pub struct Placement {
     pub clip: bool,
     /// Normal carried by every point.
     pub normals: NormalMode,
+    /// Largest distance between consecutive points on the surface, metres
+    /// (`pattern.spacing_mm`): where the placed pattern is larger than
+    /// drawn, points are inserted between the pattern's own
+    /// ([`densify`](densify::densify)). `None`: the pattern's points only.
+    pub spacing: Option<f64>,
 }
 
 impl Default for Placement {
@@ -124,6 +130,7 @@ impl Default for Placement {
             up: None,
             clip: false,
             normals: NormalMode::Interpolated,
+            spacing: None,
         }
     }
 }
@@ -592,8 +599,10 @@ fn map_on(
         chart_index: o.index,
     };
     let mut out = Lifted::default();
+    let max_step = p.spacing.map(|s| s / surface_scale);
     for (si, stroke) in strokes.strokes.iter().enumerate() {
-        lifter.stroke(si, stroke, &mut out)?;
+        let dense = max_step.and_then(|m| densify::densify(stroke, m));
+        lifter.stroke(si, dense.as_ref().unwrap_or(stroke), &mut out)?;
     }
     let surface = SurfaceStrokes {
         chart: atlas.charts[o.index].id,
@@ -958,6 +967,11 @@ fn validate(p: &Placement) -> Result<(), MapError> {
             p.margin,
             "a fraction of the pattern's size in [0, 0.5), e.g. 0.02",
         );
+    }
+    if let Some(s) = p.spacing
+        && !(s.is_finite() && s > 0.0)
+    {
+        return bad("spacing_mm", s * 1e3, "a length > 0");
     }
     if !p.rotation.is_finite() {
         return bad("rotation_deg", p.rotation.to_degrees(), "a finite angle");

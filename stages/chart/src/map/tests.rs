@@ -867,3 +867,44 @@ fn the_corner_error_p99_covers_every_corner_under_both_methods() {
         "the two flattenings place the corners differently"
     );
 }
+
+/// `spacing` holds on the surface: the zigzag (legs of 20.6 mm, 40 mm
+/// wide) placed at 80 mm on a plane has legs of 41.2 mm, so each becomes 42
+/// steps of ≤ 1 mm, on the straight leg (the zigzag's corners are listed,
+/// so they stay); placed at 20 mm with 11 mm spacing nothing is inserted.
+#[test]
+fn spacing_is_kept_on_the_surface_where_the_pattern_is_placed_larger() {
+    let mesh = testmesh::grid(13, 11, 0.2, 0.2);
+    let atlas = atlas_with(&mesh, |p| [p[0], p[1]]);
+    let mut pattern = zigzag();
+    pattern.strokes[0].corners = (1..8).collect();
+    let placement = |size: f64, spacing: f64| Placement {
+        anchor: Some(Anchor::Point([0.1, 0.1, 0.0])),
+        size: Some(size),
+        spacing: Some(spacing),
+        ..Default::default()
+    };
+    let out = map(&mesh, &atlas, &pattern, &placement(0.08, 1e-3)).unwrap();
+    let zig = &out.strokes[0].points;
+    assert_eq!(zig.len(), 8 * 42 + 1);
+    for w in zig.windows(2) {
+        let step = norm(sub(w[1].position, w[0].position));
+        assert!(step <= 1e-3 * (1.0 + 1e-9) && step > 0.9e-3, "step {step}");
+    }
+    // Each leg is straight: the inserted points lie on the chord between
+    // the two corners around them (the 3D turning is 0 there).
+    for k in 0..8 {
+        let (a, b) = (zig[42 * k].position, zig[42 * k + 42].position);
+        for p in &zig[42 * k + 1..42 * k + 42] {
+            let t = (p.position[0] - a[0]) / (b[0] - a[0]);
+            let on = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), 0.0];
+            assert!(close(p.position, on, 1e-12), "{:?} off the leg", p.position);
+        }
+    }
+    assert!(out.strokes[0].max_corner_angle_error_deg < 1e-6);
+    let small = map(&mesh, &atlas, &pattern, &placement(0.02, 11e-3)).unwrap();
+    assert_eq!(
+        small.strokes[0].points.len(),
+        pattern.strokes[0].points.len()
+    );
+}
