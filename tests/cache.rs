@@ -146,6 +146,12 @@ fn a_size_whose_rung_splits_the_anchor_chart_maps_on_the_exact_disc() {
         let text = String::from_utf8_lossy(&out.stderr);
         assert_eq!(text.contains(fallback), falls_back, "{size} mm: {text}");
         assert!(text.contains("placed at"), "{size} mm: {text}");
+        // The export finds the chart map placed the pattern on (after a
+        // fallback, in the exact disc's atlas, which it rebuilds).
+        let out_dir = sb.path().join(format!("map-{size}"));
+        let out = sb.export(&job, "map", &out_dir, &[]);
+        assert_code(&out, 0);
+        assert!(out_dir.join("placed.svg").is_file(), "{size} mm");
     }
 }
 

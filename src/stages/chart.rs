@@ -324,7 +324,7 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     let strokes = ctx.input::<Strokes>("pattern")?;
     let p = &ctx.job.job.placement;
     let placed = place(&mesh.mesh, &strokes, ctx.job, &atlas)?;
-    if placed.fell_back {
+    if placed.exact.is_some() {
         let size = p.size_mm.unwrap_or_default();
         ctx.note(format!(
             "flatten split the anchor chart segmented for the footprint's {:.1} mm rung, and the \
@@ -404,8 +404,9 @@ fn placement(job: &JobFile) -> Placement {
 /// What [`place`] did.
 struct Placed {
     surface: Result<SurfaceStrokes, robodraw_chart::MapError>,
-    /// The rung's atlas lost the fit and the exact disc's was used.
-    fell_back: bool,
+    /// The atlas of the disc at the exact size, when the rung's lost the
+    /// fit and this one was used: `surface.chart` is one of its charts.
+    exact: Option<Atlas>,
 }
 
 /// The pattern placed as `job` says on `atlas` (segmented for the job's
@@ -422,13 +423,13 @@ fn place(
     if !rung_disc_cost_the_fit(job, atlas, &surface) {
         return Ok(Placed {
             surface,
-            fell_back: false,
+            exact: None,
         });
     }
     let exact = segment_and_flatten(mesh, strokes, job, |size| size)?;
     Ok(Placed {
         surface: robodraw_chart::map(mesh, &exact, strokes, &placement),
-        fell_back: true,
+        exact: Some(exact),
     })
 }
 
@@ -632,12 +633,17 @@ fn distortion_notes(surface: &SurfaceStrokes, strokes: &Strokes) -> Vec<String> 
 
 pub fn map_export(
     artifacts: &Artifacts,
-    _job: &JobFile,
+    job: &JobFile,
     _opts: &ExportOptions,
 ) -> Result<Vec<ExportFile>, StageError> {
     let mesh = artifacts.get::<MeshArtifact>("mesh")?;
     let atlas = artifacts.get::<Atlas>("flatten")?;
     let surface = artifacts.get::<SurfaceStrokes>("map")?;
+    // The chart map drew on: the rung's atlas, or the exact disc's when map
+    // fell back to it (deterministic: the same decision map made).
+    let strokes = artifacts.get::<Strokes>("pattern")?;
+    let exact = place(&mesh.mesh, &strokes, job, &atlas)?.exact;
+    let atlas = exact.as_ref().unwrap_or(&atlas);
     let chart = atlas.charts.get(surface.chart as usize).ok_or_else(|| {
         StageError::new(format!(
             "map names chart {} but the atlas has {}",
