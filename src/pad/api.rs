@@ -61,9 +61,9 @@ pub struct Pad {
     /// One run at a time from this server (the cache lock orders it with
     /// other processes).
     runs: Mutex<()>,
-    /// Plan requests received so far: a plan stops before its next stage
-    /// once a newer one has come ([`RunOptions::stop`]), so a slider's
-    /// preview never waits for the rest of an older background check.
+    /// Plan requests received so far: a background check stops before its
+    /// next stage once a newer request has come ([`RunOptions::stop`]), so
+    /// a slider's preview never waits for the rest of an older check.
     plans: AtomicU64,
 }
 
@@ -205,7 +205,8 @@ impl Pad {
 
     /// Runs `job` up to `until`. `plan`: the number of this plan request
     /// (see [`Pad::plans`]), which stops when a newer one comes; `None`
-    /// (simulate) runs to the end. A stopped run answers `"stopped": true`.
+    /// (a preview, simulate) runs to the end. A stopped run answers
+    /// `"stopped": true`.
     fn run(&self, job: &JobFile, until: &str, plan: Option<u64>) -> Result<Value, ApiError> {
         let _one = self.runs.lock().unwrap_or_else(|p| p.into_inner());
         let cache = Cache::create(&self.cache).map_err(|e| environment(format!("error: {e}")))?;
@@ -457,7 +458,9 @@ async fn plan(
             }
             Err(e) => return Err(e),
         };
-        pad.run(&job, &req.until, Some(number))
+        // Only the background check gives way: a preview always finishes.
+        let stoppable = (req.until == "check").then_some(number);
+        pad.run(&job, &req.until, stoppable)
     })
     .await
     .map(Json)

@@ -376,7 +376,8 @@ async function plan() {
 }
 
 async function planCheck(gen) {
-  if (gen !== state.generation || state.checkInFlight) return;
+  // A preview in flight asks for its own check when it is shown.
+  if (gen !== state.generation || state.checkInFlight || state.previewInFlight) return;
   state.checkInFlight = true;
   try {
     const full = await api('/api/plan', { ...edit(), until: 'check' });
