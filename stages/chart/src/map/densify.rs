@@ -167,6 +167,29 @@ mod tests {
     }
 
     #[test]
+    fn a_closed_square_keeps_its_corners_seam_included() {
+        // 10 mm square, closed, every point a corner (the seam as 0 and 4).
+        let sq = vec![
+            [0.0, 0.0],
+            [0.01, 0.0],
+            [0.01, 0.01],
+            [0.0, 0.01],
+            [0.0, 0.0],
+        ];
+        let d = densify(&stroke(sq, true, vec![0, 1, 2, 3, 4]), 2.5e-3).unwrap();
+        assert_eq!(d.points.len(), 17);
+        assert_eq!(d.corners, vec![0, 4, 8, 12, 16]);
+        for (k, q) in d.points.iter().enumerate() {
+            let on_edge = q[0].abs() < 1e-15
+                || q[1].abs() < 1e-15
+                || (q[0] - 0.01).abs() < 1e-15
+                || (q[1] - 0.01).abs() < 1e-15;
+            assert!(on_edge, "point {k} {q:?} is off the square");
+        }
+        assert_eq!(d.points[16], d.points[0]);
+    }
+
+    #[test]
     fn corners_and_straight_runs_stay_as_drawn() {
         // An L: (0,0) → (10,0) → (10,10) mm, corner at 1.
         let s = stroke(vec![[0.0, 0.0], [0.01, 0.0], [0.01, 0.01]], false, vec![1]);
