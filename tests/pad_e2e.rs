@@ -406,11 +406,12 @@ fn slider_to_preview_on_the_stanford_bunny() {
         "the mesh",
     );
     eprintln!(
-        "pad_e2e: bunny page loaded (load event) in {:.0} ms, mesh shown {:.0} ms after navigation",
+        "pad_e2e: bunny page loaded (load event) in {:.0} ms, mesh shown {:.0} ms after navigation; WebGL renderer {}",
         b.eval("return performance.getEntriesByType('navigation')[0].loadEventEnd")
             .as_f64()
             .unwrap(),
-        t0.elapsed().as_secs_f64() * 1e3
+        t0.elapsed().as_secs_f64() * 1e3,
+        b.eval("return window.padGlRenderer")
     );
     wait_preview(&b);
     // Sizes that fit at this anchor (the job's 30 mm and around it; at

@@ -185,7 +185,26 @@ $('load').onchange = async (e) => {
 // ---------------------------------------------------------------- 3D view
 
 const view = $('view');
-const renderer = new THREE.WebGLRenderer({ canvas: view, antialias: true, preserveDrawingBuffer: true });
+
+// The WebGL renderer's name. A software rasteriser (SwiftShader in headless
+// Chromium or on a machine without a GPU, llvmpipe) draws every sample of a
+// multisampled frame on the CPU: 4× the work per frame, and the preview
+// waits for the frame. So no multisampling there; a GPU keeps it.
+function glRenderer() {
+  try {
+    const gl = document.createElement('canvas').getContext('webgl2');
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER);
+    const lose = gl.getExtension('WEBGL_lose_context');
+    if (lose) lose.loseContext();
+    return String(name);
+  } catch (err) {
+    return '';
+  }
+}
+window.padGlRenderer = glRenderer();
+const softwareGl = /swiftshader|llvmpipe|softpipe|software/i.test(window.padGlRenderer);
+const renderer = new THREE.WebGLRenderer({ canvas: view, antialias: !softwareGl, preserveDrawingBuffer: true });
 const scene = new THREE.Scene();
 scene.background = new THREE.Color(0xe9ecef);
 const camera = new THREE.PerspectiveCamera(35, 1, 0.1, 1e6);
