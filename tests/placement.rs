@@ -199,7 +199,7 @@ fn a_size_that_does_not_fit_at_the_anchor_names_the_largest_and_the_nearest_anch
                 common::assert_code(&out, 0);
             }
             None => assert!(
-                err.contains("it fits near this anchor only on this chart, not on the chart segment cuts around those anchors"),
+                err.contains("it fits near this anchor only on this chart, not on the chart segment cuts around the nearest such anchor"),
                 "{err}"
             ),
         }

@@ -335,7 +335,7 @@ pub fn map_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     }
     let surface = match placed.surface {
         Err(robodraw_chart::MapError::DoesNotFitAtAnchor(mut e)) => {
-            confirm_nearest(&mesh.mesh, &strokes, ctx.job, &mut e)?;
+            confirm_nearest(&mesh.mesh, &strokes, ctx.job, &mut e);
             Err(robodraw_chart::MapError::DoesNotFitAtAnchor(e))
         }
         r => r,
@@ -447,56 +447,40 @@ fn segment_and_flatten(
         .map_err(|e| StageError::new(format!("map: flatten again: {e}")))
 }
 
-/// Tries of [`confirm_nearest`]: the hint, then up to two hints of the
-/// charts cut around the previous ones.
-const NEAREST_TRIES: usize = 3;
-
 /// The nearest anchor where the size fits is found on the chart cut for
 /// the job's anchor, but a job anchored there has its chart cut around the
 /// new anchor, which may differ (issue 11: on the rabbit at 110–125 mm the
 /// hinted anchor then failed). So the hint is confirmed here as that job
 /// would run (its rung's segment and flatten, then [`place`]), at the
-/// anchor rounded as the message prints it. If it does not hold, the
-/// re-cut chart's own hint is tried, up to [`NEAREST_TRIES`] anchors; the
-/// first that holds is named, with the distance summed along the way, and
-/// if none does the message says the nearby anchors did not hold.
-/// This costs one segment and flatten per try (0.3–1 s on the bunny), and
-/// only in a refusal.
+/// anchor rounded as the message prints it; if it does not hold there, the
+/// message says so instead of naming it. (Following the re-cut chart's own
+/// hint further was tried: on the rabbit's flank at 105–125 mm it never
+/// found an anchor the first hint had not.) This costs one segment and
+/// flatten (0.3–1 s on the bunny), and only in a refusal with a hint.
 fn confirm_nearest(
     mesh: &robodraw_mesh::Mesh,
     strokes: &Strokes,
     job: &JobFile,
     e: &mut robodraw_chart::NotFitAtAnchor,
-) -> Result<(), StageError> {
-    let Some(first) = e.nearest.take() else {
-        return Ok(());
+) {
+    let Some(hint) = e.nearest.take() else {
+        return;
     };
-    let (mut hint, mut distance) = (first, first.distance);
-    for _ in 0..NEAREST_TRIES {
-        let point_mm = hint.point.map(|c| (c * 1e4).round() / 10.0);
-        let mut moved = job.clone();
-        moved.job.placement.anchor = Some(job::Anchor::PointMm(point_mm));
-        let atlas = segment_and_flatten(mesh, strokes, &moved, footprint_width_mm)?;
-        match place(mesh, strokes, &moved, &atlas)?.surface {
-            Ok(_) => {
-                e.nearest = Some(robodraw_chart::NearestAnchor {
-                    point: point_mm.map(|c| c * 1e-3),
-                    distance,
-                });
-                return Ok(());
-            }
-            Err(robodraw_chart::MapError::DoesNotFitAtAnchor(next)) => match next.nearest {
-                Some(n) => {
-                    distance += n.distance;
-                    hint = n;
-                }
-                None => break,
-            },
-            Err(_) => break,
-        }
+    let point_mm = hint.point.map(|c| (c * 1e4).round() / 10.0);
+    let mut moved = job.clone();
+    moved.job.placement.anchor = Some(job::Anchor::PointMm(point_mm));
+    // A hint that cannot even be cut around is not confirmed either.
+    let holds = segment_and_flatten(mesh, strokes, &moved, footprint_width_mm)
+        .and_then(|atlas| place(mesh, strokes, &moved, &atlas))
+        .is_ok_and(|placed| placed.surface.is_ok());
+    if holds {
+        e.nearest = Some(robodraw_chart::NearestAnchor {
+            point: point_mm.map(|c| c * 1e-3),
+            ..hint
+        });
+    } else {
+        e.nearest_refuted = true;
     }
-    e.nearest_refuted = true;
-    Ok(())
 }
 
 /// Whether the rung's disc (larger than the pattern's, [`footprint_width_mm`])

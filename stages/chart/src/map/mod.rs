@@ -361,7 +361,7 @@ fn does_not_fit(e: &NotFitAtAnchor) -> String {
         (Some(w), None) if *nearest_refuted => {
             s += &format!(
                 "; at size_mm = {:.1} it fits near this anchor only on this chart, not on the \
-                 chart segment cuts around those anchors: move the anchor to a larger, flatter \
+                 chart segment cuts around the nearest such anchor: move the anchor to a larger, flatter \
                  area or lower the size",
                 w * 1e3
             )
