@@ -114,7 +114,7 @@ pub struct Placement {
     /// Largest distance between consecutive points on the surface, metres
     /// (`pattern.spacing_mm`): where the placed pattern is larger than
     /// drawn, points are inserted between the pattern's own
-    /// ([`densify`](densify::densify)). `None`: the pattern's points only.
+    /// (module `densify`). `None`: the pattern's points only.
     pub spacing: Option<f64>,
 }
 
