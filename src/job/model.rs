@@ -35,6 +35,9 @@ pub struct Job {
     /// Pen path: transitions, order, speeds (thesis 3.4, 5.2.1).
     #[serde(default)]
     pub path: PathSettings,
+    /// The time law along the path (thesis Fig 3.4; chapter 7's outlook).
+    #[serde(default)]
+    pub timing: Timing,
     /// Contact force schedule (thesis 5.2.3).
     #[serde(default)]
     pub force: Force,
@@ -424,6 +427,31 @@ impl Default for PathSettings {
             max_key_turn_deg: default_max_key_turn(),
         }
     }
+}
+
+/// `[timing]`: which time law the pen follows.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Timing {
+    /// `"smooth"` (default): the `timing` stage's C2 Cartesian law with the
+    /// fixed caps of `[path]`. `"time_optimal"`: `check` re-times that path
+    /// in joint space (TOPP-RA: joint velocity, acceleration and torque
+    /// limits with the contact force, the `[path]` speeds and angular speed
+    /// as caps), smooths it to continuous acceleration with bounded jerk
+    /// and checks it again; the rests and contact ramps stay.
+    #[serde(default)]
+    pub method: TimingMethod,
+}
+
+/// The time law (`timing.method`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TimingMethod {
+    /// The Cartesian C2 law of `timing` (thesis Fig 3.4).
+    #[default]
+    Smooth,
+    /// Time-optimal in joint space along the checked path (issue 13).
+    TimeOptimal,
 }
 
 /// Stroke order.

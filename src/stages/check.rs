@@ -4,7 +4,7 @@ use std::fmt::Write;
 
 use serde_json::{Value, json};
 
-use robodraw_check::{CheckConfig, JointPlan};
+use robodraw_check::{CheckConfig, JointPlan, OptimalConfig};
 use robodraw_path::Trajectory;
 use robodraw_runtime::{Mount, RobotModel, Tool};
 
@@ -21,7 +21,32 @@ pub fn params(job: &JobFile) -> Value {
     if let Some(o) = robot.as_object_mut() {
         o.remove("urdf");
     }
-    json!({ "robot": robot, "force": { "limit_n": job.job.force.limit_n } })
+    let mut params = json!({ "robot": robot, "force": { "limit_n": job.job.force.limit_n } });
+    // The time-optimal law's keys join the key only when it is chosen, so
+    // "smooth" jobs keep their cache entries.
+    if job.job.timing.method == job::TimingMethod::TimeOptimal {
+        let p = &job.job.path;
+        params["timing"] = json!({ "method": "time_optimal" });
+        params["path"] = json!({
+            "speed_mm_s": p.speed_mm_s,
+            "travel_speed_mm_s": p.travel_speed_mm_s,
+            "accel_mm_s2": p.accel_mm_s2,
+            "angular_speed_deg_s": p.angular_speed_deg_s,
+        });
+    }
+    params
+}
+
+/// The time-optimal law's settings from the job (mm, deg → SI).
+fn optimal_config(job: &JobFile) -> OptimalConfig {
+    let p = &job.job.path;
+    OptimalConfig {
+        speed: p.speed_mm_s * 1e-3,
+        travel_speed: p.travel_speed_mm_s * 1e-3,
+        angular_speed: p.angular_speed_deg_s.to_radians(),
+        accel: p.accel_mm_s2 * 1e-3,
+        ..OptimalConfig::default()
+    }
 }
 
 pub fn sources(job: &JobFile) -> Vec<SourceSpec> {
@@ -80,8 +105,23 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         force_limit: ctx.job.job.force.limit_n,
         ..CheckConfig::default()
     };
-    let plan = robodraw_check::check(&traj, &model, &cfg)
-        .map_err(|e| StageError::new(format!("check: the plan is refused: {e}")))?;
+    let plan = match ctx.job.job.timing.method {
+        job::TimingMethod::Smooth => robodraw_check::check(&traj, &model, &cfg),
+        job::TimingMethod::TimeOptimal => {
+            robodraw_check::check_time_optimal(&traj, &model, &cfg, &optimal_config(ctx.job))
+        }
+    }
+    .map_err(|e| StageError::new(format!("check: the plan is refused: {e}")))?;
+    if let Some(r) = &plan.retimed {
+        ctx.note(format!(
+            "time-optimal: {:.2} s instead of {:.2} s ({:+.0} %), drawing {:.2} s, travel {:.2} s",
+            r.duration(),
+            traj.duration(),
+            100.0 * (r.duration() / traj.duration() - 1.0),
+            r.report.draw_time,
+            r.report.travel_time
+        ));
+    }
     let p = &plan.peaks;
     let use_of = |v: &[f64; 7], l: &[f64; 7]| {
         (0..7)
@@ -122,7 +162,7 @@ pub fn export(
         ExportFile::text("joints.csv", csv),
         artifact_json::<JointPlan>(artifacts, "check")?,
     ];
-    files.extend(handoff_files(&plan, &traj)?);
+    files.extend(handoff_files(&plan, plan.trajectory(&traj))?);
     Ok(files)
 }
 

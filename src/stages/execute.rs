@@ -42,7 +42,8 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     let job = &ctx.job.job;
     let inputs = ExecuteInputs {
         mesh: &mesh.mesh,
-        trajectory: &traj,
+        // the re-timed trajectory when `check` made the law time-optimal
+        trajectory: plan.trajectory(&traj),
         plan: &plan,
         model: &model,
         target_force_n: job.force.target_n,

@@ -180,3 +180,48 @@ pub fn cartesian_speed(model: &RobotModel, path: &JointPath, v_max: f64) -> Firs
         x_max,
     }
 }
+
+/// `‖p̈‖ ≤ a` for the tool tip with `p̈ = p' u + p'' x`, from `p'` and `p''`
+/// per grid point (`dp`, `ddp`). `p̈` lies in the plane of `p'` and `p''`;
+/// there the disc of radius `a` is replaced by the regular octagon inside
+/// it (four two-sided rows `|d_k · p̈| ≤ a cos(π/8)`, `d_k` 45° apart from
+/// the tangent), so the limit holds exactly and costs at most 7.6 % of it.
+pub fn cartesian_acceleration(dp: &[[f64; 3]], ddp: &[[f64; 3]], a_max: f64) -> SecondOrder {
+    assert_eq!(dp.len(), ddp.len(), "one p'' per p'");
+    const DIM: usize = 4;
+    // (cos, sin) of 0°, 45°, 90°, 135°, exactly: `cos 90°` must be 0, not
+    // 6e-17 — a row `6e-17 u + b x ≤ h` at `x` on its cap would turn the
+    // rounding of `h − b x` into a bound on `u` of either sign.
+    const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
+    const DIRECTIONS: [(f64, f64); DIM] = [(1.0, 0.0), (H, H), (0.0, 1.0), (-H, H)];
+    let n = dp.len();
+    let (mut a, mut b) = (vec![0.0; n * DIM], vec![0.0; n * DIM]);
+    for i in 0..n {
+        let (d1, d2) = (
+            nalgebra::Vector3::from(dp[i]),
+            nalgebra::Vector3::from(ddp[i]),
+        );
+        let speed = d1.norm();
+        let e1 = if speed > 0.0 {
+            d1 / speed
+        } else {
+            nalgebra::Vector3::x()
+        };
+        let along = e1.dot(&d2);
+        let across = (d2 - e1 * along).norm();
+        for (k, &(cos, sin)) in DIRECTIONS.iter().enumerate() {
+            a[i * DIM + k] = speed * cos;
+            b[i * DIM + k] = along * cos + across * sin;
+        }
+    }
+    let h = a_max * (std::f64::consts::PI / 8.0).cos();
+    SecondOrder {
+        limit: Limit::CartesianAcceleration,
+        dim: DIM,
+        a,
+        b,
+        c: vec![0.0; n * DIM],
+        lo: vec![-h; DIM],
+        hi: vec![h; DIM],
+    }
+}

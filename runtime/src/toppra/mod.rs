@@ -45,10 +45,10 @@ mod law;
 mod lp;
 
 pub use constraints::{
-    IIWA14_ACCELERATION_LIMITS, JointPath, cartesian_speed, joint_acceleration, joint_torque,
-    joint_velocity,
+    IIWA14_ACCELERATION_LIMITS, JointPath, cartesian_acceleration, cartesian_speed,
+    joint_acceleration, joint_torque, joint_velocity,
 };
-pub use law::{PathState, TimeLaw};
+pub use law::{PathState, SmoothLaw, SmoothPiece, TimeLaw};
 
 use lp::{Certificate, StageLp, Tag};
 
@@ -63,12 +63,19 @@ pub enum Limit {
     JointTorque,
     /// Speed of the tool tip ‖ṗ‖ ≤ v.
     CartesianSpeed,
+    /// Angular speed of the tool ‖ω‖ ≤ ω_max.
+    AngularSpeed,
+    /// Acceleration of the tool tip ‖p̈‖ ≤ a.
+    CartesianAcceleration,
 }
 
 impl Limit {
     /// Whether component `j` is a joint (numbered `j + 1` on the robot).
     fn per_joint(self) -> bool {
-        !matches!(self, Limit::CartesianSpeed)
+        !matches!(
+            self,
+            Limit::CartesianSpeed | Limit::AngularSpeed | Limit::CartesianAcceleration
+        )
     }
 }
 
@@ -79,6 +86,8 @@ impl std::fmt::Display for Limit {
             Limit::JointAcceleration => "acceleration",
             Limit::JointTorque => "torque",
             Limit::CartesianSpeed => "Cartesian speed",
+            Limit::AngularSpeed => "angular speed",
+            Limit::CartesianAcceleration => "Cartesian acceleration",
         })
     }
 }

@@ -468,3 +468,91 @@ fn zero_speed_cap_stops_or_stalls() {
         Err(ToppraError::Stalled { index: 5, .. })
     ));
 }
+
+/// `s, ṡ, s̈` of a smooth law at time `t` (clamped to it).
+fn smooth_state(law: &SmoothLaw, t: f64) -> [f64; 3] {
+    let mut start = 0.0;
+    for (k, p) in law.pieces.iter().enumerate() {
+        if t < start + p.duration || k + 1 == law.pieces.len() {
+            let x = (t - start).clamp(0.0, p.duration);
+            let c = &p.s;
+            return [
+                ((c[3] * x + c[2]) * x + c[1]) * x + c[0],
+                (3.0 * c[3] * x + 2.0 * c[2]) * x + c[1],
+                6.0 * c[3] * x + 2.0 * c[2],
+            ];
+        }
+        start += p.duration;
+    }
+    unreachable!("a law has pieces")
+}
+
+#[test]
+fn smoothed_law_is_c2_with_bounded_jerk_and_keeps_the_bang_bang_limits() {
+    let (l, v, a, window) = (0.3, 0.1, 1.0, 0.05);
+    let law = parameterize(&bang_bang(uniform(301, l), v, a)).unwrap();
+    let smooth = law.smoothed(window);
+    assert!((smooth.duration() - (law.duration() + window)).abs() < 1e-9);
+    let mut t = 0.0;
+    let last = smooth.pieces.len() - 1;
+    for (k, p) in smooth.pieces.iter().enumerate() {
+        // continuity of s, ṡ, s̈ at every piece boundary
+        let end = smooth_state(&smooth, t + p.duration - 1e-12);
+        if k < last {
+            let next = smooth_state(&smooth, t + p.duration + 1e-12);
+            for d in 0..3 {
+                assert!((end[d] - next[d]).abs() < 1e-8, "piece {k}, derivative {d}");
+            }
+        }
+        // the jerk is 6 c3: bounded by 2 max|s̈| / T
+        assert!(
+            6.0 * p.s[3].abs() <= 2.0 * a / window * (1.0 + 1e-9),
+            "piece {k}"
+        );
+        t += p.duration;
+    }
+    let first = smooth_state(&smooth, 0.0);
+    let end = smooth_state(&smooth, smooth.duration());
+    assert_eq!(first, [0.0, 0.0, 0.0], "starts at rest");
+    assert!((end[0] - l).abs() < 1e-9 && end[1].abs() < 1e-9 && end[2].abs() < 1e-6);
+    // the velocity and acceleration caps hold at dense samples
+    for k in 0..=10_000 {
+        let [_, sd, sdd] = smooth_state(&smooth, smooth.duration() * k as f64 / 10_000.0);
+        assert!((-1e-12..=v * (1.0 + 1e-9)).contains(&sd), "ṡ = {sd}");
+        assert!(sdd.abs() <= a * (1.0 + 1e-9), "s̈ = {sdd}");
+    }
+}
+
+#[test]
+fn cartesian_acceleration_keeps_the_full_vector_on_a_circle() {
+    // A tip on a circle of radius r, parameterised by arc length: p' is the
+    // unit tangent, p'' = −n / r, so ‖p̈‖² = s̈² + (ṡ²/r)².
+    let (r, a, l) = (0.05, 1.0, 0.2);
+    let grid = uniform(201, l);
+    let (dp, ddp): (Vec<[f64; 3]>, Vec<[f64; 3]>) = grid
+        .iter()
+        .map(|&s| {
+            let (sin, cos) = (s / r).sin_cos();
+            ([-sin, cos, 0.0], [-cos / r, -sin / r, 0.0])
+        })
+        .unzip();
+    let path = line_path(&grid);
+    let problem = Problem::at_rest(grid.clone())
+        .with_first_order(joint_velocity(&path, &[10.0]))
+        .with_second_order(cartesian_acceleration(&dp, &ddp, a));
+    let law = parameterize(&problem).unwrap();
+    let mut reached: f64 = 0.0;
+    for i in 0..law.u.len() {
+        // collocation: the constraint holds for (u_i, x_i) at point i
+        let acc = (law.u[i].powi(2) + (law.x[i] / r).powi(2)).sqrt();
+        eprintln!(
+            "{i} u {} x {} K {:?}",
+            law.u[i], law.x[i], law.controllable[i]
+        );
+        assert!(acc <= a * (1.0 + 1e-9), "‖p̈‖ = {acc} at point {i}");
+        reached = reached.max(acc);
+    }
+    // the octagon inside the disc gives away at most 1 − cos(π/8)
+    let h = a * (std::f64::consts::PI / 8.0).cos();
+    assert!(reached >= h * (1.0 - 1e-9), "only {reached} of {a} used");
+}

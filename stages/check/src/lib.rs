@@ -25,8 +25,10 @@
 //! only by the sampling, which the runtime's own guards cover at 8 kHz.
 
 pub mod handoff;
+mod optimal;
 mod plan;
 
+pub use optimal::{FRACTIONS, OptimalConfig, check_time_optimal};
 pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, check};
 
 /// Bumped whenever the check's output for the same inputs changes.
@@ -34,4 +36,6 @@ pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, check};
 /// of the standard library's (the same plans on every job the tests run
 /// and on the 10,000-stroke bench, bit for bit; a plan could differ only
 /// where two grid paths cost the same to the last bits).
-pub const VERSION: u32 = 3;
+/// 4: the plan carries the re-timed trajectory (`retimed`, `None` unless
+/// `timing.method = "time_optimal"`).
+pub const VERSION: u32 = 4;

@@ -51,6 +51,17 @@ pub struct JointPlan {
     pub config: String,
     /// Peak use of each limit.
     pub peaks: Peaks,
+    /// The trajectory these joints follow when the check re-timed the one
+    /// it was given (`timing.method = "time_optimal"`); `None`: the given
+    /// one (the `transform` artifact).
+    pub retimed: Option<Trajectory>,
+}
+
+impl JointPlan {
+    /// The trajectory the plan follows: the re-timed one, or `given`.
+    pub fn trajectory<'a>(&'a self, given: &'a Trajectory) -> &'a Trajectory {
+        self.retimed.as_ref().unwrap_or(given)
+    }
 }
 
 /// Largest values over the plan, per joint, with the limits they are held to.
@@ -143,6 +154,26 @@ pub enum CheckError {
         value: f64,
         /// Limit, N m.
         limit: f64,
+    },
+    /// No time law along the checked joint path keeps the limits
+    /// (`timing.method = "time_optimal"`).
+    #[error(
+        "at t = {t:.3} s of the smooth plan (segment {segment}) no time law keeps the limits: {reason}; \
+         the path itself needs more than the robot has there: move the object (pose.*) or the pattern (placement.*), or lower force.target_n"
+    )]
+    NoTimeLaw {
+        /// Where, in the smooth plan, s.
+        t: f64,
+        /// Index of the trajectory segment.
+        segment: usize,
+        /// The solver's reason (the limit and joint).
+        reason: String,
+    },
+    /// The re-timed laws do not fit the trajectory: a bug.
+    #[error("re-timing the plan failed: {reason}; please report this")]
+    Retime {
+        /// What did not fit.
+        reason: String,
     },
     /// The desired force exceeds the job's limit.
     #[error(
@@ -252,6 +283,7 @@ pub fn check(
         arm_angles,
         config: solution.config.to_string(),
         peaks,
+        retimed: None,
     })
 }
 

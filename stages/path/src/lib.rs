@@ -44,12 +44,14 @@ pub mod geom;
 pub mod grid;
 pub mod order;
 pub mod pose;
+pub mod retime;
 pub mod spline;
 pub mod timeline;
 pub mod timing;
 pub mod transform;
 
 pub use budget::{MAX_DURATION_S, TooLong};
+pub use retime::{Motion, MotionLaw, Rates, motions, retime};
 pub use spline::{
     CurvePiece, CurveSegment, Curves, Parameterization, SegmentKind, SplineConfig, SplineReport,
     StrokeOrder, spline, spline_on,
@@ -176,6 +178,12 @@ pub enum PathError {
     /// The plan lasts (or would last at least) longer than robodraw checks.
     #[error("{0}")]
     TooLong(TooLong),
+    /// A re-timing's laws do not fit the trajectory (a bug in the caller).
+    #[error("re-timing the trajectory: {reason}")]
+    Retime {
+        /// What did not fit.
+        reason: String,
+    },
     /// Making a picture failed.
     #[error("picture: {message}")]
     Image {

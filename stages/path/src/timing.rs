@@ -507,7 +507,7 @@ fn poly_d(c: &[f64; 5], x: f64) -> f64 {
 }
 
 /// Coefficients of `p(x + a)`.
-fn shift(c: &[f64; 5], a: f64) -> [f64; 5] {
+pub(crate) fn shift(c: &[f64; 5], a: f64) -> [f64; 5] {
     [
         poly_at(c, a),
         poly_d(c, a),
@@ -519,7 +519,7 @@ fn shift(c: &[f64; 5], a: f64) -> [f64; 5] {
 
 /// The `τ` in `[lo, hi]` where the non-decreasing quartic reaches `target`
 /// (safeguarded Newton).
-fn solve(c: &[f64; 5], target: f64, lo: f64, hi: f64) -> f64 {
+pub(crate) fn solve(c: &[f64; 5], target: f64, lo: f64, hi: f64) -> f64 {
     let (mut lo, mut hi) = (lo, hi);
     let mut x = 0.5 * (lo + hi);
     for _ in 0..100 {

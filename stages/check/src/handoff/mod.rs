@@ -331,6 +331,7 @@ mod tests {
                 position_margin: zero,
                 force: 0.0,
             },
+            retimed: None,
         }
     }
 

@@ -1,0 +1,507 @@
+//! `timing.method = "time_optimal"` (issue 13): the checked plan re-timed
+//! in joint space by TOPP-RA, made C2, and checked again.
+//!
+//! Flow (one place per concern):
+//! 1. `timing` gives the path a feasible C2 law ("smooth"), `transform`
+//!    puts it in the base frame and [`check`] solves the arm-angle IK along
+//!    it: that joint path `q(s)` is what the robot will follow, whatever the
+//!    speed.
+//! 2. Every motion between rests ([`robodraw_path::motions`]) is
+//!    re-parameterised on a grid of its own check samples, thinned to
+//!    [`OptimalConfig::grid_step`] of path parameter: `q'` and `q''` by
+//!    differences, and the limits of [`robodraw_runtime::toppra`] — joint
+//!    velocity, the iiwa's acceleration table, joint torques with the
+//!    planned contact force's `Jᵀf` while drawing, the tip speed
+//!    (`path.speed_mm_s` pen down, `path.travel_speed_mm_s` otherwise) and
+//!    the tool's angular speed (`path.angular_speed_deg_s`). The rests, and
+//!    the contact ramps in them, stay as `timing` placed them.
+//! 3. The law is smoothed to continuous acceleration with bounded jerk
+//!    ([`TimeLaw::smoothed`]); its first-order caps were eroded by the
+//!    window's length of path first, so the smoothed speeds keep them.
+//! 4. [`robodraw_path::retime`] writes the laws into the trajectory, and
+//!    [`check`] judges it from scratch, at its own 5 ms samples. The solve
+//!    uses a fraction of the velocity, acceleration and torque limits
+//!    ([`FRACTIONS`]) because the collocation law and the smoothing may
+//!    exceed a limit by a little between grid points, and the re-check
+//!    solves its own arm angles; if the re-check refuses the plan for a
+//!    velocity or torque, the next, smaller fraction is tried. A plan that
+//!    still breaks a limit at the smallest is refused with the re-check's
+//!    error (time and joint).
+
+use rayon::prelude::*;
+use robodraw_path::{Motion, MotionLaw, Rates, Trajectory, motions, retime};
+use robodraw_runtime::nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector6};
+use robodraw_runtime::toppra::{
+    self, FirstOrder, IIWA14_ACCELERATION_LIMITS, JointPath, Limit, Problem, TimeLaw,
+};
+use robodraw_runtime::{Joints, N_JOINTS, RobotModel};
+
+use crate::plan::{CheckConfig, CheckError, JointPlan, check};
+
+/// Settings of the time-optimal law, SI units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptimalConfig {
+    /// Tip speed cap while drawing, m/s (`path.speed_mm_s`).
+    pub speed: f64,
+    /// Tip speed cap elsewhere, m/s (`path.travel_speed_mm_s`).
+    pub travel_speed: f64,
+    /// The tool's angular speed cap, rad/s (`path.angular_speed_deg_s`).
+    pub angular_speed: f64,
+    /// The tip's acceleration limit near the surface, m/s²
+    /// (`path.accel_mm_s2`; see `touch_zone`).
+    pub accel: f64,
+    /// How far along a travel from either end the tip's acceleration is
+    /// limited by `accel`, m. Everywhere else only the joint limits bound
+    /// it. Why: on the rabbit job a travel that reached the surface at
+    /// the joints' accelerations (1.2 m/s² at the tip) left the simulated
+    /// hybrid controller pressing 10–40 N during the next contact ramp (the
+    /// run was stopped); with the last and first 3 mm at `accel` the run
+    /// draws as with the smooth law (ink p95 0.34 mm, coverage 100 %).
+    pub touch_zone: f64,
+    /// Joint acceleration limits, rad/s².
+    pub acceleration: [f64; N_JOINTS],
+    /// Smallest step of path parameter between grid points, m.
+    pub grid_step: f64,
+    /// The averaging window that makes the law C2, s: the jerk is at most
+    /// `2 max|s̈| / window`.
+    pub jerk_window: f64,
+}
+
+impl Default for OptimalConfig {
+    /// 1 mm grid steps (≈ 5 ms of drawing at 200 mm/s; at the iiwa's speeds
+    /// the collocation error stays within the [`FRACTIONS`] margin), a
+    /// 50 ms window (the law's `s̈` steps become 50 ms ramps: the torque
+    /// rises no faster than the joint controllers track at 8 kHz), the
+    /// iiwa's acceleration table.
+    fn default() -> Self {
+        OptimalConfig {
+            speed: 0.02,
+            travel_speed: 0.06,
+            angular_speed: 30f64.to_radians(),
+            accel: 0.2,
+            touch_zone: 3e-3,
+            acceleration: IIWA14_ACCELERATION_LIMITS,
+            grid_step: 1e-3,
+            jerk_window: 0.05,
+        }
+    }
+}
+
+/// Fractions of the joint limits the solve uses, in the order tried.
+pub const FRACTIONS: [f64; 3] = [0.95, 0.85, 0.7];
+
+/// Checks `traj`, re-times it time-optimally along the checked joint path
+/// and checks the result (see the module documentation). The plan's
+/// [`JointPlan::retimed`] holds the re-timed trajectory.
+pub fn check_time_optimal(
+    traj: &Trajectory,
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    opt: &OptimalConfig,
+) -> Result<JointPlan, CheckError> {
+    let smooth = check(traj, model, cfg)?;
+    let mut last = None;
+    for &fraction in &FRACTIONS {
+        let retimed = retime_plan(traj, &smooth, model, cfg, opt, fraction)?;
+        match check(&retimed, model, cfg) {
+            Ok(mut plan) => {
+                plan.retimed = Some(retimed);
+                return Ok(plan);
+            }
+            Err(e @ (CheckError::Velocity { .. } | CheckError::Torque { .. })) => last = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last.expect("at least one fraction is tried"))
+}
+
+/// The trajectory with every motion re-timed on `plan`'s joint path, the
+/// joint limits scaled by `fraction`.
+fn retime_plan(
+    traj: &Trajectory,
+    plan: &JointPlan,
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    opt: &OptimalConfig,
+    fraction: f64,
+) -> Result<Trajectory, CheckError> {
+    let limits = Scaled::new(model, cfg, opt, fraction);
+    let laws = motions(traj)
+        .par_iter()
+        .map(|m| motion_law(traj, plan, model, opt, &limits, m))
+        .collect::<Result<Vec<_>, _>>()?;
+    retime(traj, &laws).map_err(|e| CheckError::Retime {
+        reason: e.to_string(),
+    })
+}
+
+/// The joint limits the solve uses.
+struct Scaled {
+    velocity: [f64; N_JOINTS],
+    acceleration: [f64; N_JOINTS],
+    torque: [f64; N_JOINTS],
+}
+
+impl Scaled {
+    fn new(model: &RobotModel, cfg: &CheckConfig, opt: &OptimalConfig, fraction: f64) -> Self {
+        let f = fraction * cfg.limit_fraction;
+        let l = model.limits();
+        Scaled {
+            velocity: l.velocity.map(|v| v * f),
+            acceleration: opt.acceleration.map(|a| a * fraction),
+            torque: l.effort.map(|t| t * f),
+        }
+    }
+}
+
+/// The grid of one motion: check sample indices, thinned.
+struct Grid {
+    samples: Vec<usize>,
+    s: Vec<f64>,
+}
+
+fn grid(traj: &Trajectory, plan: &JointPlan, m: &Motion, step: f64) -> Grid {
+    let n = plan.joints.len();
+    let k0 = ((m.t[0] / plan.period).floor() as usize).min(n - 1);
+    let k1 = ((m.t[1] / plan.period).ceil() as usize).min(n - 1);
+    let tl = &traj.timeline;
+    let at = |k: usize| m.s_at(tl, (k as f64 * plan.period).min(plan.duration));
+    let mut g = Grid {
+        samples: vec![k0],
+        s: vec![m.s[0]],
+    };
+    // Graded towards the rests: the law's first and last intervals start
+    // and end at rest with one constant s̈, which costs `√(2Δ/s̈)` each, so
+    // the steps shrink geometrically (ratio 1.25) to `step / 20` there; the
+    // smooth law's samples are dense near its rests.
+    let spacing = |s: f64| (0.25 * (s - m.s[0]).min(m.s[1] - s)).clamp(step / 20.0, step);
+    for k in k0 + 1..k1 {
+        let s = at(k);
+        let h = spacing(s);
+        if s - g.s[g.s.len() - 1] >= h && m.s[1] - s >= h {
+            g.samples.push(k);
+            g.s.push(s);
+        }
+    }
+    g.samples.push(k1);
+    g.s.push(m.s[1]);
+    g
+}
+
+/// The time-optimal, smoothed law of one motion; a motion too short for a
+/// grid of three points keeps its law.
+fn motion_law(
+    traj: &Trajectory,
+    plan: &JointPlan,
+    model: &RobotModel,
+    opt: &OptimalConfig,
+    limits: &Scaled,
+    m: &Motion,
+) -> Result<MotionLaw, CheckError> {
+    let mut g = grid(traj, plan, m, opt.grid_step);
+    if g.s.len() < 4 {
+        g = grid(traj, plan, m, 0.0);
+    }
+    if g.s.len() < 4 || g.s.windows(2).any(|w| w[1] <= w[0]) {
+        return Ok(MotionLaw::of(m, &traj.timeline));
+    }
+    let path = joint_path(plan, &g);
+    let problem = problem(traj, plan, model, opt, limits, m, &g, &path);
+    let law = toppra::parameterize(&problem).map_err(|e| no_time_law(plan, m, &g, &e))?;
+    Ok(smoothed(&law, opt.jerk_window))
+}
+
+/// `q`, `q'`, `q''` on the grid: three-point differences on the uneven
+/// grid; at the ends `q'` one-sided and `q''` the neighbour's.
+fn joint_path(plan: &JointPlan, g: &Grid) -> JointPath {
+    let q = |i: usize| Joints::from_row_slice(&plan.joints[g.samples[i]]);
+    let n = g.s.len();
+    let mut path = JointPath::with_capacity(N_JOINTS, n);
+    let second = |i: usize| {
+        let (h0, h1) = (g.s[i] - g.s[i - 1], g.s[i + 1] - g.s[i]);
+        ((q(i + 1) - q(i)) / h1 - (q(i) - q(i - 1)) / h0) * (2.0 / (h0 + h1))
+    };
+    for i in 0..n {
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        let dq = (q(b) - q(a)) / (g.s[b] - g.s[a]);
+        let ddq = second(i.clamp(1, n - 2));
+        path.push(q(i).as_slice(), dq.as_slice(), ddq.as_slice());
+    }
+    path
+}
+
+/// The TOPP-RA problem of one motion (see the module documentation).
+#[allow(clippy::too_many_arguments)]
+fn problem(
+    traj: &Trajectory,
+    plan: &JointPlan,
+    model: &RobotModel,
+    opt: &OptimalConfig,
+    limits: &Scaled,
+    m: &Motion,
+    g: &Grid,
+    path: &JointPath,
+) -> Problem {
+    let tl = &traj.timeline;
+    let rates: Vec<_> = g.s.iter().map(|&s| m.rates(tl, s)).collect();
+    let v = if m.draw { opt.speed } else { opt.travel_speed };
+    let cap = |limit, per_s: &dyn Fn(usize) -> f64, max: f64| FirstOrder {
+        limit,
+        dim: 1,
+        x_max: (0..g.s.len())
+            .map(|i| {
+                let r = per_s(i);
+                if r > 0.0 {
+                    (max / r).powi(2)
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect(),
+    };
+    // The caps hold at the grid points; between them `‖p'‖` and the
+    // angular rate may grow, by at most half a step times `‖p''‖` (the
+    // largest of the neighbours') and by the change to a neighbour.
+    let near = |i: usize| i.saturating_sub(1)..(i + 2).min(g.s.len());
+    let tip_bound = |i: usize| {
+        let h = near(i).map(|j| (g.s[j] - g.s[i]).abs()).fold(0.0, f64::max);
+        let curl = near(i).map(|j| norm(rates[j].ddp)).fold(0.0, f64::max);
+        near(i).map(|j| rates[j].speed).fold(0.0, f64::max) + 0.5 * h * curl
+    };
+    let turn_bound = |i: usize| {
+        let a = rates[i].angular;
+        near(i)
+            .map(|j| rates[j].angular + (rates[j].angular - a).abs())
+            .fold(0.0, f64::max)
+    };
+    let tip = cap(Limit::CartesianSpeed, &tip_bound, v);
+    let turn = cap(Limit::AngularSpeed, &turn_bound, opt.angular_speed);
+    // The window covers at most `T · max ṡ` of path; ṡ ≤ v / min ‖p'‖.
+    let slowest = rates.iter().map(|r| r.speed).fold(f64::INFINITY, f64::min);
+    let reach = if slowest > 0.0 {
+        opt.jerk_window * v / slowest
+    } else {
+        f64::INFINITY
+    };
+    let wrench = if m.draw {
+        wrenches(traj, plan, g)
+    } else {
+        Vec::new()
+    };
+    // The tip's acceleration is limited only within `touch_zone` of a
+    // travel's ends, where the pen leaves or meets the surface.
+    let near_surface = |s: f64| !m.draw && (s - m.s[0]).min(m.s[1] - s) <= opt.touch_zone;
+    let zoned = |f: fn(&Rates) -> [f64; 3]| -> Vec<[f64; 3]> {
+        let rows = g.s.iter().zip(&rates);
+        rows.map(|(&s, r)| if near_surface(s) { f(r) } else { [0.0; 3] })
+            .collect()
+    };
+    Problem::at_rest(g.s.clone())
+        .with_first_order(erode(
+            toppra::joint_velocity(path, &limits.velocity),
+            &g.s,
+            reach,
+        ))
+        .with_first_order(erode(tip, &g.s, reach))
+        .with_first_order(erode(turn, &g.s, reach))
+        .with_second_order(toppra::joint_acceleration(path, &limits.acceleration))
+        .with_second_order(toppra::cartesian_acceleration(
+            &zoned(|r| r.dp),
+            &zoned(|r| r.ddp),
+            opt.accel,
+        ))
+        .with_second_order(toppra::joint_torque(model, path, &limits.torque, &wrench))
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// The planned contact wrench `[f; 0]` at the grid's samples, `f` along
+/// the tool axis (the check's sign).
+fn wrenches(traj: &Trajectory, plan: &JointPlan, g: &Grid) -> Vec<Vector6<f64>> {
+    let mut sampler = traj.sampler();
+    g.samples
+        .iter()
+        .map(|&k| {
+            let t = (k as f64 * plan.period).min(plan.duration);
+            let s = sampler.sample(t);
+            let [w, x, y, z] = s.orientation;
+            let r: Matrix3<f64> = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
+                .to_rotation_matrix()
+                .into_inner();
+            let f = r.column(2) * s.force;
+            Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0)
+        })
+        .collect()
+}
+
+/// Every cap replaced by the smallest within `reach` of path on either side.
+fn erode(mut c: FirstOrder, s: &[f64], reach: f64) -> FirstOrder {
+    if reach <= 0.0 {
+        return c;
+    }
+    let (n, dim) = (s.len(), c.dim);
+    let src = c.x_max.clone();
+    let (mut lo, mut hi) = (0, 0);
+    for i in 0..n {
+        while s[i] - s[lo] > reach {
+            lo += 1;
+        }
+        while hi + 1 < n && s[hi + 1] - s[i] <= reach {
+            hi += 1;
+        }
+        for j in 0..dim {
+            c.x_max[i * dim + j] = (lo..=hi)
+                .map(|k| src[k * dim + j])
+                .fold(f64::INFINITY, f64::min);
+        }
+    }
+    c
+}
+
+/// The law as the motion's pieces.
+fn smoothed(law: &TimeLaw, window: f64) -> MotionLaw {
+    let pieces = law
+        .smoothed(window)
+        .pieces
+        .iter()
+        .map(|p| (p.duration, [p.s[0], p.s[1], p.s[2], p.s[3], 0.0]))
+        .collect();
+    MotionLaw { pieces }
+}
+
+/// The solver's refusal at the time of the smooth plan where it happens.
+fn no_time_law(plan: &JointPlan, m: &Motion, g: &Grid, e: &toppra::ToppraError) -> CheckError {
+    let index = match e {
+        toppra::ToppraError::Infeasible { index, .. }
+        | toppra::ToppraError::Stalled { index, .. }
+        | toppra::ToppraError::Unbounded { index, .. } => *index,
+        _ => 0,
+    };
+    let k = g.samples[index.min(g.samples.len() - 1)];
+    CheckError::NoTimeLaw {
+        t: (k as f64 * plan.period).min(plan.duration),
+        segment: m.segment,
+        reason: e.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use robodraw_path::fixtures::{Body, plane_pattern};
+    use robodraw_path::{SplineConfig, TimingConfig, spline, timing, transform};
+    use robodraw_runtime::nalgebra::{Isometry3, Translation3};
+
+    /// The check bench's plane pattern: three strokes at a reachable pose.
+    fn plane() -> Trajectory {
+        let strokes = plane_pattern(3, 60);
+        let mesh = Body::Plane.mesh(0.2, 20);
+        let curves = spline(&strokes, &mesh, &SplineConfig::default()).unwrap();
+        let timed = timing(&curves, &TimingConfig::default()).unwrap();
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.55, 0.0, 0.05),
+            UnitQuaternion::identity(),
+        );
+        transform(&timed, &pose)
+    }
+
+    fn speed(v: [f64; 3]) -> f64 {
+        (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    }
+
+    #[test]
+    fn the_plan_is_shorter_checked_and_rests_at_every_contact_switch() {
+        let (traj, model) = (plane(), RobotModel::iiwa14());
+        let cfg = CheckConfig::default();
+        let opt = OptimalConfig::default();
+        let plan = check_time_optimal(&traj, &model, &cfg, &opt).unwrap();
+        let fast = plan.retimed.as_ref().expect("re-timed");
+        // mostly drawing at its capped speed: a fifth less time at most
+        assert!(
+            fast.duration() < 0.85 * traj.duration(),
+            "{} s against {} s",
+            fast.duration(),
+            traj.duration()
+        );
+        assert_eq!(plan.duration, fast.duration());
+        // the contact ramps: at rest, the same mode profile as the smooth law's
+        let ramp = TimingConfig::default().force_ramp;
+        for (a, b) in traj.segments.iter().zip(&fast.segments) {
+            assert_eq!(a.kind, b.kind);
+            if !a.kind.is_draw() {
+                continue;
+            }
+            for x in [0.0, 0.2, 0.4, 0.5] {
+                for (ta, tb) in [(a.t_start + x, b.t_start + x), (a.t_end - x, b.t_end - x)] {
+                    let (sa, sb) = (traj.sample(ta), fast.sample(tb));
+                    assert!((sa.mode - sb.mode).abs() < 1e-9, "mode at {tb} s");
+                    if x < ramp {
+                        assert!(speed(sb.velocity) < 1e-9, "moving at {tb} s during a ramp");
+                    }
+                }
+            }
+        }
+        // pen down the tip keeps `speed_mm_s`, dense samples
+        let mut sampler = fast.sampler();
+        let mut top: f64 = 0.0;
+        for seg in fast.segments.iter().filter(|s| s.kind.is_draw()) {
+            let n = ((seg.t_end - seg.t_start) / 1e-3) as usize;
+            for k in 0..=n {
+                let s = sampler.sample(seg.t_start + k as f64 * 1e-3);
+                top = top.max(speed(s.velocity));
+            }
+        }
+        assert!(top <= opt.speed * (1.0 + 1e-6), "pen-down speed {top} m/s");
+        assert!(
+            top >= 0.99 * opt.speed,
+            "the pen never reaches its speed: {top} m/s"
+        );
+    }
+
+    #[test]
+    fn the_limits_hold_at_1_ms_and_the_joints_are_c2() {
+        let (traj, model) = (plane(), RobotModel::iiwa14());
+        let opt = OptimalConfig::default();
+        let plan = check_time_optimal(&traj, &model, &CheckConfig::default(), &opt).unwrap();
+        let fast = plan.retimed.unwrap();
+        let dense = CheckConfig {
+            period: 1e-3,
+            ..CheckConfig::default()
+        };
+        let p = check(&fast, &model, &dense).expect("within the limits at 1 ms samples");
+        // q̈ by second differences at 1 ms; a C2 motion changes it by at
+        // most |q⃛|·Δt per sample. The law's jerk is ≤ 2 max|s̈| / T, which
+        // with the iiwa's accelerations (≤ 15.7 rad/s²) is ≈ 630 rad/s³:
+        // 0.63 rad/s² per ms; a jump in q̈ (C1 only) would show as one step
+        // of its full size (the law's s̈ steps reach several rad/s²).
+        let q: Vec<Joints> = p.joints.iter().map(|j| Joints::from_row_slice(j)).collect();
+        let dt = dense.period;
+        let qdd: Vec<Joints> = (1..q.len() - 1)
+            .map(|k| (q[k + 1] - 2.0 * q[k] + q[k - 1]) / (dt * dt))
+            .collect();
+        let step = qdd
+            .windows(2)
+            .map(|w| (w[1] - w[0]).amax())
+            .fold(0.0, f64::max);
+        let bound = 2.0 * 15.72 / opt.jerk_window * dt;
+        assert!(
+            step <= bound,
+            "q̈ changes by {step} rad/s² in 1 ms (bound {bound})"
+        );
+    }
+
+    #[test]
+    fn a_torque_that_gravity_alone_breaks_is_refused_with_time_and_joint() {
+        let (traj, model) = (plane(), RobotModel::iiwa14());
+        let cfg = CheckConfig {
+            limit_fraction: 0.05,
+            ..CheckConfig::default()
+        };
+        let err = check_time_optimal(&traj, &model, &cfg, &OptimalConfig::default()).unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, CheckError::Torque { joint: 2, .. }), "{text}");
+        assert!(text.starts_with("at t = 0.000 s joint 2"), "{text}");
+    }
+}
