@@ -1,5 +1,5 @@
 //! Same inputs, same artifact bytes, whatever the thread count: the rabbit
-//! job run with 1 and with 4 rayon threads stores the same blobs (the cache
+//! job run with 1 and with 4 rayon threads (with either time law) stores the same blobs (the cache
 //! is content-addressed, so equal file names are equal bytes).
 
 mod common;
@@ -19,8 +19,18 @@ fn blob_names(cache: &std::path::Path) -> Vec<String> {
 
 #[test]
 fn artifacts_are_identical_for_one_and_four_threads() {
+    same_blobs_for_one_and_four_threads("");
+}
+
+/// The time-optimal law solves its motions in parallel.
+#[test]
+fn time_optimal_artifacts_are_identical_for_one_and_four_threads() {
+    same_blobs_for_one_and_four_threads("[timing]\nmethod = \"time_optimal\"\n");
+}
+
+fn same_blobs_for_one_and_four_threads(extra: &str) {
     let sb = Sandbox::new();
-    let job = sb.rabbit_job("");
+    let job = sb.rabbit_job(extra);
     let mut caches = Vec::new();
     for threads in ["1", "4"] {
         let cache = sb.path().join(format!("cache-{threads}"));

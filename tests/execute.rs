@@ -127,6 +127,38 @@ fn the_rabbit_in_hybrid_optical_meets_the_targets_with_exactly_the_documented_ke
     assert!(num(&m, "realtime_factor") > 0.0);
 }
 
+/// `time-optimal: X s instead of Y s` from the check's note.
+fn retimed_durations(stderr: &str) -> (f64, f64) {
+    let line = stderr
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("time-optimal: "))
+        .unwrap_or_else(|| panic!("no time-optimal note in\n{stderr}"));
+    let mut secs = line
+        .split(" s")
+        .filter_map(|w| w.rsplit(' ').next()?.parse::<f64>().ok());
+    (secs.next().unwrap(), secs.next().unwrap())
+}
+
+#[test]
+fn the_rabbit_drawn_time_optimally_is_a_quarter_shorter_and_drawn_as_well() {
+    let sb = Sandbox::new();
+    let extra = "[timing]\nmethod = \"time_optimal\"\n";
+    let (c, err) = run(&sb, extra);
+    assert_eq!(c, 0, "{err}");
+    let (fast, smooth) = retimed_durations(&err);
+    // measured 16.8 s against 22.7 s; 4 s of both are contact ramps at rest
+    assert!(fast <= 0.75 * smooth, "{fast} s against {smooth} s");
+    let m = metrics(&sb, extra);
+    assert!(num(&m, "duration_s") < smooth, "{m}");
+    assert!(num(&m, "ink.deviation_mm.p95") <= 0.5, "{m}");
+    assert!(num(&m, "ink.coverage") >= 0.99, "{m}");
+    assert!(num(&m, "force.max_n") <= 1.5 * 4.0, "{m}");
+    // 0.24 N measured (0.16 N with the smooth law: the faster touch-downs
+    // and stops cost force accuracy, which is why "smooth" stays the default)
+    assert!(num(&m, "force.rms_error_n") <= 0.3, "{m}");
+    assert!(m["faults"].as_array().unwrap().is_empty(), "{m}");
+}
+
 #[test]
 fn motion_control_lets_the_force_vary_far_more_than_hybrid() {
     let hybrid = metrics(&Sandbox::new(), "[execute]\nmode = \"hybrid\"\n");

@@ -1,9 +1,9 @@
 //! The `check` stage on a 40 mm plane pattern (three strokes, ~20 s of
-//! drawing, ~4,000 samples at 5 ms) at a reachable pose.
+//! drawing, ~4,000 samples at 5 ms) at a reachable pose, with either time law.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use robodraw_check::{CheckConfig, check};
+use robodraw_check::{CheckConfig, OptimalConfig, check, check_time_optimal};
 use robodraw_path::fixtures::{Body, plane_pattern};
 use robodraw_path::{SplineConfig, TimingConfig, spline, timing, transform};
 use robodraw_runtime::RobotModel;
@@ -24,6 +24,13 @@ fn bench(c: &mut Criterion) {
     c.bench_function(&format!("check/plane_pattern_{samples}_samples"), |b| {
         b.iter(|| check(&traj, &model, &cfg).unwrap())
     });
+    // `timing.method = "time_optimal"`: the check, TOPP-RA on every motion,
+    // the smoothing, the re-timing and the check of the re-timed plan.
+    let opt = OptimalConfig::default();
+    c.bench_function(
+        &format!("check_time_optimal/plane_pattern_{samples}_samples"),
+        |b| b.iter(|| check_time_optimal(&traj, &model, &cfg, &opt).unwrap()),
+    );
 }
 
 criterion_group!(benches, bench);
