@@ -259,14 +259,21 @@ fn problem(
             })
             .collect(),
     };
-    // The caps hold at the grid points; between them `‖p'‖` and the
-    // angular rate may grow, by at most half a step times `‖p''‖` (the
-    // largest of the neighbours') and by the change to a neighbour.
+    // The caps hold at the grid points, and `x` is linear in `s` between
+    // them, so each point's cap must hold on both its intervals. There,
+    // half a step `δ` from the nearer end, `‖p'‖` grows by at most
+    // `δ |t·p''| + δ² ‖p''‖² / (2‖p'‖)` (`t` the unit tangent: curvature
+    // alone barely changes the speed of a chord-length parameter), and the
+    // angular rate by its change to the neighbour.
     let near = |i: usize| i.saturating_sub(1)..(i + 2).min(g.s.len());
     let tip_bound = |i: usize| {
-        let h = near(i).map(|j| (g.s[j] - g.s[i]).abs()).fold(0.0, f64::max);
-        let curl = near(i).map(|j| norm(rates[j].ddp)).fold(0.0, f64::max);
-        near(i).map(|j| rates[j].speed).fold(0.0, f64::max) + 0.5 * h * curl
+        near(i)
+            .map(|j| {
+                let (r, d) = (&rates[j], 0.5 * (g.s[j] - g.s[i]).abs());
+                let along = dot(r.dp, r.ddp).abs() / r.speed.max(1e-300);
+                r.speed + d * along + d * d * dot(r.ddp, r.ddp) / (2.0 * r.speed.max(1e-300))
+            })
+            .fold(0.0, f64::max)
     };
     let turn_bound = |i: usize| {
         let a = rates[i].angular;
@@ -313,8 +320,8 @@ fn problem(
         .with_second_order(toppra::joint_torque(model, path, &limits.torque, &wrench))
 }
 
-fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// The planned contact wrench `[f; 0]` at the grid's samples, `f` along
