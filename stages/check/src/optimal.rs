@@ -12,9 +12,12 @@
 //!    differences, and the limits of [`robodraw_runtime::toppra`] — joint
 //!    velocity, the iiwa's acceleration table, joint torques with the
 //!    planned contact force's `Jᵀf` while drawing, the tip speed
-//!    (`path.speed_mm_s` pen down, `path.travel_speed_mm_s` otherwise) and
-//!    the tool's angular speed (`path.angular_speed_deg_s`). The rests, and
-//!    the contact ramps in them, stay as `timing` placed them.
+//!    (`path.speed_mm_s` pen down, `path.travel_speed_mm_s` otherwise), the
+//!    tool's angular speed (`path.angular_speed_deg_s`), and the tip's
+//!    acceleration (`path.accel_mm_s2`) only where a travel meets or leaves
+//!    the surface ([`OptimalConfig::touch_zone`]). The grid is graded
+//!    towards the rests. The rests, and the contact ramps in them, stay as
+//!    `timing` placed them.
 //! 3. The law is smoothed to continuous acceleration with bounded jerk
 //!    ([`TimeLaw::smoothed`]); its first-order caps were eroded by the
 //!    window's length of path first, so the smoothed speeds keep them.
@@ -68,11 +71,12 @@ pub struct OptimalConfig {
 }
 
 impl Default for OptimalConfig {
-    /// 1 mm grid steps (≈ 5 ms of drawing at 200 mm/s; at the iiwa's speeds
-    /// the collocation error stays within the [`FRACTIONS`] margin), a
-    /// 50 ms window (the law's `s̈` steps become 50 ms ramps: the torque
-    /// rises no faster than the joint controllers track at 8 kHz), the
-    /// iiwa's acceleration table.
+    /// 1 mm grid steps (2 mm gave the same rabbit plan within 0.02 s once
+    /// the grid is graded towards the rests; the collocation error stays
+    /// within the first [`FRACTIONS`] margin on every job tried), a 50 ms
+    /// window (the law's `s̈` steps become 50 ms ramps; 30 ms made the
+    /// rabbit plan 0.3 s shorter at two-thirds more jerk), the iiwa's
+    /// acceleration table, the `[path]` defaults.
     fn default() -> Self {
         OptimalConfig {
             speed: 0.02,
