@@ -129,10 +129,16 @@ fn retime_plan(
     opt: &OptimalConfig,
     fraction: f64,
 ) -> Result<Trajectory, CheckError> {
-    let limits = Scaled::new(model, cfg, opt, fraction);
+    let solve = Solve {
+        traj,
+        plan,
+        model,
+        opt,
+        limits: Scaled::new(model, cfg, opt, fraction),
+    };
     let laws = motions(traj)
         .par_iter()
-        .map(|m| motion_law(traj, plan, model, opt, &limits, m))
+        .map(|m| solve.motion_law(m))
         .collect::<Result<Vec<_>, _>>()?;
     retime(traj, &laws).map_err(|e| CheckError::Retime {
         reason: e.to_string(),
@@ -192,27 +198,121 @@ fn grid(traj: &Trajectory, plan: &JointPlan, m: &Motion, step: f64) -> Grid {
     g
 }
 
-/// The time-optimal, smoothed law of one motion; a motion too short for a
-/// grid of three points keeps its law.
-fn motion_law(
-    traj: &Trajectory,
-    plan: &JointPlan,
-    model: &RobotModel,
-    opt: &OptimalConfig,
-    limits: &Scaled,
-    m: &Motion,
-) -> Result<MotionLaw, CheckError> {
-    let mut g = grid(traj, plan, m, opt.grid_step);
-    if g.s.len() < 4 {
-        g = grid(traj, plan, m, 0.0);
+/// One solve: the trajectory, its checked plan, the robot and the limits.
+struct Solve<'a> {
+    traj: &'a Trajectory,
+    plan: &'a JointPlan,
+    model: &'a RobotModel,
+    opt: &'a OptimalConfig,
+    limits: Scaled,
+}
+
+impl Solve<'_> {
+    /// The time-optimal, smoothed law of one motion; a motion too short for a
+    /// grid of three points keeps its law.
+    fn motion_law(&self, m: &Motion) -> Result<MotionLaw, CheckError> {
+        let Solve {
+            traj, plan, opt, ..
+        } = *self;
+        let mut g = grid(traj, plan, m, opt.grid_step);
+        if g.s.len() < 4 {
+            g = grid(traj, plan, m, 0.0);
+        }
+        if g.s.len() < 4 || g.s.windows(2).any(|w| w[1] <= w[0]) {
+            return Ok(MotionLaw::of(m, &traj.timeline));
+        }
+        let path = joint_path(plan, &g);
+        let problem = self.problem(m, &g, &path);
+        let law = toppra::parameterize(&problem).map_err(|e| no_time_law(plan, m, &g, &e))?;
+        Ok(smoothed(&law, opt.jerk_window))
     }
-    if g.s.len() < 4 || g.s.windows(2).any(|w| w[1] <= w[0]) {
-        return Ok(MotionLaw::of(m, &traj.timeline));
+
+    /// The TOPP-RA problem of one motion (see the module documentation).
+    fn problem(&self, m: &Motion, g: &Grid, path: &JointPath) -> Problem {
+        let Solve {
+            traj,
+            plan,
+            model,
+            opt,
+            ref limits,
+        } = *self;
+        let tl = &traj.timeline;
+        let rates: Vec<_> = g.s.iter().map(|&s| m.rates(tl, s)).collect();
+        let v = if m.draw { opt.speed } else { opt.travel_speed };
+        let cap = |limit, per_s: &dyn Fn(usize) -> f64, max: f64| FirstOrder {
+            limit,
+            dim: 1,
+            x_max: (0..g.s.len())
+                .map(|i| {
+                    let r = per_s(i);
+                    if r > 0.0 {
+                        (max / r).powi(2)
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect(),
+        };
+        // The caps hold at the grid points, and `x` is linear in `s` between
+        // them, so each point's cap must hold on both its intervals. There,
+        // half a step `δ` from the nearer end, `‖p'‖` grows by at most
+        // `δ |t·p''| + δ² ‖p''‖² / (2‖p'‖)` (`t` the unit tangent: curvature
+        // alone barely changes the speed of a chord-length parameter), and the
+        // angular rate by its change to the neighbour.
+        let near = |i: usize| i.saturating_sub(1)..(i + 2).min(g.s.len());
+        let tip_bound = |i: usize| {
+            near(i)
+                .map(|j| {
+                    let (r, d) = (&rates[j], 0.5 * (g.s[j] - g.s[i]).abs());
+                    let along = dot(r.dp, r.ddp).abs() / r.speed.max(1e-300);
+                    r.speed + d * along + d * d * dot(r.ddp, r.ddp) / (2.0 * r.speed.max(1e-300))
+                })
+                .fold(0.0, f64::max)
+        };
+        let turn_bound = |i: usize| {
+            let a = rates[i].angular;
+            near(i)
+                .map(|j| rates[j].angular + (rates[j].angular - a).abs())
+                .fold(0.0, f64::max)
+        };
+        let tip = cap(Limit::CartesianSpeed, &tip_bound, v);
+        let turn = cap(Limit::AngularSpeed, &turn_bound, opt.angular_speed);
+        // The window covers at most `T · max ṡ` of path; ṡ ≤ v / min ‖p'‖.
+        let slowest = rates.iter().map(|r| r.speed).fold(f64::INFINITY, f64::min);
+        let reach = if slowest > 0.0 {
+            opt.jerk_window * v / slowest
+        } else {
+            f64::INFINITY
+        };
+        let wrench = if m.draw {
+            wrenches(traj, plan, g)
+        } else {
+            Vec::new()
+        };
+        // The tip's acceleration is limited only within `touch_zone` of a
+        // travel's ends, where the pen leaves or meets the surface.
+        let near_surface = |s: f64| !m.draw && (s - m.s[0]).min(m.s[1] - s) <= opt.touch_zone;
+        let zoned = |f: fn(&Rates) -> [f64; 3]| -> Vec<[f64; 3]> {
+            let rows = g.s.iter().zip(&rates);
+            rows.map(|(&s, r)| if near_surface(s) { f(r) } else { [0.0; 3] })
+                .collect()
+        };
+        Problem::at_rest(g.s.clone())
+            .with_first_order(erode(
+                toppra::joint_velocity(path, &limits.velocity),
+                &g.s,
+                reach,
+            ))
+            .with_first_order(erode(tip, &g.s, reach))
+            .with_first_order(erode(turn, &g.s, reach))
+            .with_second_order(toppra::joint_acceleration(path, &limits.acceleration))
+            .with_second_order(toppra::cartesian_acceleration(
+                &zoned(|r| r.dp),
+                &zoned(|r| r.ddp),
+                opt.accel,
+            ))
+            .with_second_order(toppra::joint_torque(model, path, &limits.torque, &wrench))
     }
-    let path = joint_path(plan, &g);
-    let problem = problem(traj, plan, model, opt, limits, m, &g, &path);
-    let law = toppra::parameterize(&problem).map_err(|e| no_time_law(plan, m, &g, &e))?;
-    Ok(smoothed(&law, opt.jerk_window))
 }
 
 /// `q`, `q'`, `q''` on the grid: three-point differences on the uneven
@@ -232,96 +332,6 @@ fn joint_path(plan: &JointPlan, g: &Grid) -> JointPath {
         path.push(q(i).as_slice(), dq.as_slice(), ddq.as_slice());
     }
     path
-}
-
-/// The TOPP-RA problem of one motion (see the module documentation).
-#[allow(clippy::too_many_arguments)]
-fn problem(
-    traj: &Trajectory,
-    plan: &JointPlan,
-    model: &RobotModel,
-    opt: &OptimalConfig,
-    limits: &Scaled,
-    m: &Motion,
-    g: &Grid,
-    path: &JointPath,
-) -> Problem {
-    let tl = &traj.timeline;
-    let rates: Vec<_> = g.s.iter().map(|&s| m.rates(tl, s)).collect();
-    let v = if m.draw { opt.speed } else { opt.travel_speed };
-    let cap = |limit, per_s: &dyn Fn(usize) -> f64, max: f64| FirstOrder {
-        limit,
-        dim: 1,
-        x_max: (0..g.s.len())
-            .map(|i| {
-                let r = per_s(i);
-                if r > 0.0 {
-                    (max / r).powi(2)
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .collect(),
-    };
-    // The caps hold at the grid points, and `x` is linear in `s` between
-    // them, so each point's cap must hold on both its intervals. There,
-    // half a step `δ` from the nearer end, `‖p'‖` grows by at most
-    // `δ |t·p''| + δ² ‖p''‖² / (2‖p'‖)` (`t` the unit tangent: curvature
-    // alone barely changes the speed of a chord-length parameter), and the
-    // angular rate by its change to the neighbour.
-    let near = |i: usize| i.saturating_sub(1)..(i + 2).min(g.s.len());
-    let tip_bound = |i: usize| {
-        near(i)
-            .map(|j| {
-                let (r, d) = (&rates[j], 0.5 * (g.s[j] - g.s[i]).abs());
-                let along = dot(r.dp, r.ddp).abs() / r.speed.max(1e-300);
-                r.speed + d * along + d * d * dot(r.ddp, r.ddp) / (2.0 * r.speed.max(1e-300))
-            })
-            .fold(0.0, f64::max)
-    };
-    let turn_bound = |i: usize| {
-        let a = rates[i].angular;
-        near(i)
-            .map(|j| rates[j].angular + (rates[j].angular - a).abs())
-            .fold(0.0, f64::max)
-    };
-    let tip = cap(Limit::CartesianSpeed, &tip_bound, v);
-    let turn = cap(Limit::AngularSpeed, &turn_bound, opt.angular_speed);
-    // The window covers at most `T · max ṡ` of path; ṡ ≤ v / min ‖p'‖.
-    let slowest = rates.iter().map(|r| r.speed).fold(f64::INFINITY, f64::min);
-    let reach = if slowest > 0.0 {
-        opt.jerk_window * v / slowest
-    } else {
-        f64::INFINITY
-    };
-    let wrench = if m.draw {
-        wrenches(traj, plan, g)
-    } else {
-        Vec::new()
-    };
-    // The tip's acceleration is limited only within `touch_zone` of a
-    // travel's ends, where the pen leaves or meets the surface.
-    let near_surface = |s: f64| !m.draw && (s - m.s[0]).min(m.s[1] - s) <= opt.touch_zone;
-    let zoned = |f: fn(&Rates) -> [f64; 3]| -> Vec<[f64; 3]> {
-        let rows = g.s.iter().zip(&rates);
-        rows.map(|(&s, r)| if near_surface(s) { f(r) } else { [0.0; 3] })
-            .collect()
-    };
-    Problem::at_rest(g.s.clone())
-        .with_first_order(erode(
-            toppra::joint_velocity(path, &limits.velocity),
-            &g.s,
-            reach,
-        ))
-        .with_first_order(erode(tip, &g.s, reach))
-        .with_first_order(erode(turn, &g.s, reach))
-        .with_second_order(toppra::joint_acceleration(path, &limits.acceleration))
-        .with_second_order(toppra::cartesian_acceleration(
-            &zoned(|r| r.dp),
-            &zoned(|r| r.ddp),
-            opt.accel,
-        ))
-        .with_second_order(toppra::joint_torque(model, path, &limits.torque, &wrench))
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {

@@ -21,9 +21,9 @@ use std::ops::Range;
 
 use crate::PathError;
 use crate::cubic;
-use crate::geom::{dot4, norm};
+use crate::geom::norm;
 use crate::timeline::{TimePiece, Timeline};
-use crate::timing::{TimedSegment, TimingReport, shift, solve};
+use crate::timing::{TimedSegment, TimingReport, angular_rate, shift, solve};
 use crate::transform::Trajectory;
 
 /// One motion of a trajectory (see the module documentation).
@@ -133,21 +133,11 @@ impl Motion {
             dp[k] = d1;
             ddp[k] = d2;
         }
-        let (mut r, mut r1) = ([0.0; 4], [0.0; 4]);
-        for k in 0..4 {
-            let (v, d, _) = cubic::eval(&cp.orientation[k], u);
-            r[k] = v;
-            r1[k] = d;
-        }
-        // 2 |dq/du| of the normalised quaternion
-        let n2 = dot4(r, r);
-        let along = dot4(r, r1) / n2;
-        let perp: [f64; 4] = std::array::from_fn(|k| r1[k] - r[k] * along);
         Rates {
             dp,
             ddp,
             speed: norm(dp),
-            angular: 2.0 * dot4(perp, perp).sqrt() / n2.sqrt(),
+            angular: angular_rate(cp, u),
         }
     }
 }

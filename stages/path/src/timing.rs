@@ -335,7 +335,7 @@ fn bounds(c: &CurvePiece) -> Bounds {
 }
 
 /// `2|dq/du|` of the normalised quaternion at `u`.
-fn angular_rate(c: &CurvePiece, u: f64) -> f64 {
+pub(crate) fn angular_rate(c: &CurvePiece, u: f64) -> f64 {
     let mut r = [0.0; 4];
     let mut r1 = [0.0; 4];
     for k in 0..4 {
