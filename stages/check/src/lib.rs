@@ -23,6 +23,11 @@
 //! accelerations (≤ 16 rad/s², robot.md §1.2) that is ≤ 0.08 rad/s, under
 //! 4 % of the smallest velocity limit. The check is therefore conservative
 //! only by the sampling, which the runtime's own guards cover at 8 kHz.
+//!
+//! With `timing.method = "time_optimal"`, [`check_time_optimal`] checks the
+//! plan, re-times it by TOPP-RA along the joint path it found, and checks
+//! the re-timed plan the same way (module `optimal`); the plan then
+//! carries that trajectory ([`JointPlan::retimed`]).
 
 pub mod handoff;
 mod optimal;
