@@ -411,22 +411,8 @@ fn no_time_law(plan: &JointPlan, m: &Motion, g: &Grid, e: &toppra::ToppraError) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use robodraw_path::fixtures::{Body, plane_pattern};
-    use robodraw_path::{SplineConfig, TimingConfig, spline, timing, transform};
-    use robodraw_runtime::nalgebra::{Isometry3, Translation3};
-
-    /// The check bench's plane pattern: three strokes at a reachable pose.
-    fn plane() -> Trajectory {
-        let strokes = plane_pattern(3, 60);
-        let mesh = Body::Plane.mesh(0.2, 20);
-        let curves = spline(&strokes, &mesh, &SplineConfig::default()).unwrap();
-        let timed = timing(&curves, &TimingConfig::default()).unwrap();
-        let pose = Isometry3::from_parts(
-            Translation3::new(0.55, 0.0, 0.05),
-            UnitQuaternion::identity(),
-        );
-        transform(&timed, &pose)
-    }
+    use robodraw_path::TimingConfig;
+    use robodraw_path::fixtures::plane_trajectory as plane;
 
     fn speed(v: [f64; 3]) -> f64 {
         (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()

@@ -386,3 +386,19 @@ pub fn hatching(lines: usize, size: f64, points: usize) -> SurfaceStrokes {
         .collect();
     Body::Plane.wrap(&strokes)
 }
+
+/// The check bench's trajectory: [`plane_pattern`]`(3, 60)` on a 0.2 m
+/// plane, timed with the defaults, 0.55 m in front of an iiwa's base and
+/// 0.05 m above it (reachable, about 4,200 check samples at 5 ms).
+pub fn plane_trajectory() -> crate::Trajectory {
+    let mesh = Body::Plane.mesh(0.2, 20);
+    let curves = crate::spline(
+        &plane_pattern(3, 60),
+        &mesh,
+        &crate::SplineConfig::default(),
+    )
+    .expect("the plane pattern splines");
+    let timed = crate::timing(&curves, &crate::TimingConfig::default()).expect("and is timed");
+    let pose = nalgebra::Isometry3::translation(0.55, 0.0, 0.05);
+    crate::transform(&timed, &pose)
+}
