@@ -59,7 +59,8 @@ use parry3d_f64::shape::TrianglePointLocation;
 use robodraw_mesh::Mesh;
 
 use crate::PathError;
-use crate::geom::{add_scaled, dist, finite3, sub};
+use crate::around::Hull;
+use crate::geom::{add_scaled, dist, finite3, norm, sub};
 use crate::grid::{self, Aabb, FaceGrid, Lookup, Projection};
 
 /// What `spline` asks of the object: the nearest surface point of a point
@@ -73,6 +74,21 @@ pub trait SignedDistance {
     /// Diagonal of the object's bounding box: the farthest a point ever
     /// needs to be raised.
     fn diagonal(&self) -> f64;
+
+    /// The object's bounding polytope, for travels round it
+    /// ([`crate::around`]); `None` if this distance has none (then a travel
+    /// that cannot be raised clear is refused).
+    fn hull(&self) -> Option<&Hull> {
+        None
+    }
+
+    /// A cheap lower bound of the distance from `p` to the object (0 when
+    /// nothing cheap is known): for points far out, where an exact query
+    /// costs the most and the answer matters the least.
+    fn far_bound(&self, p: [f64; 3]) -> f64 {
+        let _ = p;
+        0.0
+    }
 
     /// Signed distance of `p` (negative inside).
     fn signed(&self, p: [f64; 3]) -> f64 {
@@ -164,8 +180,12 @@ pub struct Clearance<'m> {
     near: Option<FaceGrid>,
     /// All faces, built when first needed.
     whole: OnceCell<FaceGrid>,
+    /// The bounding polytope, built when a travel first needs it.
+    hull: OnceCell<Option<Hull>>,
     /// Largest coordinate magnitude, for the slack of [`grid::slack`].
     scale: f64,
+    /// The mesh's bounding box.
+    bounds: ([f64; 3], [f64; 3]),
     diagonal: f64,
 }
 
@@ -197,7 +217,9 @@ impl<'m> Clearance<'m> {
             mesh,
             near: None,
             whole: OnceCell::new(),
+            hull: OnceCell::new(),
             scale,
+            bounds: (lo, hi),
             diagonal: dist(lo, hi),
         })
     }
@@ -318,6 +340,17 @@ impl SignedDistance for Clearance<'_> {
 
     fn diagonal(&self) -> f64 {
         self.diagonal
+    }
+
+    fn hull(&self) -> Option<&Hull> {
+        self.hull.get_or_init(|| Hull::of(self.mesh)).as_ref()
+    }
+
+    /// The distance to the bounding box.
+    fn far_bound(&self, p: [f64; 3]) -> f64 {
+        let (lo, hi) = self.bounds;
+        let out: [f64; 3] = std::array::from_fn(|k| (lo[k] - p[k]).max(p[k] - hi[k]).max(0.0));
+        norm(out)
     }
 }
 

@@ -89,15 +89,7 @@ impl Body {
                 max_corner_angle_error_deg: 0.0,
             })
             .collect();
-        SurfaceStrokes {
-            chart: 0,
-            placement: UvPlacement::IDENTITY,
-            strokes,
-            fit: robodraw_chart::FitReport::AS_GIVEN,
-            method: robodraw_chart::FlattenMethod::Lscm,
-            distortion: Vec::new(),
-            corner_angle_error_p99: Default::default(),
-        }
+        as_given(strokes)
     }
 }
 
@@ -162,6 +154,36 @@ pub fn cast(mesh: &Mesh, strokes: &[Vec<[f64; 2]>], cast: Cast) -> SurfaceStroke
         })
         .filter(|s| s.points.len() > 1)
         .collect();
+    as_given(strokes)
+}
+
+/// Surface strokes of `(position, normal)` points, as a fixture places
+/// them by hand (stroke `i` from pattern stroke `i`).
+pub fn by_hand(strokes: &[Vec<([f64; 3], [f64; 3])>]) -> SurfaceStrokes {
+    let strokes = strokes
+        .iter()
+        .enumerate()
+        .map(|(i, s)| SurfaceStroke {
+            pattern_stroke: i as u32,
+            points: s
+                .iter()
+                .map(|&(position, normal)| SurfacePoint {
+                    position,
+                    normal,
+                    face: 0,
+                    bary: [1.0, 0.0, 0.0],
+                    uv: [0.0, 0.0],
+                })
+                .collect(),
+            length_ratio: 1.0,
+            max_corner_angle_error_deg: 0.0,
+        })
+        .collect();
+    as_given(strokes)
+}
+
+/// Surface strokes placed as given on chart 0.
+fn as_given(strokes: Vec<SurfaceStroke>) -> SurfaceStrokes {
     SurfaceStrokes {
         chart: 0,
         placement: UvPlacement::IDENTITY,
@@ -275,6 +297,38 @@ pub fn cylinder_mesh(r: f64, length: f64, res: usize) -> Mesh {
             r * a.cos(),
         ]
     })
+}
+
+/// Closed box from `lo` to `hi`, `res × res` cells a side, faces pointing
+/// out.
+pub fn box_mesh(lo: [f64; 3], hi: [f64; 3], res: usize) -> Mesh {
+    let mut mesh = Mesh {
+        positions: Vec::new(),
+        faces: Vec::new(),
+    };
+    for k in 0..3 {
+        for outward in [true, false] {
+            // (u, v, k) right-handed for the + side, swapped for the − side.
+            let (u, v) = if outward {
+                ((k + 1) % 3, (k + 2) % 3)
+            } else {
+                ((k + 2) % 3, (k + 1) % 3)
+            };
+            let side = grid(res, res, |i, j| {
+                let mut p = [0.0; 3];
+                p[u] = lo[u] + (hi[u] - lo[u]) * i as f64 / res as f64;
+                p[v] = lo[v] + (hi[v] - lo[v]) * j as f64 / res as f64;
+                p[k] = if outward { hi[k] } else { lo[k] };
+                p
+            });
+            let base = mesh.positions.len() as u32;
+            mesh.positions.extend(side.positions);
+            mesh.faces
+                .extend(side.faces.iter().map(|f| f.map(|i| i + base)));
+        }
+    }
+    dedupe_seam(&mut mesh);
+    mesh
 }
 
 /// A `nu × nv` grid of quads split in two, vertices from `at(i, j)`; the

@@ -33,8 +33,12 @@
 /// 4: the timelines of `timing` and `transform` no longer store their
 /// derived `start` times and search index (rebuilt on reading, to the same
 /// bits); `spline`'s bytes are unchanged.
-pub const VERSION: u32 = 4;
+/// 5: travels keep the whole pen clear (`path.pen_length_mm`) and go round
+/// the object where no raised travel clears it (`around`); segments and
+/// report say so.
+pub const VERSION: u32 = 5;
 
+pub mod around;
 pub mod budget;
 pub mod clearance;
 pub mod cubic;
@@ -131,10 +135,12 @@ pub enum PathError {
     EmptyMesh,
     /// A transition could not be kept clear of the mesh.
     #[error(
-        "the transition from the end of stroke {from} to the start of stroke {to} comes within \
-         {clearance_mm:.2} mm of the mesh at {at_mm:.1?} mm (object frame), less than lift/2 = \
-         {required_mm:.2} mm, even after raising; increase path.lift_mm, or check that the \
-         mesh faces point outward"
+        "the transition from the end of stroke {from} to the start of stroke {to} brings the pen \
+         (its tip or, up to path.pen_length_mm above it, its body) within {clearance_mm:.2} mm \
+         of the mesh with the tip at {at_mm:.1?} mm (object frame), less than lift/2 = \
+         {required_mm:.2} mm, even raised and on the way round the object; increase \
+         path.lift_mm, set path.pen_length_mm to the pen's real length if it is shorter, or \
+         check that the mesh faces point outward"
     )]
     Clearance {
         /// Stroke the pen leaves.

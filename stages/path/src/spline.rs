@@ -31,9 +31,24 @@
 //!   (or inside it) is raised along its up direction until it is `lift`
 //!   clear. The spline is then checked against the mesh (see
 //!   [`Clearance`]); where it comes closer than `lift / 2` the travel is
-//!   rebuilt with twice as many knots, a few times, before giving up with an
-//!   error that names the transition. The pen axis follows the up
-//!   directions, so during travel the pen points at the surface below.
+//!   rebuilt with twice as many knots, a few times. The pen axis follows
+//!   the up directions, so during travel the pen points at the surface
+//!   below.
+//! - **The whole pen** (issue 13). With `pen_length > 0` the check of a
+//!   travel covers the pen, not only its tip: the segment from the tip
+//!   `pen_length` up its axis must keep `lift / 2` from the mesh (a capsule
+//!   of that radius), proven by the same Lipschitz bisection as the tip,
+//!   along the axis and along the piece ([`travel_clearance`]); a failing
+//!   pen also sends the travel round the object. Approach, drawing and
+//!   retreat have the tip on the surface and are not checked beyond the
+//!   lift points. The default is the tip alone (see `path.pen_length_mm`).
+//! - **Round the object** ([`crate::around`]). Where no raised travel
+//!   clears the mesh (a hop across a thin wall, over a ridge higher than
+//!   the lift, or where the pen would hit an overhang), the pen rises along
+//!   the normal out of the object's bounding polytope grown by `lift`, goes
+//!   along its outside, and comes down along the next normal; checked the
+//!   same way, with denser keys a few times, before an error that names the
+//!   transition.
 //! - **Checks.** Every point must be finite with a normal of about unit
 //!   length (renormalised); repeated points are dropped; the point `lift`
 //!   above each stroke end must lie outside the object, which catches
@@ -52,10 +67,11 @@ use robodraw_chart::SurfaceStrokes;
 use robodraw_mesh::Mesh;
 
 use crate::PathError;
+use crate::around::{Hull, WayEnds, WayKey};
 use crate::clearance::{Clearance, SignedDistance};
 use crate::cubic::{self, End, Poly3};
 use crate::geom::{
-    add_scaled, cross, dist, dot, dot4, finite3, lerp, norm, quat_from_frame,
+    add_scaled, cross, dist, dot, dot4, finite3, frame_from_quat, lerp, norm, quat_from_frame,
     reference_perpendicular, scale, slerp_dir, transport,
 };
 use crate::grid::Aabb;
@@ -111,6 +127,12 @@ pub struct SplineConfig {
     /// jitter of the pen axis, which otherwise forces the angular-speed
     /// limit to slow the drawing down.
     pub pen_axis_smoothing: f64,
+    /// Length of the pen above its tip that must clear the object on every
+    /// travel, m (`path.pen_length_mm`): the pen is checked as a segment
+    /// from the tip up its axis, kept `lift / 2` from the mesh like the
+    /// tip (a capsule of radius `lift / 2`). 0 (the default) checks the tip
+    /// alone; [`PEN_LENGTH`] is the thesis pen.
+    pub pen_length: f64,
 }
 
 impl Default for SplineConfig {
@@ -122,21 +144,32 @@ impl Default for SplineConfig {
             parameterization: Parameterization::ChordLength,
             max_key_turn: 10f64.to_radians(),
             pen_axis_smoothing: 0.0,
+            pen_length: 0.0,
         }
     }
 }
+
+/// The thesis pen's length past the flange, m: d_e = 276 mm from the
+/// wrist centre (table A.1) less the iiwa's 126 mm from the wrist centre to
+/// the flange.
+pub const PEN_LENGTH: f64 = 0.150;
 
 impl SplineConfig {
     fn validate(&self) -> Result<(), PathError> {
         positive("path.lift_mm", self.lift * 1e3)?;
         positive("path.transition_spacing_mm", self.transition_spacing * 1e3)?;
         positive("path.max_key_turn_deg", self.max_key_turn.to_degrees())?;
-        if !(self.pen_axis_smoothing.is_finite() && self.pen_axis_smoothing >= 0.0) {
-            return Err(PathError::BadConfig {
-                key: "path.pen_axis_smoothing_mm",
-                value: self.pen_axis_smoothing * 1e3,
-                requirement: "a finite number ≥ 0",
-            });
+        for (key, value) in [
+            ("path.pen_axis_smoothing_mm", self.pen_axis_smoothing),
+            ("path.pen_length_mm", self.pen_length),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(PathError::BadConfig {
+                    key,
+                    value: value * 1e3,
+                    requirement: "a finite number ≥ 0",
+                });
+            }
         }
         Ok(())
     }
@@ -217,6 +250,10 @@ pub struct CurveSegment {
     pub min_clearance: Option<f64>,
     /// Transitions: whether travel knots had to be raised above `lift`.
     pub raised: bool,
+    /// Transitions: whether the travel goes round the object (out of its
+    /// bounding polytope and along it, [`crate::around`]) because no raised
+    /// travel cleared the mesh.
+    pub around: bool,
 }
 
 /// One cubic piece, in the local parameter `u ∈ [0, length]`.
@@ -252,6 +289,8 @@ pub struct SplineReport {
     pub transition_length: f64,
     /// Transitions whose travel had to be raised to clear the mesh.
     pub raised_transitions: u32,
+    /// Transitions that go round the object.
+    pub around_transitions: u32,
     /// Smallest proven travel clearance over all transitions, m.
     pub min_clearance: Option<f64>,
 }
@@ -515,6 +554,18 @@ struct Key {
     clear: Option<f64>,
 }
 
+/// How a segment's travel was made (nothing but the lift for segments
+/// without one).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Travel {
+    /// Along the interpolated normals, `lift` up.
+    Lifted,
+    /// Some travel knots raised further to clear the mesh.
+    Raised,
+    /// Round the object's bounding polytope.
+    Around,
+}
+
 /// End tangent of a segment.
 #[derive(Clone, Copy)]
 enum Tangent {
@@ -604,7 +655,7 @@ impl<'a> Builder<'a> {
             p_key(p, z),
         ];
         let built = self.build(&keys, Tangent::Along(z), Tangent::Along(z));
-        self.commit(SegmentKind::Approach, built, None, false);
+        self.commit(SegmentKind::Approach, built, None, Travel::Lifted);
     }
 
     fn retreat(&mut self, p: [f64; 3], n: [f64; 3]) {
@@ -616,7 +667,7 @@ impl<'a> Builder<'a> {
             p_key(add_scaled(p, n, l), z),
         ];
         let built = self.build(&keys, Tangent::Along(n), Tangent::Along(n));
-        self.commit(SegmentKind::Retreat, built, None, false);
+        self.commit(SegmentKind::Retreat, built, None, Travel::Lifted);
     }
 
     fn draw(&mut self, o: Oriented, pts: &[[f64; 3]], nrm: &[[f64; 3]]) {
@@ -630,12 +681,42 @@ impl<'a> Builder<'a> {
             stroke: o.stroke as u32,
             reversed: o.reversed,
         };
-        self.commit(kind, built, None, false);
+        self.commit(kind, built, None, Travel::Lifted);
     }
 
-    /// Builds a transition that keeps `lift / 2` from the mesh, retrying
-    /// with denser travel knots (see the module documentation).
+    /// Builds a transition that keeps the pen `lift / 2` from the mesh:
+    /// raised along the normals, retried with denser travel knots, and round
+    /// the object when no raised travel clears it (see the module
+    /// documentation).
     fn transition(&mut self, hop: Hop, clearance: &dyn SignedDistance) -> Result<(), PathError> {
+        let kind = SegmentKind::Transition {
+            from: hop.from as u32,
+            to: hop.to as u32,
+        };
+        let refusal = match self.raised_travel(hop, clearance) {
+            Ok((built, min, travel)) => {
+                // No travel pieces (the next stroke starts where this one
+                // ended): nothing to bound.
+                self.commit(kind, built, min.is_finite().then_some(min), travel);
+                return Ok(());
+            }
+            Err(e) => e,
+        };
+        let round = clearance
+            .hull()
+            .and_then(|hull| self.travel_round(hop, hull, clearance));
+        let (built, min) = round.ok_or(refusal)?;
+        self.commit(kind, built, Some(min), Travel::Around);
+        Ok(())
+    }
+
+    /// The travel raised along the interpolated normals, with its proven
+    /// clearance; doubles the travel knots a few times before refusing.
+    fn raised_travel(
+        &self,
+        hop: Hop,
+        clearance: &dyn SignedDistance,
+    ) -> Result<(Built, f64, Travel), PathError> {
         let l = self.cfg.lift;
         let (a, b) = (add_scaled(hop.p, hop.n, l), add_scaled(hop.q, hop.m, l));
         let turn = dot(hop.n, hop.m).clamp(-1.0, 1.0).acos();
@@ -656,16 +737,15 @@ impl<'a> Builder<'a> {
                 Tangent::Along(hop.n),
                 Tangent::Along(scale(hop.m, -1.0)),
             );
-            let (min, at) = travel_clearance(&built, clearance, 0.5 * l);
-            if min >= 0.5 * l {
-                let kind = SegmentKind::Transition {
-                    from: hop.from as u32,
-                    to: hop.to as u32,
+            let (min, at) =
+                travel_clearance(&built, clearance, self.required(), self.cfg.pen_length);
+            if min >= self.required() {
+                let travel = if raised {
+                    Travel::Raised
+                } else {
+                    Travel::Lifted
                 };
-                // No travel pieces (the next stroke starts where this one ended):
-                // nothing to bound.
-                self.commit(kind, built, min.is_finite().then_some(min), raised);
-                return Ok(());
+                return Ok((built, min, travel));
             }
             worst = (min, at);
             count *= 2;
@@ -674,9 +754,79 @@ impl<'a> Builder<'a> {
             from: hop.from,
             to: hop.to,
             clearance_mm: worst.0 * 1e3,
-            required_mm: 0.5 * l * 1e3,
+            required_mm: self.required() * 1e3,
             at_mm: scale(worst.1, 1e3),
         })
+    }
+
+    /// The travel round the object ([`crate::around`]) with its proven
+    /// clearance, keys halved in spacing and turn a few times; `None` if none
+    /// clears the mesh.
+    fn travel_round(
+        &self,
+        hop: Hop,
+        hull: &Hull,
+        clearance: &dyn SignedDistance,
+    ) -> Option<(Built, f64)> {
+        let ends = WayEnds {
+            p: hop.p,
+            n: hop.n,
+            q: hop.q,
+            m: hop.m,
+        };
+        let (mut spacing, mut turn) = (self.cfg.transition_spacing, self.cfg.max_key_turn);
+        for _ in 0..TRANSITION_RETRIES {
+            let way = hull.way_round(ends, self.cfg.lift, spacing, turn);
+            let keys = self.round_keys(hop, &way, spacing);
+            let built = self.build(
+                &keys,
+                Tangent::Along(hop.n),
+                Tangent::Along(scale(hop.m, -1.0)),
+            );
+            let (min, _) =
+                travel_clearance(&built, clearance, self.required(), self.cfg.pen_length);
+            if min >= self.required() {
+                return Some((built, min));
+            }
+            spacing *= 0.5;
+            turn *= 0.5;
+        }
+        None
+    }
+
+    /// Keys of a travel round the object: off the stroke along `n` to
+    /// `lift`, on along `n` to the way's first key, the way, and down the
+    /// same way to the next stroke.
+    fn round_keys(&self, hop: Hop, way: &[WayKey], spacing: f64) -> Vec<Key> {
+        let l = self.cfg.lift;
+        let (zn, zm) = (scale(hop.n, -1.0), scale(hop.m, -1.0));
+        let travel = |p: [f64; 3], z: [f64; 3]| Key {
+            p,
+            z,
+            travel: true,
+            clear: None,
+        };
+        let straight = |from: [f64; 3], to: [f64; 3], z: [f64; 3]| {
+            let count = (dist(from, to) / spacing).ceil().max(1.0) as usize;
+            (0..=count).map(move |k| travel(lerp(from, to, k as f64 / count as f64), z))
+        };
+        let first = way.first().expect("a way has its two exit points");
+        let last = way.last().expect("a way has its two exit points");
+        let mut keys = vec![
+            p_key(hop.p, zn),
+            p_key(add_scaled(hop.p, hop.n, 0.5 * l), zn),
+        ];
+        keys.extend(straight(add_scaled(hop.p, hop.n, l), first.p, zn));
+        keys.extend(way.iter().map(|w| travel(w.p, scale(w.up, -1.0))));
+        keys.extend(straight(last.p, add_scaled(hop.q, hop.m, l), zm));
+        keys.push(p_key(add_scaled(hop.q, hop.m, 0.5 * l), zm));
+        keys.push(p_key(hop.q, zm));
+        keys
+    }
+
+    /// The clearance every travel keeps: `lift / 2`.
+    fn required(&self) -> f64 {
+        0.5 * self.cfg.lift
     }
 
     /// Keys of a transition with `count` travel intervals; travel knots
@@ -798,7 +948,7 @@ impl<'a> Builder<'a> {
         kind: SegmentKind,
         built: Built,
         min_clearance: Option<f64>,
-        raised: bool,
+        travel: Travel,
     ) {
         self.frame = Some(built.frame);
         let length = built.pieces.iter().map(|p| p.length).sum();
@@ -808,7 +958,8 @@ impl<'a> Builder<'a> {
             piece_count: built.pieces.len() as u32,
             length,
             min_clearance,
-            raised,
+            raised: travel == Travel::Raised,
+            around: travel == Travel::Around,
         });
         self.pieces.extend(built.pieces);
     }
@@ -821,6 +972,7 @@ impl<'a> Builder<'a> {
                 report.transition_length += s.length;
             }
             report.raised_transitions += u32::from(s.raised);
+            report.around_transitions += u32::from(s.around);
             if let Some(c) = s.min_clearance {
                 report.min_clearance = Some(report.min_clearance.map_or(c, |m: f64| m.min(c)));
             }
@@ -858,19 +1010,25 @@ pub(crate) fn position_at(c: &CurvePiece, u: f64) -> [f64; 3] {
     std::array::from_fn(|k| cubic::eval(&c.position[k], u).0)
 }
 
-/// A lower bound of the signed distance to the mesh over the travel
-/// pieces, and the place where it is attained (or where the curve failed).
+/// A lower bound of the signed distance from the pen to the mesh over the
+/// travel pieces, and the place where it is attained (or where the pen came
+/// too close). The pen is the segment from the tip `pen_length` up its axis.
 ///
 /// Rigorous up to a 1/256 subdivision of a piece: the signed distance is
-/// 1-Lipschitz and the curve moves at most `speed · Δu` over `Δu`, so on an
-/// interval whose ends are `d0` and `d1` from the mesh every point is at
-/// least `(d0 + d1 − speed · Δu) / 2` away; an interval where that is below
-/// `required` is halved. Knot distances are shared by neighbouring pieces,
-/// and the known bound of a raised knot is used without a query.
+/// 1-Lipschitz, so the distance of the pen is too, and over `Δu` the pen
+/// moves at most `(speed + pen_length · turn rate) · Δu` (bounds of the
+/// piece's cubics, [`speed_bound`], [`turn_bound`]); on an interval whose
+/// ends are `d0` and `d1` from the mesh every point is at least
+/// `(d0 + d1 − rate · Δu) / 2` away; an interval where that is below
+/// `required` is halved. The distance of the pen at one `u` is bounded the
+/// same way along its axis ([`pen_distance`]). Knot distances are shared by
+/// neighbouring pieces, and the known bound of a raised knot (tip only) is
+/// used without a query when there is no pen to check.
 fn travel_clearance(
     built: &Built,
     clearance: &dyn SignedDistance,
     required: f64,
+    pen_length: f64,
 ) -> (f64, [f64; 3]) {
     let mut worst = (f64::INFINITY, [0.0; 3]);
     let mut note = |d: f64, p: [f64; 3]| {
@@ -878,7 +1036,9 @@ fn travel_clearance(
             worst = (d, p);
         }
     };
-    let probe = |u: f64, piece: &CurvePiece| clearance.signed(position_at(piece, u));
+    let probe =
+        |u: f64, piece: &CurvePiece| pen_distance(piece, u, pen_length, required, clearance);
+    let known_clear = |i: usize| built.clear[i].filter(|_| pen_length == 0.0);
     let mut known: Option<(usize, f64)> = None;
     let mut stack = Vec::new();
     for (i, piece) in built
@@ -887,13 +1047,17 @@ fn travel_clearance(
         .enumerate()
         .filter(|(i, _)| built.travel[*i])
     {
-        let speed = speed_bound(piece);
-        let d0 = match (built.clear[i], known) {
+        let speed = if pen_length > 0.0 {
+            speed_bound(piece) + pen_length * turn_bound(piece)
+        } else {
+            speed_bound(piece)
+        };
+        let d0 = match (known_clear(i), known) {
             (Some(d), _) => d,
             (None, Some((j, d))) if j + 1 == i => d,
             _ => probe(0.0, piece),
         };
-        let d1 = built.clear[i + 1].unwrap_or_else(|| probe(piece.length, piece));
+        let d1 = known_clear(i + 1).unwrap_or_else(|| probe(piece.length, piece));
         known = Some((i, d1));
         stack.push((0.0, d0, piece.length, d1, 0u32));
         while let Some((u0, d0, u1, d1, depth)) = stack.pop() {
@@ -914,6 +1078,83 @@ fn travel_clearance(
         }
     }
     worst
+}
+
+/// A lower bound of the signed distance from the pen at `u` of `piece` to
+/// the mesh: the segment from the tip `length` up the pen axis, bounded by
+/// the 1-Lipschitz rule along the axis (an interval of the axis whose ends
+/// are `d0`, `d1` away is at least `(d0 + d1 − Δh) / 2` away), halving
+/// intervals below `required` down to 1/1024 of the pen. Stops at the first
+/// point nearer than `required`.
+fn pen_distance(
+    piece: &CurvePiece,
+    u: f64,
+    length: f64,
+    required: f64,
+    clearance: &dyn SignedDistance,
+) -> f64 {
+    let tip = position_at(piece, u);
+    let d_tip = clearance.signed(tip);
+    if length == 0.0 || d_tip < required {
+        return d_tip;
+    }
+    let q: [f64; 4] = std::array::from_fn(|k| cubic::eval(&piece.orientation[k], u).0);
+    let up = scale(frame_from_quat(normalize4(q))[2], -1.0);
+    // A lower bound of the signed distance of the axis point at `h`: the
+    // distance to the object's bounding box where it lies outside it (a
+    // query that far out costs the most and the exact answer matters the
+    // least), the exact signed distance inside it.
+    let at = |h: f64| {
+        let x = add_scaled(tip, up, h);
+        match clearance.far_bound(x) {
+            far if far > 0.0 => far,
+            _ => clearance.signed(x),
+        }
+    };
+    let mut lowest = d_tip;
+    let mut stack = vec![(0.0, d_tip, length, at(length), 0u32)];
+    while let Some((h0, d0, h1, d1, depth)) = stack.pop() {
+        let bound = 0.5 * (d0 + d1 - (h1 - h0));
+        if bound >= required {
+            lowest = lowest.min(bound);
+            continue;
+        }
+        if d1 < required || depth == 10 {
+            return d1.min(bound);
+        }
+        let hm = 0.5 * (h0 + h1);
+        let dm = at(hm);
+        stack.push((hm, dm, h1, d1, depth + 1));
+        stack.push((h0, d0, hm, dm, depth + 1));
+    }
+    lowest
+}
+
+/// `q / |q|`.
+fn normalize4(q: [f64; 4]) -> [f64; 4] {
+    let n = dot4(q, q).sqrt();
+    [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
+}
+
+/// Upper bound of the rate `|dz/du|` at which the pen axis turns over a
+/// piece: the orientation is `q / |q|` with `q` the quaternion cubics, and
+/// `|d(q/|q|)/du| ≤ |q′| / |q|`, the axis turning at twice that. `|q′|` is
+/// bounded like [`speed_bound`] and `|q|` from below by `|q(0)| − h·|q′|`;
+/// infinite where that bound is not positive (the bisection then reports
+/// the piece as too close rather than guess).
+pub(crate) fn turn_bound(c: &CurvePiece) -> f64 {
+    let h = c.length;
+    let coef = |k: usize| {
+        let v: [f64; 4] = std::array::from_fn(|i| c.orientation[i][k]);
+        dot4(v, v).sqrt()
+    };
+    let rate = coef(1) + 2.0 * coef(2) * h + 3.0 * coef(3) * h * h;
+    let low = coef(0) - h * rate;
+    if low > 0.0 {
+        2.0 * rate / low
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Upper bound of `|dx/du|` over a piece: `|c1| + 2|c2| h + 3|c3| h²`.

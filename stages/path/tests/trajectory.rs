@@ -555,3 +555,153 @@ mod noisy {
         }
     }
 }
+
+/// The pen, from the tip `length` up its axis, sampled every millimetre
+/// along every transition away from the stroke ends: the smallest distance
+/// to the mesh.
+fn pen_clearance(path: &TimedPath, mesh: &Mesh, lift: f64, length: f64) -> f64 {
+    let c = Clearance::whole(mesh).unwrap();
+    let tl = &path.timeline;
+    let mut worst = f64::INFINITY;
+    for seg in path
+        .segments
+        .iter()
+        .filter(|s| matches!(s.kind, SegmentKind::Transition { .. }))
+    {
+        let (p, q) = (
+            tl.sample(seg.t_start).position,
+            tl.sample(seg.t_end).position,
+        );
+        for k in 0..=1000 {
+            let s = tl.sample(seg.t_start + (seg.t_end - seg.t_start) * k as f64 / 1000.0);
+            if dist(s.position, p) < lift || dist(s.position, q) < lift {
+                continue;
+            }
+            let up = qrotate(s.orientation, [0.0, 0.0, -1.0]);
+            let steps = (length / 1e-3).ceil() as usize;
+            for j in 0..=steps {
+                let h = length * j as f64 / steps as f64;
+                let x = std::array::from_fn(|i| s.position[i] + h * up[i]);
+                worst = worst.min(c.signed(x));
+            }
+        }
+    }
+    worst
+}
+
+/// A thin wall 4 mm thick, 60 mm wide and 60 mm tall (x, y, z), and two
+/// short strokes across its two faces at the same height.
+fn wall_and_strokes() -> (Mesh, SurfaceStrokes) {
+    let mesh = fixtures::box_mesh([-0.002, -0.03, 0.0], [0.002, 0.03, 0.06], 12);
+    let stroke = |x: f64, n: [f64; 3]| {
+        (0..5)
+            .map(|k| ([x, -0.01 + 0.005 * k as f64, 0.045], n))
+            .collect::<Vec<_>>()
+    };
+    let strokes = fixtures::by_hand(&[
+        stroke(-0.002, [-1.0, 0.0, 0.0]),
+        stroke(0.002, [1.0, 0.0, 0.0]),
+    ]);
+    (mesh, strokes)
+}
+
+/// Distances of a mesh without the bounding polytope: the travel cannot
+/// go round, as before travels could.
+struct RaiseOnly<'m>(Clearance<'m>);
+
+impl SignedDistance for RaiseOnly<'_> {
+    fn probe(&self, p: [f64; 3]) -> robodraw_path::clearance::Probe {
+        self.0.probe(p)
+    }
+    fn diagonal(&self) -> f64 {
+        self.0.diagonal()
+    }
+}
+
+#[test]
+fn a_hop_across_a_thin_wall_goes_round_it_and_clears_it_with_the_whole_pen() {
+    let (mesh, strokes) = wall_and_strokes();
+    let scfg = SplineConfig {
+        pen_length: robodraw_path::spline::PEN_LENGTH,
+        ..SplineConfig::default()
+    };
+    // Raised along the normals, the travel cannot clear the wall.
+    let raised = spline_on(
+        &strokes,
+        &RaiseOnly(Clearance::whole(&mesh).unwrap()),
+        &scfg,
+    );
+    assert!(
+        matches!(raised, Err(PathError::Clearance { from: 0, to: 1, .. })),
+        "{raised:?}"
+    );
+    let cfg = config();
+    let (curves, path) = run(&strokes, &mesh, &scfg, &cfg);
+    let tr = curves
+        .segments
+        .iter()
+        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
+        .unwrap();
+    assert!(tr.around, "the travel goes round");
+    assert_eq!(curves.report.around_transitions, 1);
+    assert!(tr.min_clearance.unwrap() >= 0.5 * scfg.lift);
+    // Over the top: the wall is 60 mm tall, the way round `lift` above it.
+    let seg = path
+        .segments
+        .iter()
+        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
+        .unwrap();
+    let top = (0..=200)
+        .map(|k| {
+            let t = seg.t_start + (seg.t_end - seg.t_start) * k as f64 / 200.0;
+            path.timeline.sample(t).position[2]
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(top >= 0.06 + 0.9 * scfg.lift, "highest point {top} m");
+    let tip = check_clearance(&path, &mesh, scfg.lift);
+    let pen = pen_clearance(&path, &mesh, scfg.lift, scfg.pen_length);
+    assert!(tip >= 0.5 * scfg.lift, "tip {tip} m from the wall");
+    assert!(pen >= 0.5 * scfg.lift, "pen {pen} m from the wall");
+    check_continuity(&path.timeline);
+    check_dense(&path, &cfg, 2e-3);
+}
+
+#[test]
+fn the_whole_pen_is_kept_clear_not_only_its_tip() {
+    // A floor and, 100 mm above it, a roof facing it; two strokes on the
+    // floor. The tip's travel, 10 mm up, clears both; a 150 mm pen standing
+    // on the floor goes through the roof, and no travel helps.
+    let mut mesh = fixtures::plane_mesh(0.3, 6);
+    let roof = fixtures::plane_mesh(0.3, 6);
+    let base = mesh.positions.len() as u32;
+    mesh.positions
+        .extend(roof.positions.iter().map(|p| [p[0], p[1], 0.1]));
+    mesh.faces.extend(
+        roof.faces
+            .iter()
+            .map(|f| [f[0] + base, f[2] + base, f[1] + base]),
+    );
+    let stroke = |x: f64| {
+        (0..5)
+            .map(|k| ([x, 0.005 * k as f64, 0.0], [0.0, 0.0, 1.0]))
+            .collect::<Vec<_>>()
+    };
+    let strokes = fixtures::by_hand(&[stroke(0.0), stroke(0.03)]);
+    let tip_only = SplineConfig::default();
+    assert_eq!(tip_only.pen_length, 0.0, "the tip alone by default");
+    assert!(spline(&strokes, &mesh, &tip_only).is_ok());
+    let short = SplineConfig {
+        pen_length: 0.08,
+        ..SplineConfig::default()
+    };
+    assert!(spline(&strokes, &mesh, &short).is_ok(), "an 80 mm pen fits");
+    let thesis_pen = SplineConfig {
+        pen_length: robodraw_path::spline::PEN_LENGTH,
+        ..SplineConfig::default()
+    };
+    let err = spline(&strokes, &mesh, &thesis_pen).unwrap_err();
+    assert!(
+        matches!(err, PathError::Clearance { from: 0, to: 1, .. }),
+        "{err}"
+    );
+}
