@@ -367,6 +367,15 @@ pub struct PathSettings {
     /// Largest turn of the pen axis between two transition knots, degrees.
     #[serde(default = "default_max_key_turn")]
     pub max_key_turn_deg: f64,
+    /// Length of the pen above its tip that every travel keeps clear of the
+    /// object (as it keeps the tip: `lift_mm / 2` away), mm. 0 (the
+    /// default) checks the tip alone; the thesis pen is 150 mm past the
+    /// flange. Not on by default: on the Stanford bunny's back next to the
+    /// ears that pen is refused (it passes within 3 mm of an ear 40 mm up
+    /// its axis), and far from the mesh the exact distance queries make
+    /// the stage up to 100 times slower on a 70,000-face mesh.
+    #[serde(default)]
+    pub pen_length_mm: f64,
 }
 
 fn default_pen_axis_smoothing() -> f64 {
@@ -424,6 +433,7 @@ impl Default for PathSettings {
             transition_spacing_mm: default_transition_spacing(),
             parameterization: Parameterization::default(),
             pen_axis_smoothing_mm: default_pen_axis_smoothing(),
+            pen_length_mm: 0.0,
             max_key_turn_deg: default_max_key_turn(),
         }
     }

@@ -108,6 +108,13 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
     )?;
     bounded(
         file,
+        &["path", "pen_length_mm"],
+        p.pen_length_mm,
+        0.0,
+        2000.0,
+    )?;
+    bounded(
+        file,
         &["path", "max_key_turn_deg"],
         p.max_key_turn_deg,
         0.1,

@@ -27,6 +27,7 @@ pub fn spline_params(job: &JobFile) -> Value {
         "parameterization": p.parameterization,
         "pen_axis_smoothing_mm": p.pen_axis_smoothing_mm,
         "max_key_turn_deg": p.max_key_turn_deg,
+        "pen_length_mm": p.pen_length_mm,
     }})
 }
 
@@ -47,6 +48,7 @@ pub fn spline_run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         },
         max_key_turn: p.max_key_turn_deg.to_radians(),
         pen_axis_smoothing: p.pen_axis_smoothing_mm * 1e-3,
+        pen_length: p.pen_length_mm * 1e-3,
     };
     // Refuse a plan that cannot fit the check's limit before building it:
     // on a huge pattern the spline, timing and transform would take minutes
