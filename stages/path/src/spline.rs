@@ -38,7 +38,7 @@
 //!   travel covers the pen, not only its tip: the segment from the tip
 //!   `pen_length` up its axis must keep `lift / 2` from the mesh (a capsule
 //!   of that radius), proven by the same Lipschitz bisection as the tip,
-//!   along the axis and along the piece ([`travel_clearance`]); a failing
+//!   along the axis and along the piece (`travel_clearance`); a failing
 //!   pen also sends the travel round the object. Approach, drawing and
 //!   retreat have the tip on the surface and are not checked beyond the
 //!   lift points. The default is the tip alone (see `path.pen_length_mm`).
