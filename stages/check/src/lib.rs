@@ -13,22 +13,26 @@
 //! 2. every pose is reachable within the joint position limits without a
 //!    jump in joint space;
 //! 3. joint velocities (central differences of the IK solution) are within
-//!    the KUKA limits;
+//!    the KUKA limits, at the samples and, proven by bounds on the pieces,
+//!    between them (module `between`: the quintic a joint trajectory
+//!    controller runs between two samples' q, q̇, q̈ stays within the
+//!    velocity limits and the joint range);
 //! 4. joint torques — inverse dynamics (RNEA) of the sampled motion minus
 //!    the contact force mapped by Jᵀ (4.21) — are within the limits;
 //! 5. the desired contact force never exceeds the job's force limit.
 //!
-//! Why sampled, and at what rate: the trajectory is C2, so between samples
-//! joint velocities change by at most |q̈|·Δt; at Δt = 5 ms and the iiwa's
-//! accelerations (≤ 16 rad/s², robot.md §1.2) that is ≤ 0.08 rad/s, under
-//! 4 % of the smallest velocity limit. The check is therefore conservative
-//! only by the sampling, which the runtime's own guards cover at 8 kHz.
+//! What stays sampled, and why 5 ms: the torques (a function of the
+//! dynamics, not a polynomial; see `between`). Between samples they change
+//! with q̈ and the state; at Δt = 5 ms the iiwa's accelerations change by at
+//! most |q⃛|·Δt, a few rad/s² on the jerk-bounded laws, and the runtime's own
+//! guards watch the torques at 8 kHz.
 //!
 //! With `timing.method = "time_optimal"`, [`check_time_optimal`] checks the
 //! plan, re-times it by TOPP-RA along the joint path it found, and checks
 //! the re-timed plan the same way (module `optimal`); the plan then
 //! carries that trajectory ([`JointPlan::retimed`]).
 
+pub mod between;
 pub mod handoff;
 mod optimal;
 mod plan;
@@ -43,4 +47,7 @@ pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, check};
 /// where two grid paths cost the same to the last bits).
 /// 4: the plan carries the re-timed trajectory (`retimed`, `None` unless
 /// `timing.method = "time_optimal"`).
-pub const VERSION: u32 = 4;
+/// 5: velocities and position margins are proven between samples
+/// (`between`): the peaks are the pieces' bounds, and a plan whose pieces
+/// break a limit the samples keep is refused.
+pub const VERSION: u32 = 5;

@@ -9,6 +9,8 @@ use robodraw_runtime::{
     unwrap_angles,
 };
 use schemars::JsonSchema;
+
+use crate::between::Piece;
 use serde::{Deserialize, Serialize};
 
 /// Settings of the check.
@@ -67,15 +69,17 @@ impl JointPlan {
 /// Largest values over the plan, per joint, with the limits they are held to.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Peaks {
-    /// Largest |q̇|, rad/s.
+    /// Largest |q̇|, rad/s: a proven upper bound over the whole motion,
+    /// between samples too ([`crate::between`]).
     pub velocity: [f64; N_JOINTS],
     /// Velocity limits, rad/s.
     pub velocity_limit: [f64; N_JOINTS],
-    /// Largest |τ|, N m.
+    /// Largest |τ|, N m, at the samples.
     pub torque: [f64; N_JOINTS],
     /// Torque limits, N m.
     pub torque_limit: [f64; N_JOINTS],
-    /// Smallest distance to a position limit, rad.
+    /// Smallest distance to a position limit, rad: a proven lower bound,
+    /// between samples too.
     pub position_margin: [f64; N_JOINTS],
     /// Largest desired contact force, N.
     pub force: f64,
@@ -253,24 +257,32 @@ pub fn check(
     // and the peaks (maxima) are those of a sequential pass for any
     // thread count.
     let n = joints.len();
-    let chunks: Vec<Result<VelocityTorque, CheckError>> = (0..n.div_ceil(CHUNK))
+    let chunks: Vec<Result<Peaks, CheckError>> = (0..n.div_ceil(LIMIT_CHUNK))
         .into_par_iter()
         .map(|c| {
             let mut local = peaks.clone();
-            for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+            let first = c * LIMIT_CHUNK;
+            let mut before = (first > 0).then(|| derivatives(&joints, &times, first - 1));
+            for k in first..((c + 1) * LIMIT_CHUNK).min(n) {
                 let (qd, qdd) = derivatives(&joints, &times, k);
+                if let Some((qd0, qdd0)) = before {
+                    let ends = [(&joints[k - 1], &qd0, &qdd0), (&joints[k], &qd, &qdd)];
+                    check_between(model, cfg, [times[k - 1], times[k]], ends, &mut local)?;
+                }
+                before = Some((qd, qdd));
                 check_velocity(model, cfg, times[k], &qd, &mut local)?;
                 let tau = torque(model, &joints[k], &qd, &qdd, &poses[k], forces[k]);
                 check_torque(model, cfg, times[k], &tau, &mut local)?;
             }
-            Ok((local.velocity, local.torque))
+            Ok(local)
         })
         .collect();
     for chunk in chunks {
-        let (velocity, torque) = chunk?;
+        let local = chunk?;
         for j in 0..N_JOINTS {
-            peaks.velocity[j] = peaks.velocity[j].max(velocity[j]);
-            peaks.torque[j] = peaks.torque[j].max(torque[j]);
+            peaks.velocity[j] = peaks.velocity[j].max(local.velocity[j]);
+            peaks.torque[j] = peaks.torque[j].max(local.torque[j]);
+            peaks.position_margin[j] = peaks.position_margin[j].min(local.position_margin[j]);
         }
     }
     Ok(JointPlan {
@@ -370,6 +382,13 @@ fn smooth_arm_angle(
 /// nothing, small enough that both cores stay busy to the end.
 const CHUNK: usize = 4096;
 
+/// Samples per parallel work item of the limit checks: each costs about a
+/// microsecond (RNEA, the Jacobian while pressing), so a smaller item than
+/// [`CHUNK`] still costs nothing to schedule and keeps both cores busy on a
+/// plan of a few thousand samples (with 4096 the bench's 4,189 samples ran
+/// on one core).
+const LIMIT_CHUNK: usize = 512;
+
 /// Whether two poses are the same bits (not only equal: `-0.0` and `0.0`
 /// can give different angles).
 fn same_bits(a: &Transform, b: &Transform) -> bool {
@@ -407,9 +426,6 @@ fn box_filter(x: &[f64], half: usize) -> Vec<f64> {
 
 /// The sample times, tool poses and desired forces.
 type Sampled = (Vec<f64>, Vec<Transform>, Vec<f64>);
-
-/// Peak |q̇| and |τ| per joint of a stretch of samples.
-type VelocityTorque = ([f64; N_JOINTS], [f64; N_JOINTS]);
 
 /// Samples at `k · period` and at the end: the times, the tool poses and
 /// the desired forces.
@@ -525,6 +541,8 @@ fn derivatives(q: &[Joints], t: &[f64], k: usize) -> (Joints, Joints) {
     (qd, qdd)
 }
 
+/// Smallest distance of the samples to a position limit (the pieces between
+/// them lower it, [`check_between`]).
 fn position_margins(model: &RobotModel, joints: &[Joints]) -> [f64; N_JOINTS] {
     let l = model.limits();
     std::array::from_fn(|j| {
@@ -533,6 +551,68 @@ fn position_margins(model: &RobotModel, joints: &[Joints]) -> [f64; N_JOINTS] {
             .map(|q| (q[j] - l.lower[j]).min(l.upper[j] - q[j]))
             .fold(f64::MAX, f64::min)
     })
+}
+
+/// The joint motion between samples `k − 1` and `k` (their times and
+/// `(q, q̇, q̈)`), judged by [`crate::between`]'s bounds: velocity against
+/// its limit, position against the joint range; the position margins are
+/// the pieces' proven ones.
+fn check_between(
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    times: [f64; 2],
+    ends: [(&Joints, &Joints, &Joints); 2],
+    peaks: &mut Peaks,
+) -> Result<(), CheckError> {
+    let l = model.limits();
+    let h = times[1] - times[0];
+    for j in 0..N_JOINTS {
+        let state = |(q, qd, qdd): (&Joints, &Joints, &Joints)| [q[j], qd[j], qdd[j]];
+        let piece = Piece {
+            start: state(ends[0]),
+            end: state(ends[1]),
+            h,
+        };
+        let limit = l.velocity[j] * cfg.limit_fraction;
+        // the hulls alone settle almost every piece
+        let hull = piece.hull_range();
+        if hull.speed <= limit && hull.low >= l.lower[j] && hull.high <= l.upper[j] {
+            peaks.velocity[j] = peaks.velocity[j].max(hull.speed);
+            let margin = (l.upper[j] - hull.high).min(hull.low - l.lower[j]);
+            peaks.position_margin[j] = peaks.position_margin[j].min(margin);
+            continue;
+        }
+        let speed = piece.max_speed(limit);
+        peaks.velocity[j] = peaks.velocity[j].max(speed.value);
+        if speed.value > limit {
+            return Err(CheckError::Velocity {
+                t: times[0] + speed.at * h,
+                joint: j + 1,
+                value: speed.value,
+                limit,
+            });
+        }
+        let (below, above) = piece.position_extremes(l.lower[j], l.upper[j]);
+        let margin = (l.upper[j] - above.value).min(-below.value - l.lower[j]);
+        peaks.position_margin[j] = peaks.position_margin[j].min(margin);
+        if margin < 0.0 {
+            let (at, value) = if above.value > l.upper[j] {
+                (above.at, above.value)
+            } else {
+                (below.at, -below.value)
+            };
+            return Err(CheckError::Unreachable {
+                t: times[0] + at * h,
+                reason: format!(
+                    "joint {} would pass its range [{:.3}, {:.3}] rad between samples, reaching {value:.3} rad",
+                    j + 1,
+                    l.lower[j],
+                    l.upper[j]
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 fn check_velocity(
@@ -633,6 +713,78 @@ mod tests {
             "the contact force matters: {}",
             (pressed - free).norm()
         );
+    }
+
+    #[test]
+    fn a_speed_reached_only_between_two_samples_is_refused_there() {
+        // joint 1 at rest at both samples, 5 mrad apart in 5 ms: the
+        // quintic between them peaks at 15/8 · 1 rad/s in the middle, over
+        // the 1.48 rad/s limit that both samples keep
+        let (model, cfg) = (RobotModel::iiwa14(), CheckConfig::default());
+        let (q0, mut q1) = (Joints::zeros(), Joints::zeros());
+        q1[0] = 0.005;
+        let z = Joints::zeros();
+        let mut peaks = Peaks {
+            velocity: [0.0; N_JOINTS],
+            velocity_limit: model.limits().velocity,
+            torque: [0.0; N_JOINTS],
+            torque_limit: model.limits().effort,
+            position_margin: [f64::MAX; N_JOINTS],
+            force: 0.0,
+        };
+        let e = check_between(
+            &model,
+            &cfg,
+            [1.0, 1.005],
+            [(&q0, &z, &z), (&q1, &z, &z)],
+            &mut peaks,
+        );
+        match e {
+            Err(CheckError::Velocity {
+                t, joint: 1, value, ..
+            }) => {
+                assert!((1.0..1.005).contains(&t), "at {t}");
+                assert!((1.875..1.9).contains(&value), "{value}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_proven_peaks_cover_the_velocities_sampled_five_times_denser() {
+        let (traj, model) = (
+            robodraw_path::fixtures::plane_trajectory(),
+            RobotModel::iiwa14(),
+        );
+        let coarse = check(&traj, &model, &CheckConfig::default()).unwrap();
+        let period = 1e-3;
+        let dense = check(
+            &traj,
+            &model,
+            &CheckConfig {
+                period,
+                ..CheckConfig::default()
+            },
+        )
+        .unwrap();
+        let q = &dense.joints;
+        for j in 0..N_JOINTS {
+            let sampled = (1..q.len() - 1)
+                .map(|k| ((q[k + 1][j] - q[k - 1][j]) / (2.0 * period)).abs())
+                .fold(0.0, f64::max);
+            let bound = coarse.peaks.velocity[j];
+            // the 1 ms differences are within O(Δt²) of the motion itself
+            assert!(
+                sampled <= bound + 1e-4,
+                "joint {}: {sampled} at 1 ms over the bound {bound}",
+                j + 1
+            );
+            assert!(
+                bound <= 1.05 * sampled + 1e-3,
+                "joint {}: a loose bound {bound} for {sampled}",
+                j + 1
+            );
+        }
     }
 
     #[test]
