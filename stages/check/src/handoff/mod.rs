@@ -10,6 +10,10 @@
 //!   interpolates quintic splines. Velocities and accelerations are the
 //!   plan's (non-uniform) central differences, positions between samples
 //!   cubic Hermite; on the check's 5 ms grid every waypoint is a sample.
+//! - Every piece JTC interpolates (the quintic between two waypoints) is
+//!   proven within the velocity limits ([`crate::between`]), as the check
+//!   proved its own 5 ms pieces; a plan whose hand-off breaks one is
+//!   refused, naming the time and the joint.
 //! - The plan is rest to rest (the timing law's C2 ends), so the first and
 //!   last waypoints carry zero velocity and acceleration exactly — JTC
 //!   rejects a goal that does not end at rest — and the grid is rounded up
@@ -33,6 +37,7 @@ use robodraw_path::Trajectory;
 use robodraw_runtime::N_JOINTS;
 
 use crate::JointPlan;
+use crate::between::Piece;
 pub use bag::{BAG_FILE, METADATA_FILE, PATH_TOPIC, RosBag, TRAJECTORY_TOPIC, ros2_bag};
 use msgs::{Header, JointTrajectory, JointTrajectoryPoint, Path, PoseStamped, Stamp};
 
@@ -78,6 +83,22 @@ pub enum HandoffError {
         value: f64,
         /// What is allowed.
         requirement: &'static str,
+    },
+    /// The quintic JTC would run between two waypoints turns a joint
+    /// faster than its limit (the samples keep it; a long hand-off period
+    /// can lose it between them).
+    #[error(
+        "between the waypoints at t = {t:.3} s and the next the controller's quintic would turn joint {joint} at {value:.3} rad/s, over its limit of {limit:.3} rad/s (the check keeps it on its own 5 ms pieces; the hand-off's are a period long); lower path.speed_mm_s, path.travel_speed_mm_s or path.angular_speed_deg_s"
+    )]
+    Velocity {
+        /// Plan time of the first waypoint, s.
+        t: f64,
+        /// 1-based joint.
+        joint: usize,
+        /// Bound of |q̇| on the piece, rad/s.
+        value: f64,
+        /// The joint's velocity limit, rad/s.
+        limit: f64,
     },
     /// The MCAP writer failed (in memory, so only on a library bug).
     #[error("writing the MCAP bag: {0}")]
@@ -180,7 +201,36 @@ pub fn waypoints(plan: &JointPlan, cfg: &HandoffConfig) -> Result<Waypoints, Han
         w.velocities.push(v);
         w.accelerations.push(a);
     }
+    check_pieces(plan, &w)?;
     Ok(w)
+}
+
+/// Every piece JTC interpolates between two waypoints (the quintic through
+/// their q, q̇, q̈) keeps the velocity limits ([`crate::between`]): the
+/// check proved its own 5 ms pieces, these span a hand-off period.
+fn check_pieces(plan: &JointPlan, w: &Waypoints) -> Result<(), HandoffError> {
+    for k in 1..w.t_ns.len() {
+        let h = (w.t_ns[k] - w.t_ns[k - 1]) as f64 * 1e-9;
+        for j in 0..N_JOINTS {
+            let state = |i: usize| [w.positions[i][j], w.velocities[i][j], w.accelerations[i][j]];
+            let piece = Piece {
+                start: state(k - 1),
+                end: state(k),
+                h,
+            };
+            let limit = plan.peaks.velocity_limit[j];
+            let speed = piece.max_speed(limit);
+            if speed.value > limit {
+                return Err(HandoffError::Velocity {
+                    t: w.plan_t[k - 1],
+                    joint: j + 1,
+                    value: speed.value,
+                    limit,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 type State = ([f64; N_JOINTS], [f64; N_JOINTS], [f64; N_JOINTS]);
@@ -325,7 +375,8 @@ mod tests {
             config: "(+-+)".into(),
             peaks: Peaks {
                 velocity: zero,
-                velocity_limit: zero,
+                // the quintic's peak is 0.9375 / duration rad/s
+                velocity_limit: [20.0; N_JOINTS],
                 torque: zero,
                 torque_limit: zero,
                 position_margin: zero,
@@ -406,6 +457,35 @@ mod tests {
             waypoints(&short, &HandoffConfig::default()),
             Err(HandoffError::ShortPlan(1))
         );
+    }
+
+    #[test]
+    fn a_joint_too_fast_only_between_two_waypoints_is_refused() {
+        // the plan's joints peak at 0.9375 rad/s at t = 0.5 s; waypoints
+        // every 0.4 s see 0.864 and 0.384 rad/s, and JTC's quintic between
+        // them (the plan's own polynomial) the peak
+        let mut plan = quintic_plan(1.0);
+        plan.peaks.velocity_limit = [0.9; N_JOINTS];
+        let cfg = HandoffConfig {
+            period_s: 0.4,
+            lead_s: 0.0,
+        };
+        let w = waypoints(&plan, &cfg);
+        match w {
+            Err(HandoffError::Velocity {
+                t,
+                joint: 1,
+                value,
+                limit,
+            }) => {
+                assert!((t - 0.4).abs() < 1e-12 && limit == 0.9, "{t} {limit}");
+                // the waypoints carry differences, not the exact derivatives
+                assert!((0.937..0.94).contains(&value), "{value}");
+            }
+            other => panic!("{other:?}"),
+        }
+        plan.peaks.velocity_limit = [0.95; N_JOINTS];
+        assert!(waypoints(&plan, &cfg).is_ok());
     }
 
     #[test]
