@@ -312,3 +312,60 @@ fn arap_halves_the_length_error_where_lscm_exceeds_5_percent() {
         angles.len()
     );
 }
+
+/// The bunny job with the thesis pen (`path.pen_length_mm = 150`) and the
+/// smiley at `anchor` (object frame, mm).
+fn bunny_with_the_thesis_pen(
+    sb: &common::Sandbox,
+    meshes: &std::path::Path,
+    anchor: [f64; 3],
+) -> PathBuf {
+    let smiley = common::repo().join("examples/smiley.svg");
+    sb.write(
+        "bunny.toml",
+        &format!(
+            "[object]\nmesh = {:?}\nunits = \"m\"\n[pattern]\nfile = {:?}\n\
+             [placement]\nanchor = {{ point_mm = {anchor:?} }}\nsize_mm = 30\n\
+             [path]\npen_length_mm = 150\n\
+             [pose.fixed]\nposition_mm = [650, -150, 24]\n\
+             quaternion = [0.7071067811865476, 0.7071067811865476, 0, 0]\n",
+            meshes.join("stanford-bunny.obj"),
+            smiley,
+        ),
+    )
+}
+
+/// Issue 13 item 2 on a real mesh: with the whole 150 mm pen checked, the
+/// smiley a little higher on the bunny's back is planned, and at the place
+/// the other tests use — where the pen, standing on the surface normal at a
+/// stroke's end, goes through an ear — the transition is refused by name
+/// with the pen's depth in the mesh, instead of a plan that breaks the pen.
+#[test]
+fn the_thesis_pen_clears_the_bunny_or_the_transition_it_would_hit_is_named() {
+    let Some(meshes) =
+        extra_meshes("the_thesis_pen_clears_the_bunny_or_the_transition_it_would_hit_is_named")
+    else {
+        return;
+    };
+    let sb = common::Sandbox::new();
+    let clear = bunny_with_the_thesis_pen(&sb, &meshes, [-11.11, 129.93, 15.28]);
+    let out = sb.robodraw(&[
+        "run",
+        clear.to_str().unwrap(),
+        "--until",
+        "spline",
+        "--json",
+    ]);
+    common::assert_code(&out, 0);
+    let hit = bunny_with_the_thesis_pen(&sb, &meshes, [-25.3, 126.2, 11.5]);
+    let out = sb.robodraw(&["run", hit.to_str().unwrap(), "--until", "spline", "--json"]);
+    common::assert_code(&out, 1);
+    let err = common::stderr(&out);
+    assert!(
+        err.contains("stage `spline` failed")
+            && err.contains("the start of stroke 3")
+            && err.contains("its body")
+            && err.contains("path.pen_length_mm"),
+        "{err}"
+    );
+}

@@ -371,9 +371,9 @@ pub struct PathSettings {
     /// object (as it keeps the tip: `lift_mm / 2` away), mm. 0 (the
     /// default) checks the tip alone; the thesis pen is 150 mm past the
     /// flange. Not on by default: on the Stanford bunny's back next to the
-    /// ears that pen is refused (it passes within 3 mm of an ear 40 mm up
-    /// its axis), and far from the mesh the exact distance queries make
-    /// the stage up to 100 times slower on a 70,000-face mesh.
+    /// ears that pen is refused (it goes through an ear), and where it is
+    /// planned the stage takes about 30 times longer on a 70,000-face mesh
+    /// (the distance queries along the pen; README, "Travels").
     #[serde(default)]
     pub pen_length_mm: f64,
 }

@@ -1101,13 +1101,13 @@ fn pen_distance(
     let q: [f64; 4] = std::array::from_fn(|k| cubic::eval(&piece.orientation[k], u).0);
     let up = scale(frame_from_quat(normalize4(q))[2], -1.0);
     // A lower bound of the signed distance of the axis point at `h`: the
-    // distance to the object's bounding box where it lies outside it (a
-    // query that far out costs the most and the exact answer matters the
-    // least), the exact signed distance inside it.
+    // cheap far bound where that alone keeps `required` (a query that far
+    // out costs the most and the exact answer matters the least), the exact
+    // signed distance elsewhere.
     let at = |h: f64| {
         let x = add_scaled(tip, up, h);
         match clearance.far_bound(x) {
-            far if far > 0.0 => far,
+            far if far >= required => far,
             _ => clearance.signed(x),
         }
     };
