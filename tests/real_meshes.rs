@@ -336,19 +336,19 @@ fn bunny_with_the_thesis_pen(
 }
 
 /// Issue 13 item 2 on a real mesh: with the whole 150 mm pen checked, the
-/// smiley a little higher on the bunny's back is planned, and at the place
-/// the other tests use — where the pen, standing on the surface normal at a
-/// stroke's end, goes through an ear — the transition is refused by name
+/// smiley lower on the bunny's back is planned, and at the place the other
+/// tests use — where the pen, standing on the surface normal while the face
+/// circle is drawn, goes through an ear — the stroke is refused by name
 /// with the pen's depth in the mesh, instead of a plan that breaks the pen.
 #[test]
-fn the_thesis_pen_clears_the_bunny_or_the_transition_it_would_hit_is_named() {
+fn the_thesis_pen_clears_the_bunny_or_the_stroke_it_would_hit_is_named() {
     let Some(meshes) =
-        extra_meshes("the_thesis_pen_clears_the_bunny_or_the_transition_it_would_hit_is_named")
+        extra_meshes("the_thesis_pen_clears_the_bunny_or_the_stroke_it_would_hit_is_named")
     else {
         return;
     };
     let sb = common::Sandbox::new();
-    let clear = bunny_with_the_thesis_pen(&sb, &meshes, [-11.11, 129.93, 15.28]);
+    let clear = bunny_with_the_thesis_pen(&sb, &meshes, [-0.50, 116.95, 40.03]);
     let out = sb.robodraw(&[
         "run",
         clear.to_str().unwrap(),
@@ -363,8 +363,8 @@ fn the_thesis_pen_clears_the_bunny_or_the_transition_it_would_hit_is_named() {
     let err = common::stderr(&out);
     assert!(
         err.contains("stage `spline` failed")
-            && err.contains("the start of stroke 3")
-            && err.contains("its body")
+            && err.contains("while stroke 0 is drawn the pen's body")
+            && err.contains("comes within -")
             && err.contains("path.pen_length_mm"),
         "{err}"
     );

@@ -154,6 +154,24 @@ pub enum PathError {
         /// Where, mm, object frame.
         at_mm: [f64; 3],
     },
+    /// While a stroke is drawn the pen's body comes too near the object.
+    #[error(
+        "while stroke {stroke} is drawn the pen's body (from twice path.lift_mm to path.pen_length_mm \
+         above the tip) comes within {clearance_mm:.2} mm of the mesh with the tip at \
+         {at_mm:.1?} mm (object frame), less than lift/2 = {required_mm:.2} mm: the pen would \
+         touch the object there; move or shrink the pattern (placement.*), or set \
+         path.pen_length_mm to the pen's real length if it is shorter"
+    )]
+    PenTouches {
+        /// The stroke being drawn.
+        stroke: usize,
+        /// Smallest signed clearance found, mm (negative: inside the object).
+        clearance_mm: f64,
+        /// Required clearance, mm.
+        required_mm: f64,
+        /// Where the tip is, mm, object frame.
+        at_mm: [f64; 3],
+    },
     /// Lifting off a stroke end along its normal goes into the object.
     #[error(
         "stroke {stroke}, point {point}: the point path.lift_mm = {lift_mm} mm along the normal is \

@@ -38,10 +38,16 @@
 //!   travel covers the pen, not only its tip: the segment from the tip
 //!   `pen_length` up its axis must keep `lift / 2` from the mesh (a capsule
 //!   of that radius), proven by the same Lipschitz bisection as the tip,
-//!   along the axis and along the piece (`travel_clearance`); a failing
-//!   pen also sends the travel round the object. Approach, drawing and
-//!   retreat have the tip on the surface and are not checked beyond the
-//!   lift points. The default is the tip alone (see `path.pen_length_mm`).
+//!   along the axis and along the piece (`pen_clearance`); a failing
+//!   pen also sends the travel round the object. While drawing, the tip is
+//!   on the surface, so the pen is checked from two lifts above the tip up
+//!   (`DRAW_PEN_FROM`; a wall beside the stroke that the pen leans into is
+//!   caught): a failing draw is refused, naming the stroke. Approach and
+//!   retreat need no check of their own: their pen sweeps heights
+//!   `t + 2 lift … t + pen_length` above the stroke end for
+//!   `t ∈ [0, lift]`, inside what the draw's first (last) point and the
+//!   lift point's travel check cover. The default is the tip alone (see
+//!   `path.pen_length_mm`).
 //! - **Round the object** ([`crate::around`]). Where no raised travel
 //!   clears the mesh (a hop across a thin wall, over a ridge higher than
 //!   the lift, or where the pen would hit an overhang), the pen rises along
@@ -398,7 +404,7 @@ impl Input {
                     distance,
                 )?;
             }
-            b.draw(o, &pts, &nrm);
+            b.draw(o, &pts, &nrm, distance)?;
             prev = Some((
                 o,
                 *pts.last().expect("non-empty"),
@@ -670,18 +676,53 @@ impl<'a> Builder<'a> {
         self.commit(SegmentKind::Retreat, built, None, Travel::Lifted);
     }
 
-    fn draw(&mut self, o: Oriented, pts: &[[f64; 3]], nrm: &[[f64; 3]]) {
+    fn draw(
+        &mut self,
+        o: Oriented,
+        pts: &[[f64; 3]],
+        nrm: &[[f64; 3]],
+        clearance: &dyn SignedDistance,
+    ) -> Result<(), PathError> {
         let keys: Vec<Key> = pts
             .iter()
             .zip(nrm)
             .map(|(&p, &n)| p_key(p, scale(n, -1.0)))
             .collect();
         let built = self.build(&keys, Tangent::Free, Tangent::Free);
+        self.pen_clear_while_drawing(o.stroke, &built, clearance)?;
         let kind = SegmentKind::Draw {
             stroke: o.stroke as u32,
             reversed: o.reversed,
         };
         self.commit(kind, built, None, Travel::Lifted);
+        Ok(())
+    }
+
+    /// While the tip draws, the pen from two lifts up keeps `lift / 2`
+    /// from the mesh (see the module documentation): a pen leaning into a
+    /// wall beside the stroke is refused. Nothing to check for a pen no
+    /// longer than the lift.
+    fn pen_clear_while_drawing(
+        &self,
+        stroke: usize,
+        built: &Built,
+        clearance: &dyn SignedDistance,
+    ) -> Result<(), PathError> {
+        let (from, length) = (DRAW_PEN_FROM * self.cfg.lift, self.cfg.pen_length);
+        if length <= from {
+            return Ok(());
+        }
+        let span = PenSpan { from, to: length };
+        let (min, at) = pen_clearance(built, clearance, self.required(), span, Pieces::All);
+        if min >= self.required() {
+            return Ok(());
+        }
+        Err(PathError::PenTouches {
+            stroke,
+            clearance_mm: min * 1e3,
+            required_mm: self.required() * 1e3,
+            at_mm: scale(at, 1e3),
+        })
     }
 
     /// Builds a transition that keeps the pen `lift / 2` from the mesh:
@@ -737,8 +778,13 @@ impl<'a> Builder<'a> {
                 Tangent::Along(hop.n),
                 Tangent::Along(scale(hop.m, -1.0)),
             );
-            let (min, at) =
-                travel_clearance(&built, clearance, self.required(), self.cfg.pen_length);
+            let (min, at) = pen_clearance(
+                &built,
+                clearance,
+                self.required(),
+                self.travel_pen(),
+                Pieces::Travel,
+            );
             if min >= self.required() {
                 let travel = if raised {
                     Travel::Raised
@@ -783,8 +829,13 @@ impl<'a> Builder<'a> {
                 Tangent::Along(hop.n),
                 Tangent::Along(scale(hop.m, -1.0)),
             );
-            let (min, _) =
-                travel_clearance(&built, clearance, self.required(), self.cfg.pen_length);
+            let (min, _) = pen_clearance(
+                &built,
+                clearance,
+                self.required(),
+                self.travel_pen(),
+                Pieces::Travel,
+            );
             if min >= self.required() {
                 return Some((built, min));
             }
@@ -827,6 +878,14 @@ impl<'a> Builder<'a> {
     /// The clearance every travel keeps: `lift / 2`.
     fn required(&self) -> f64 {
         0.5 * self.cfg.lift
+    }
+
+    /// The part of the pen a travel keeps clear: from the tip up.
+    fn travel_pen(&self) -> PenSpan {
+        PenSpan {
+            from: 0.0,
+            to: self.cfg.pen_length,
+        }
     }
 
     /// Keys of a transition with `count` travel intervals; travel knots
@@ -1024,11 +1083,12 @@ pub(crate) fn position_at(c: &CurvePiece, u: f64) -> [f64; 3] {
 /// same way along its axis ([`pen_distance`]). Knot distances are shared by
 /// neighbouring pieces, and the known bound of a raised knot (tip only) is
 /// used without a query when there is no pen to check.
-fn travel_clearance(
+fn pen_clearance(
     built: &Built,
     clearance: &dyn SignedDistance,
     required: f64,
-    pen_length: f64,
+    pen: PenSpan,
+    pieces: Pieces,
 ) -> (f64, [f64; 3]) {
     let mut worst = (f64::INFINITY, [0.0; 3]);
     let mut note = |d: f64, p: [f64; 3]| {
@@ -1036,19 +1096,19 @@ fn travel_clearance(
             worst = (d, p);
         }
     };
-    let probe =
-        |u: f64, piece: &CurvePiece| pen_distance(piece, u, pen_length, required, clearance);
-    let known_clear = |i: usize| built.clear[i].filter(|_| pen_length == 0.0);
+    let probe = |u: f64, piece: &CurvePiece| pen_distance(piece, u, pen, required, clearance);
+    let tip_only = pen.from == 0.0 && pen.to == 0.0;
+    let known_clear = |i: usize| built.clear[i].filter(|_| tip_only);
     let mut known: Option<(usize, f64)> = None;
     let mut stack = Vec::new();
     for (i, piece) in built
         .pieces
         .iter()
         .enumerate()
-        .filter(|(i, _)| built.travel[*i])
+        .filter(|(i, _)| pieces == Pieces::All || built.travel[*i])
     {
-        let speed = if pen_length > 0.0 {
-            speed_bound(piece) + pen_length * turn_bound(piece)
+        let speed = if pen.to > 0.0 {
+            speed_bound(piece) + pen.to * turn_bound(piece)
         } else {
             speed_bound(piece)
         };
@@ -1081,22 +1141,21 @@ fn travel_clearance(
 }
 
 /// A lower bound of the signed distance from the pen at `u` of `piece` to
-/// the mesh: the segment from the tip `length` up the pen axis, bounded by
-/// the 1-Lipschitz rule along the axis (an interval of the axis whose ends
-/// are `d0`, `d1` away is at least `(d0 + d1 − Δh) / 2` away), halving
-/// intervals below `required` down to 1/1024 of the pen. Stops at the first
-/// point nearer than `required`.
+/// the mesh: the segment of the pen axis from `pen.from` to `pen.to` above
+/// the tip, bounded by the 1-Lipschitz rule along the axis (an interval of
+/// the axis whose ends are `d0`, `d1` away is at least `(d0 + d1 − Δh) / 2`
+/// away), halving intervals below `required` down to 1/1024 of the span.
+/// Stops at the first point nearer than `required`.
 fn pen_distance(
     piece: &CurvePiece,
     u: f64,
-    length: f64,
+    pen: PenSpan,
     required: f64,
     clearance: &dyn SignedDistance,
 ) -> f64 {
     let tip = position_at(piece, u);
-    let d_tip = clearance.signed(tip);
-    if length == 0.0 || d_tip < required {
-        return d_tip;
+    if pen.to == 0.0 {
+        return clearance.signed(tip);
     }
     let q: [f64; 4] = std::array::from_fn(|k| cubic::eval(&piece.orientation[k], u).0);
     let up = scale(frame_from_quat(normalize4(q))[2], -1.0);
@@ -1111,8 +1170,16 @@ fn pen_distance(
             _ => clearance.signed(x),
         }
     };
-    let mut lowest = d_tip;
-    let mut stack = vec![(0.0, d_tip, length, at(length), 0u32)];
+    let d_from = if pen.from == 0.0 {
+        clearance.signed(tip)
+    } else {
+        at(pen.from)
+    };
+    if d_from < required {
+        return d_from;
+    }
+    let mut lowest = d_from;
+    let mut stack = vec![(pen.from, d_from, pen.to, at(pen.to), 0u32)];
     while let Some((h0, d0, h1, d1, depth)) = stack.pop() {
         let bound = 0.5 * (d0 + d1 - (h1 - h0));
         if bound >= required {
@@ -1128,6 +1195,30 @@ fn pen_distance(
         stack.push((h0, d0, hm, dm, depth + 1));
     }
     lowest
+}
+
+/// While drawing, the pen is checked from this many lifts above the tip up.
+/// Below that the pen is the tip's cone, meant to be near the surface; and
+/// on a scanned surface (the bunny) with smoothed pen axes one lift up the
+/// axis is often a little under `lift / 2` from a bump beside the stroke,
+/// which no pen touches. Two lifts keep every real collision (a wall the pen
+/// leans into, an ear) and none of those.
+const DRAW_PEN_FROM: f64 = 2.0;
+
+/// The part of the pen axis a clearance check covers, m above the tip.
+#[derive(Clone, Copy)]
+struct PenSpan {
+    from: f64,
+    to: f64,
+}
+
+/// Which pieces of a segment a clearance check covers.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Pieces {
+    /// Those between two travel keys (transitions).
+    Travel,
+    /// All (a drawing segment).
+    All,
 }
 
 /// `q / |q|`.

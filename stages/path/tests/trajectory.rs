@@ -670,7 +670,8 @@ fn a_hop_across_a_thin_wall_goes_round_it_and_clears_it_with_the_whole_pen() {
 fn the_whole_pen_is_kept_clear_not_only_its_tip() {
     // A floor and, 100 mm above it, a roof facing it; two strokes on the
     // floor. The tip's travel, 10 mm up, clears both; a 150 mm pen standing
-    // on the floor goes through the roof, and no travel helps.
+    // on the floor goes through the roof already while the first stroke is
+    // drawn.
     let mut mesh = fixtures::plane_mesh(0.3, 6);
     let roof = fixtures::plane_mesh(0.3, 6);
     let base = mesh.positions.len() as u32;
@@ -701,7 +702,42 @@ fn the_whole_pen_is_kept_clear_not_only_its_tip() {
     };
     let err = spline(&strokes, &mesh, &thesis_pen).unwrap_err();
     assert!(
-        matches!(err, PathError::Clearance { from: 0, to: 1, .. }),
+        matches!(err, PathError::PenTouches { stroke: 0, clearance_mm, required_mm, .. } if clearance_mm < required_mm),
         "{err}"
     );
+    assert!(err.to_string().contains("while stroke 0 is drawn"), "{err}");
+}
+
+#[test]
+fn a_pen_leaning_into_a_wall_beside_the_stroke_is_refused_while_drawing() {
+    // A floor with a wall 60 mm tall standing 20 mm beside a stroke whose
+    // pen axis leans 30° towards it: 40 mm up the axis the pen is at the
+    // wall, 30 mm up lift/2 from it. A pen upright there, or 25 mm long, is
+    // clear.
+    let mut mesh = fixtures::plane_mesh(0.3, 6);
+    let wall = fixtures::box_mesh([-0.05, 0.02, 0.0], [0.05, 0.03, 0.06], 8);
+    let base = mesh.positions.len() as u32;
+    mesh.positions.extend(wall.positions.iter().copied());
+    mesh.faces
+        .extend(wall.faces.iter().map(|f| f.map(|v| v + base)));
+    let (s, c) = (0.5f64, 0.75f64.sqrt());
+    let stroke = |n: [f64; 3]| {
+        (0..5)
+            .map(|k| ([-0.01 + 0.005 * k as f64, 0.0, 0.0], n))
+            .collect::<Vec<_>>()
+    };
+    let pen = |length: f64| SplineConfig {
+        pen_length: length,
+        pen_axis_smoothing: 0.0,
+        ..SplineConfig::default()
+    };
+    let leaning = fixtures::by_hand(&[stroke([0.0, s, c])]);
+    let err = spline(&leaning, &mesh, &pen(0.15)).unwrap_err();
+    assert!(
+        matches!(err, PathError::PenTouches { stroke: 0, .. }),
+        "{err}"
+    );
+    assert!(spline(&leaning, &mesh, &pen(0.025)).is_ok(), "a 25 mm pen");
+    let upright = fixtures::by_hand(&[stroke([0.0, 0.0, 1.0])]);
+    assert!(spline(&upright, &mesh, &pen(0.15)).is_ok(), "upright");
 }
