@@ -773,18 +773,7 @@ impl<'a> Builder<'a> {
         let mut worst = (f64::INFINITY, a);
         for _ in 0..TRANSITION_RETRIES {
             let (keys, raised) = self.transition_keys(hop, count, via, clearance)?;
-            let built = self.build(
-                &keys,
-                Tangent::Along(hop.n),
-                Tangent::Along(scale(hop.m, -1.0)),
-            );
-            let (min, at) = pen_clearance(
-                &built,
-                clearance,
-                self.required(),
-                self.travel_pen(),
-                Pieces::Travel,
-            );
+            let (built, min, at) = self.proven_travel(hop, &keys, clearance);
             if min >= self.required() {
                 let travel = if raised {
                     Travel::Raised
@@ -824,18 +813,7 @@ impl<'a> Builder<'a> {
         for _ in 0..TRANSITION_RETRIES {
             let way = hull.way_round(ends, self.cfg.lift, spacing, turn);
             let keys = self.round_keys(hop, &way, spacing);
-            let built = self.build(
-                &keys,
-                Tangent::Along(hop.n),
-                Tangent::Along(scale(hop.m, -1.0)),
-            );
-            let (min, _) = pen_clearance(
-                &built,
-                clearance,
-                self.required(),
-                self.travel_pen(),
-                Pieces::Travel,
-            );
+            let (built, min, _) = self.proven_travel(hop, &keys, clearance);
             if min >= self.required() {
                 return Some((built, min));
             }
@@ -878,6 +856,29 @@ impl<'a> Builder<'a> {
     /// The clearance every travel keeps: `lift / 2`.
     fn required(&self) -> f64 {
         0.5 * self.cfg.lift
+    }
+
+    /// The transition through `keys`, leaving and arriving along the
+    /// normals, with the pen's proven clearance and where it is least.
+    fn proven_travel(
+        &self,
+        hop: Hop,
+        keys: &[Key],
+        clearance: &dyn SignedDistance,
+    ) -> (Built, f64, [f64; 3]) {
+        let built = self.build(
+            keys,
+            Tangent::Along(hop.n),
+            Tangent::Along(scale(hop.m, -1.0)),
+        );
+        let (min, at) = pen_clearance(
+            &built,
+            clearance,
+            self.required(),
+            self.travel_pen(),
+            Pieces::Travel,
+        );
+        (built, min, at)
     }
 
     /// The part of the pen a travel keeps clear: from the tip up.

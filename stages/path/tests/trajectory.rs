@@ -181,36 +181,13 @@ fn check_segments(path: &TimedPath, cfg: &TimingConfig) {
 }
 
 /// Transition samples farther than `lift` from both ends stay `lift / 2`
-/// clear of the mesh.
+/// clear of the mesh: the smallest distance found.
 fn check_clearance(path: &TimedPath, mesh: &Mesh, lift: f64) -> f64 {
-    let c = Clearance::whole(mesh).unwrap();
-    let tl = &path.timeline;
-    let mut worst = f64::INFINITY;
-    for seg in path
-        .segments
-        .iter()
-        .filter(|s| matches!(s.kind, SegmentKind::Transition { .. }))
-    {
-        let (p, q) = (
-            tl.sample(seg.t_start).position,
-            tl.sample(seg.t_end).position,
-        );
-        let n = 400;
-        for k in 0..=n {
-            let x = tl
-                .sample(seg.t_start + (seg.t_end - seg.t_start) * k as f64 / n as f64)
-                .position;
-            if dist(x, p) >= lift && dist(x, q) >= lift {
-                let d = c.signed(x);
-                worst = worst.min(d);
-                assert!(
-                    d >= 0.5 * lift,
-                    "transition {:?} only {d} m from the mesh at {x:?}",
-                    seg.kind
-                );
-            }
-        }
-    }
+    let worst = pen_clearance(path, mesh, lift, 0.0);
+    assert!(
+        worst >= 0.5 * lift,
+        "a transition comes only {worst} m from the mesh"
+    );
     worst
 }
 
@@ -559,6 +536,9 @@ mod noisy {
 /// The pen, from the tip `length` up its axis, sampled every millimetre
 /// along every transition away from the stroke ends: the smallest distance
 /// to the mesh.
+/// The smallest distance to the mesh of the pen (`length` up its axis from
+/// the tip; 0: the tip) over the transitions, at 1,000 samples each,
+/// leaving out those within `lift` of either end.
 fn pen_clearance(path: &TimedPath, mesh: &Mesh, lift: f64, length: f64) -> f64 {
     let c = Clearance::whole(mesh).unwrap();
     let tl = &path.timeline;
