@@ -13,6 +13,14 @@ use robodraw_path::{
     spline, spline_on, timing,
 };
 
+/// The first transition among `segments` (curve or timed ones).
+fn first_transition<S>(segments: &[S], kind: impl Fn(&S) -> &SegmentKind) -> &S {
+    segments
+        .iter()
+        .find(|s| matches!(kind(s), SegmentKind::Transition { .. }))
+        .expect("a transition")
+}
+
 /// Tolerances for "no jump": the difference between the two sides of a
 /// piece boundary, evaluated exactly there.
 const JUMP_POSITION: f64 = 1e-9; // m
@@ -271,11 +279,7 @@ fn hop_around_a_sphere_is_raised_and_clears_it() {
     let scfg = SplineConfig::default();
     let cfg = config();
     let (curves, path) = run(&strokes, &mesh, &scfg, &cfg);
-    let tr = curves
-        .segments
-        .iter()
-        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
-        .unwrap();
+    let tr = first_transition(&curves.segments, |s| &s.kind);
     assert!(tr.raised, "the travel had to be raised");
     assert!(tr.min_clearance.unwrap() >= 0.5 * scfg.lift);
     let worst = check_clearance(&path, &mesh, scfg.lift);
@@ -465,18 +469,10 @@ fn stroke_that_starts_where_the_last_ended_lifts_and_comes_back() {
     let mesh = fixtures::plane_mesh(0.1, 4);
     let cfg = config();
     let (curves, path) = run(&strokes, &mesh, &SplineConfig::default(), &cfg);
-    let tr = curves
-        .segments
-        .iter()
-        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
-        .unwrap();
+    let tr = first_transition(&curves.segments, |s| &s.kind);
     assert_eq!(tr.min_clearance, None, "no travel part to bound");
     // The pen still goes up by the lift and comes back down.
-    let seg = path
-        .segments
-        .iter()
-        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
-        .unwrap();
+    let seg = first_transition(&path.segments, |s| &s.kind);
     let top = (0..=100)
         .map(|k| {
             path.sample(seg.t_start + (seg.t_end - seg.t_start) * k as f64 / 100.0)
@@ -617,20 +613,12 @@ fn a_hop_across_a_thin_wall_goes_round_it_and_clears_it_with_the_whole_pen() {
     );
     let cfg = config();
     let (curves, path) = run(&strokes, &mesh, &scfg, &cfg);
-    let tr = curves
-        .segments
-        .iter()
-        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
-        .unwrap();
+    let tr = first_transition(&curves.segments, |s| &s.kind);
     assert!(tr.around, "the travel goes round");
     assert_eq!(curves.report.around_transitions, 1);
     assert!(tr.min_clearance.unwrap() >= 0.5 * scfg.lift);
     // Over the top: the wall is 60 mm tall, the way round `lift` above it.
-    let seg = path
-        .segments
-        .iter()
-        .find(|s| matches!(s.kind, SegmentKind::Transition { .. }))
-        .unwrap();
+    let seg = first_transition(&path.segments, |s| &s.kind);
     let top = (0..=200)
         .map(|k| {
             let t = seg.t_start + (seg.t_end - seg.t_start) * k as f64 / 200.0;
