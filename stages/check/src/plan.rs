@@ -225,24 +225,16 @@ pub fn check(
             t: times[e.index],
             reason: e.reason.to_string(),
         })?;
+    let config = solution.config;
     let (joints, arm_angles) = smooth_arm_angle(
         model,
         &poses,
         &solution.arm_angles,
-        solution.config,
+        config,
         cfg.period,
         &ik.ik,
     )
-    .unwrap_or_else(|| {
-        (
-            solution
-                .joints
-                .iter()
-                .map(|q| Joints::from_column_slice(q))
-                .collect(),
-            solution.arm_angles.clone(),
-        )
-    });
+    .unwrap_or((solution.joints, solution.arm_angles));
     let mut peaks = Peaks {
         velocity: [0.0; N_JOINTS],
         velocity_limit: model.limits().velocity,
@@ -266,12 +258,15 @@ pub fn check(
             for k in first..((c + 1) * LIMIT_CHUNK).min(n) {
                 let (qd, qdd) = derivatives(&joints, &times, k);
                 if let Some((qd0, qdd0)) = before {
-                    let ends = [(&joints[k - 1], &qd0, &qdd0), (&joints[k], &qd, &qdd)];
+                    let ends = [
+                        (&joints[k - 1].into(), &qd0, &qdd0),
+                        (&joints[k].into(), &qd, &qdd),
+                    ];
                     check_between(model, cfg, [times[k - 1], times[k]], ends, &mut local)?;
                 }
                 before = Some((qd, qdd));
                 check_velocity(model, cfg, times[k], &qd, &mut local)?;
-                let tau = torque(model, &joints[k], &qd, &qdd, &poses[k], forces[k]);
+                let tau = torque(model, &joints[k].into(), &qd, &qdd, &poses[k], forces[k]);
                 check_torque(model, cfg, times[k], &tau, &mut local)?;
             }
             Ok(local)
@@ -288,12 +283,9 @@ pub fn check(
     Ok(JointPlan {
         period: cfg.period,
         duration: traj.duration(),
-        joints: joints
-            .iter()
-            .map(|q| std::array::from_fn(|j| q[j]))
-            .collect(),
+        joints,
         arm_angles,
-        config: solution.config.to_string(),
+        config: config.to_string(),
         peaks,
         retimed: None,
     })
@@ -326,7 +318,7 @@ fn smooth_arm_angle(
     gc: GlobalConfig,
     period: f64,
     ik: &IkConfig,
-) -> Option<(Vec<Joints>, Vec<f64>)> {
+) -> Option<(Vec<[f64; N_JOINTS]>, Vec<f64>)> {
     /// Why a pose has no solution at the smoothed ψ.
     enum Miss {
         /// The pose cannot be prepared at all: no window helps.
@@ -348,27 +340,38 @@ fn smooth_arm_angle(
         // A pen at rest (the contact ramps, a third of a pen-plotter plan)
         // repeats its pose bit for bit, and a pose prepares to the same
         // `ArmPose`: each chunk reuses the last one while the pose repeats.
-        let joints: Result<Vec<Joints>, Miss> = poses
-            .par_chunks(CHUNK)
-            .zip(smooth.par_chunks(CHUNK))
-            .map(|(poses, smooth)| {
+        // Solved in place, as in `sample`: no per-chunk vectors to join.
+        let mut joints = vec![[0.0; N_JOINTS]; poses.len()];
+        let misses: Vec<Miss> = joints
+            .par_chunks_mut(CHUNK)
+            .zip(poses.par_chunks(CHUNK).zip(smooth.par_chunks(CHUNK)))
+            .filter_map(|(out, (poses, smooth))| {
                 let mut last: Option<(&Transform, ArmPose)> = None;
-                let mut out = Vec::with_capacity(poses.len());
-                for (pose, &p) in poses.iter().zip(smooth) {
+                for ((q, pose), &p) in out.iter_mut().zip(poses).zip(smooth) {
                     let arm = match &mut last {
                         Some((prev, arm)) if same_bits(prev, pose) => arm,
-                        _ => {
-                            let arm = ArmPose::new_for_elbow(model, pose, ik, gc.elbow)
-                                .map_err(|_| Miss::Pose)?;
-                            &last.insert((pose, arm)).1
-                        }
+                        _ => match ArmPose::new_for_elbow(model, pose, ik, gc.elbow) {
+                            Ok(arm) => &last.insert((pose, arm)).1,
+                            Err(_) => return Some(Miss::Pose),
+                        },
                     };
-                    out.push(arm.solve_checked(p, gc).map_err(|_| Miss::Psi)?);
+                    match arm.solve_checked(p, gc) {
+                        Ok(solved) => *q = solved.into(),
+                        Err(_) => return Some(Miss::Psi),
+                    }
                 }
-                Ok(out)
+                None
             })
-            .collect::<Result<Vec<Vec<Joints>>, Miss>>()
-            .map(|chunks| chunks.concat());
+            .collect();
+        // The same answer whichever chunks ran first: a pose that cannot be
+        // prepared ends the search, a ψ that misses tries the next window.
+        let joints = if misses.iter().any(|m| matches!(m, Miss::Pose)) {
+            Err(Miss::Pose)
+        } else if misses.is_empty() {
+            Ok(joints)
+        } else {
+            Err(Miss::Psi)
+        };
         match joints {
             Ok(joints) => return Some((joints, smooth.iter().map(|&p| wrap_pi(p)).collect())),
             Err(Miss::Pose) => return None,
@@ -447,18 +450,23 @@ fn sample(traj: &Trajectory, period: f64) -> Result<Sampled, CheckError> {
     // Chunks in parallel, each with its own cursor (whose first call finds
     // its piece by the index): every sample is the piece's polynomial at
     // its time, the same for any chunking or thread count. A sample with a
-    // non-finite value is marked by a NaN force.
-    let (poses, forces): (Vec<Transform>, Vec<f64>) = times
-        .par_chunks(CHUNK)
-        .flat_map_iter(|ts| {
+    // non-finite value is marked by a NaN force. Written into vectors of
+    // the final length: collecting millions of samples would grow them by
+    // doubling, copying half a gigabyte of poses on a long plan.
+    let mut poses = vec![Transform::default(); times.len()];
+    let mut forces = vec![0.0_f64; times.len()];
+    poses
+        .par_chunks_mut(CHUNK)
+        .zip(forces.par_chunks_mut(CHUNK))
+        .zip(times.par_chunks(CHUNK))
+        .for_each(|((poses, forces), ts)| {
             let mut sampler = traj.sampler();
-            ts.iter().map(move |&t| {
+            for ((pose, force), &t) in poses.iter_mut().zip(forces).zip(ts) {
                 let s = sampler.sample(t);
-                let force = if finite(&s) { s.force } else { f64::NAN };
-                (tool_pose(&s), force)
-            })
-        })
-        .unzip();
+                *force = if finite(&s) { s.force } else { f64::NAN };
+                *pose = tool_pose(&s);
+            }
+        });
     if let Some(k) = forces.iter().position(|f| f.is_nan()) {
         return Err(CheckError::BadTrajectory { t: times[k] });
     }
@@ -525,16 +533,17 @@ fn check_force(times: &[f64], forces: &[f64], limit: f64) -> Result<(), CheckErr
 /// q̇ and q̈ of sample `k` by central differences on the (non-uniform at
 /// the end) grid; one-sided at the ends, where the trajectory is at rest
 /// anyway (q̈ = 0 there).
-fn derivatives(q: &[Joints], t: &[f64], k: usize) -> (Joints, Joints) {
+fn derivatives(q: &[[f64; N_JOINTS]], t: &[f64], k: usize) -> (Joints, Joints) {
     let n = q.len();
+    let q = |i: usize| Joints::from(q[i]);
     if n < 2 {
         return (Joints::zeros(), Joints::zeros());
     }
     let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-    let qd = (q[b] - q[a]) / (t[b] - t[a]);
+    let qd = (q(b) - q(a)) / (t[b] - t[a]);
     let qdd = if k >= 1 && k + 1 < n {
         let (h0, h1) = (t[k] - t[k - 1], t[k + 1] - t[k]);
-        ((q[k + 1] - q[k]) / h1 - (q[k] - q[k - 1]) / h0) * (2.0 / (h0 + h1))
+        ((q(k + 1) - q(k)) / h1 - (q(k) - q(k - 1)) / h0) * (2.0 / (h0 + h1))
     } else {
         Joints::zeros()
     };
@@ -543,7 +552,7 @@ fn derivatives(q: &[Joints], t: &[f64], k: usize) -> (Joints, Joints) {
 
 /// Smallest distance of the samples to a position limit (the pieces between
 /// them lower it, [`check_between`]).
-fn position_margins(model: &RobotModel, joints: &[Joints]) -> [f64; N_JOINTS] {
+fn position_margins(model: &RobotModel, joints: &[[f64; N_JOINTS]]) -> [f64; N_JOINTS] {
     let l = model.limits();
     std::array::from_fn(|j| {
         joints
