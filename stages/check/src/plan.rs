@@ -533,9 +533,9 @@ fn check_force(times: &[f64], forces: &[f64], limit: f64) -> Result<(), CheckErr
 /// q̇ and q̈ of sample `k` by central differences on the (non-uniform at
 /// the end) grid; one-sided at the ends, where the trajectory is at rest
 /// anyway (q̈ = 0 there).
-fn derivatives(q: &[[f64; N_JOINTS]], t: &[f64], k: usize) -> (Joints, Joints) {
-    let n = q.len();
-    let q = |i: usize| Joints::from(q[i]);
+fn derivatives(joints: &[[f64; N_JOINTS]], t: &[f64], k: usize) -> (Joints, Joints) {
+    let n = joints.len();
+    let q = |i: usize| Joints::from(joints[i]);
     if n < 2 {
         return (Joints::zeros(), Joints::zeros());
     }
