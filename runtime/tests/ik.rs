@@ -298,3 +298,58 @@ fn path_leaving_the_workspace_fails_at_the_first_unreachable_pose() {
     );
     assert_eq!(e.index, first_far);
 }
+
+/// A [`Fork`] on the calling thread that says "stopped" once it has been
+/// asked `budget` times.
+struct StopAfter {
+    asked: std::sync::atomic::AtomicUsize,
+    budget: usize,
+}
+
+impl robodraw_runtime::path_ik::Fork for StopAfter {
+    fn join(&self, a: &mut (dyn FnMut() + Send), b: &mut (dyn FnMut() + Send)) {
+        a();
+        b();
+    }
+
+    fn stopped(&self) -> bool {
+        use std::sync::atomic::Ordering;
+        self.asked.fetch_add(1, Ordering::Relaxed) >= self.budget
+    }
+}
+
+#[test]
+fn a_stopped_path_ik_answers_stopped_or_the_whole_solution() {
+    let m = RobotModel::iiwa14();
+    let poses = line(
+        &m,
+        Vector3::new(0.55, -0.25, 0.2),
+        Vector3::new(0.55, 0.25, 0.2),
+        30_000,
+    );
+    let cfg = PathIkConfig::default();
+    let whole = solve_path(&m, &poses, None, &cfg).unwrap();
+    let mut stopped_at = Vec::new();
+    for budget in 0.. {
+        let fork = StopAfter {
+            asked: 0.into(),
+            budget,
+        };
+        match robodraw_runtime::path_ik::solve_path_with(&m, &poses, None, &cfg, &fork) {
+            Ok(sol) => {
+                assert_eq!(sol, whole, "a solve that was not stopped is the same");
+                break;
+            }
+            Err(e) => {
+                assert_eq!(e.reason, PathIkReason::Stopped, "budget {budget}: {e}");
+                stopped_at.push(e.index);
+            }
+        }
+        assert!(budget < 100, "never finished");
+    }
+    // stopped in the plan (at pose 0) and then between the tracker's blocks
+    eprintln!("stopped at poses {stopped_at:?}");
+    assert_eq!(stopped_at[0], 0);
+    assert!(stopped_at.windows(2).all(|w| w[0] <= w[1]));
+    assert!(stopped_at.iter().any(|&i| i > 0), "{stopped_at:?}");
+}

@@ -9,7 +9,9 @@ use std::time::Duration;
 
 use robodraw::cache::Cache;
 use robodraw::job::JobFile;
-use robodraw::pipeline::{Event, ExportFile, ExportOptions, RunOptions, RunOutcome, Status};
+use robodraw::pipeline::{
+    ErrorKind, Event, ExportFile, ExportOptions, RunOptions, RunOutcome, Status,
+};
 use robodraw::stages::PIPELINE;
 
 use super::Failure;
@@ -118,7 +120,7 @@ fn export_files(
 ) -> Result<Vec<ExportFile>, Failure> {
     let def = PIPELINE.stage(stage)?;
     (def.export)(&outcome.artifacts, job, options).map_err(|e| {
-        if e.usage {
+        if e.kind == ErrorKind::Usage {
             Failure::usage(format!("error: {e}"))
         } else {
             Failure::failed(format!("error: exporting `{stage}`: {e}"))

@@ -61,9 +61,10 @@ pub struct Pad {
     /// One run at a time from this server (the cache lock orders it with
     /// other processes).
     runs: Mutex<()>,
-    /// Plan requests received so far: a background check stops before its
-    /// next stage once a newer request has come ([`RunOptions::stop`]), so
-    /// a slider's preview never waits for the rest of an older check.
+    /// Plan requests received so far: a background check stops, between
+    /// stages or inside `check` between blocks of its work, once a newer
+    /// request has come ([`RunOptions::stop`]), so a slider's preview waits
+    /// milliseconds for the lock, not for the rest of an older check.
     plans: AtomicU64,
 }
 

@@ -123,9 +123,21 @@ pub struct StageError {
     pub message: String,
     /// What to do.
     pub hint: Option<String>,
+    /// What kind of failure.
+    pub kind: ErrorKind,
+}
+
+/// What kind of failure a [`StageError`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The stage failed on its inputs.
+    Failed,
     /// The command line asked for what the artifact cannot give (an export
     /// option out of range for it): a usage error, not a failed stage.
-    pub usage: bool,
+    Usage,
+    /// The stage gave way to [`RunOptions::stop`] before its end: no
+    /// verdict, nothing cached, the run ends as stopped.
+    Stopped,
 }
 
 impl StageError {
@@ -134,15 +146,23 @@ impl StageError {
         StageError {
             message: message.into(),
             hint: None,
-            usage: false,
+            kind: ErrorKind::Failed,
         }
     }
 
     /// A usage error: the command line asked for what the artifact cannot give.
     pub fn usage(message: impl Into<String>) -> StageError {
         StageError {
-            usage: true,
+            kind: ErrorKind::Usage,
             ..StageError::new(message)
+        }
+    }
+
+    /// The stage stopped when [`StageCtx::stop`] said so.
+    pub fn stopped(stage: &str) -> StageError {
+        StageError {
+            kind: ErrorKind::Stopped,
+            ..StageError::new(format!("stage `{stage}` was stopped before its end"))
         }
     }
 
@@ -278,12 +298,20 @@ pub struct StageCtx<'a> {
     artifacts: &'a Artifacts,
     notes: Vec<String>,
     observer: Option<&'a RefCell<dyn robodraw_execute::Observer>>,
+    stop: Option<&'a (dyn Fn() -> bool + Sync)>,
 }
 
 impl<'a> StageCtx<'a> {
     /// The observer of the run, if one watches (the live view).
     pub fn observer(&self) -> Option<&'a RefCell<dyn robodraw_execute::Observer>> {
         self.observer
+    }
+
+    /// [`RunOptions::stop`], for a long stage to ask between blocks of its
+    /// work; it then ends with [`StageError::stopped`]. Never, if the run
+    /// has none.
+    pub fn stop(&self) -> &'a (dyn Fn() -> bool + Sync) {
+        self.stop.unwrap_or(&robodraw_check::never)
     }
 }
 
@@ -381,11 +409,13 @@ pub struct RunOptions<'a> {
     pub lock_timeout: Duration,
     /// Watches the execute stage as it runs (the live view), if any.
     pub observer: Option<&'a RefCell<dyn robodraw_execute::Observer>>,
-    /// Asked before each stage: `true` ends the run there,
+    /// Asked before each stage, and by a long stage (`check`) between
+    /// blocks of its work ([`StageCtx::stop`]): `true` ends the run there,
     /// with the stages done so far ([`RunOutcome::stopped`]); a stage that
-    /// has begun always finishes, so nothing half-written is left. The pad
-    /// stops a background plan when a newer edit arrives, so the preview
-    /// waits for one stage at most, not for the rest of the plan.
+    /// stops is neither cached nor recorded, so nothing half-written is
+    /// left. The pad stops a background plan when a newer edit arrives, so
+    /// the preview waits a few milliseconds, not for the rest of the plan.
+    /// Once `true` it must stay `true`.
     pub stop: Option<&'a (dyn Fn() -> bool + Sync)>,
 }
 
@@ -516,6 +546,10 @@ impl Pipeline {
                 opts,
                 on_event,
             )?;
+            if report.error.as_ref().map(|e| e.kind) == Some(ErrorKind::Stopped) {
+                stopped = true;
+                break;
+            }
             let failed = report.status == Status::Failed;
             on_event(Event::Finished(&report));
             record.stages.insert(
@@ -596,6 +630,7 @@ impl Pipeline {
             artifacts,
             notes: Vec::new(),
             observer: opts.observer,
+            stop: opts.stop,
         };
         let result = (stage.run)(&mut ctx);
         let notes = std::mem::take(&mut ctx.notes);

@@ -37,7 +37,11 @@ fn run_b(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
     let a: Arc<u64> = ctx.input("a")?;
     Ok(StageOutput::new((*a, ctx.job.job.placement.rotation_deg)))
 }
+/// `c` gives way to a stop inside itself, as `check` does.
 fn run_c(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
+    if ctx.stop()() {
+        return Err(StageError::stopped("c"));
+    }
     let b: Arc<(u64, f64)> = ctx.input("b")?;
     if b.1 > 1000.0 {
         return Err(StageError::new("rotation too large"));
@@ -290,4 +294,31 @@ fn a_stopped_run_ends_before_the_next_stage_and_keeps_what_it_did() {
         w.run(&job, &[]),
         vec![("a", Cached), ("b", Cached), ("c", Ran)]
     );
+}
+
+#[test]
+fn a_stage_stopped_inside_is_neither_cached_nor_recorded() {
+    let w = World::new();
+    let job = w.job("");
+    // Asked before a, b and c, then by c itself: stop there.
+    let asked = std::sync::atomic::AtomicUsize::new(0);
+    let stop = || asked.fetch_add(1, std::sync::atomic::Ordering::SeqCst) >= 3;
+    let opts = RunOptions {
+        stop: Some(&stop),
+        lock_timeout: Duration::from_secs(5),
+        ..RunOptions::default()
+    };
+    let out = PIPE.run(&job, &w.cache(), &opts, &mut |_| {}).unwrap();
+    assert!(out.stopped && out.ok());
+    let done: Vec<_> = out.reports.iter().map(|r| (r.stage, r.status)).collect();
+    assert_eq!(done, vec![("a", Ran), ("b", Ran)]);
+    // The next run computes c as if it had never been asked for.
+    let opts = RunOptions {
+        lock_timeout: Duration::from_secs(5),
+        ..RunOptions::default()
+    };
+    let out = PIPE.run(&job, &w.cache(), &opts, &mut |_| {}).unwrap();
+    let c = &out.reports[2];
+    assert_eq!((c.stage, c.status), ("c", Ran));
+    assert_eq!(c.reason.as_ref().unwrap().to_string(), "no cache entry");
 }

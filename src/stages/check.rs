@@ -4,7 +4,7 @@ use std::fmt::Write;
 
 use serde_json::{Value, json};
 
-use robodraw_check::{CheckConfig, JointPlan, OptimalConfig};
+use robodraw_check::{CheckConfig, CheckError, JointPlan, OptimalConfig};
 use robodraw_path::Trajectory;
 use robodraw_runtime::{Mount, RobotModel, Tool};
 
@@ -105,13 +105,18 @@ pub fn run(ctx: &mut StageCtx<'_>) -> Result<StageOutput, StageError> {
         force_limit: ctx.job.job.force.limit_n,
         ..CheckConfig::default()
     };
+    let stop = ctx.stop();
     let plan = match ctx.job.job.timing.method {
-        job::TimingMethod::Smooth => robodraw_check::check(&traj, &model, &cfg),
+        job::TimingMethod::Smooth => robodraw_check::check_with(&traj, &model, &cfg, stop),
         job::TimingMethod::TimeOptimal => {
-            robodraw_check::check_time_optimal(&traj, &model, &cfg, &optimal_config(ctx.job))
+            let opt = optimal_config(ctx.job);
+            robodraw_check::check_time_optimal_with(&traj, &model, &cfg, &opt, stop)
         }
     }
-    .map_err(|e| StageError::new(format!("check: the plan is refused: {e}")))?;
+    .map_err(|e| match e {
+        CheckError::Stopped => StageError::stopped("check"),
+        e => StageError::new(format!("check: the plan is refused: {e}")),
+    })?;
     if let Some(r) = &plan.retimed {
         ctx.note(format!(
             "time-optimal: {:.2} s instead of {:.2} s ({:+.0} %), drawing {:.2} s, travel {:.2} s",

@@ -191,6 +191,9 @@ pub enum PathIkReason {
     /// The start configuration is singular or outside the limits.
     #[error("start configuration: {0}")]
     Start(ConfigError),
+    /// The caller stopped the solve ([`Fork::stopped`]); `index` is where.
+    #[error("stopped by the caller")]
+    Stopped,
 }
 
 /// A path IK failure at pose `index`.
@@ -210,6 +213,15 @@ pub struct PathIkError {
 pub trait Fork: Sync {
     /// Runs `a` and `b` and returns when both are done.
     fn join(&self, a: &mut (dyn FnMut() + Send), b: &mut (dyn FnMut() + Send));
+
+    /// Asked between blocks of work (every 512 plan stages, every 8,192
+    /// tracked poses): `true` ends the solve there with
+    /// [`PathIkReason::Stopped`], so a caller that no longer wants the
+    /// answer (the pad, when a newer edit comes) gets its threads back
+    /// within milliseconds. Once `true` it must stay `true`. Never by default.
+    fn stopped(&self) -> bool {
+        false
+    }
 }
 
 /// [`Fork`] on the calling thread: `a`, then `b`.
@@ -333,6 +345,7 @@ impl Path<'_> {
             &self.weights,
             fork,
         )
+        .map_err(|plan::Stopped| at0(PathIkReason::Stopped))?
         .pop()
         .flatten();
         self.track(gc, psi0, Some(*q0), plan.as_ref(), fork)
@@ -353,7 +366,8 @@ impl Path<'_> {
             None,
             &self.weights,
             fork,
-        );
+        )
+        .map_err(|plan::Stopped| at0(PathIkReason::Stopped))?;
         let mut ranked: Vec<(Start, Option<Plan>)> = starts.into_iter().zip(plans).collect();
         let key = |p: &Option<Plan>| p.as_ref().map_or(f64::INFINITY, |p| p.cost);
         ranked.sort_by(|a, b| {
@@ -367,6 +381,7 @@ impl Path<'_> {
             let psi0 = plan.as_ref().map_or(s.psi, |p| p.psi[0]);
             match self.track(s.gc, psi0, None, plan.as_ref(), fork) {
                 Ok(sol) => return Ok(sol),
+                Err(e) if e.reason == PathIkReason::Stopped => return Err(e),
                 Err(e) if worst.as_ref().is_none_or(|w| e.index > w.index) => worst = Some(e),
                 Err(_) => {}
             }

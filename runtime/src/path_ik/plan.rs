@@ -154,7 +154,7 @@ struct Search {
 /// starting anywhere on the grid or, with `start` (one configuration), at
 /// the given arm angle and joints; `None` for a configuration with no path
 /// through the grid (the caller then tracks without a plan, which names the
-/// pose and joints that block).
+/// pose and joints that block); [`Stopped`] if `fork` says so between blocks.
 pub(super) fn plan(
     stages: &Stages,
     n_poses: usize,
@@ -162,7 +162,7 @@ pub(super) fn plan(
     start: Option<(f64, &Joints)>,
     w: &PlanWeights,
     fork: &dyn Fork,
-) -> Vec<Option<Plan>> {
+) -> Result<Vec<Option<Plan>>, Stopped> {
     let table = GridTrig::new();
     let mut searches: Vec<Search> = start_nodes(stages, gcs, start, w, &table)
         .into_iter()
@@ -196,6 +196,9 @@ pub(super) fn plan(
         let range = block_of(b);
         if range.is_empty() {
             break;
+        }
+        if fork.stopped() {
+            return Err(Stopped);
         }
         let mask = alive(&searches);
         let mut unreachable = false;
@@ -234,18 +237,21 @@ pub(super) fn plan(
             },
         );
         if unreachable {
-            return gcs.iter().map(|_| None).collect();
+            return Ok(gcs.iter().map(|_| None).collect());
         }
         if !searches.iter().any(|x| x.alive) {
             break;
         }
         std::mem::swap(&mut cur, &mut next);
     }
-    searches
+    Ok(searches
         .iter()
         .map(|x| x.alive.then(|| finish(x, stages, start, n_poses)).flatten())
-        .collect()
+        .collect())
 }
+
+/// The plan was stopped by its caller ([`Fork::stopped`]).
+pub(super) struct Stopped;
 
 /// Stages per block of [`plan`].
 const PLAN_BLOCK: usize = 512;

@@ -80,6 +80,12 @@ pub(super) fn track(
     prepare(0..n.min(BLOCK), &mut cur);
     let mut start = 0;
     while start < n {
+        if fork.stopped() {
+            return Err(PathIkError {
+                index: start,
+                reason: PathIkReason::Stopped,
+            });
+        }
         let end = (start + BLOCK).min(n);
         let mut tracked: Result<(), PathIkError> = Ok(());
         fork.join(

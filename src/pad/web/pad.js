@@ -18,7 +18,7 @@ const state = {
   history: [], future: [],
   generation: 0,        // bumped by every change
   // One preview and one background check may be in flight at once: the
-  // server stops the check before its next stage when the preview comes.
+  // server stops the check within milliseconds when the preview comes.
   previewInFlight: false,
   checkInFlight: false,
   changedAt: 0,         // performance.now() of the newest change

@@ -37,8 +37,8 @@ pub mod handoff;
 mod optimal;
 mod plan;
 
-pub use optimal::{FRACTIONS, OptimalConfig, check_time_optimal};
-pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, check};
+pub use optimal::{FRACTIONS, OptimalConfig, check_time_optimal, check_time_optimal_with};
+pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, Stop, check, check_with, never};
 
 /// Bumped whenever the check's output for the same inputs changes.
 /// 3: the arm-angle plan's grid is solved with an `atan2` within a few ulp

@@ -39,7 +39,7 @@ use robodraw_runtime::toppra::{
 };
 use robodraw_runtime::{Joints, N_JOINTS, RobotModel};
 
-use crate::plan::{CheckConfig, CheckError, JointPlan, check};
+use crate::plan::{CheckConfig, CheckError, JointPlan, Stop, check_with, never};
 
 /// Settings of the time-optimal law, SI units.
 #[derive(Clone, Debug, PartialEq)]
@@ -103,11 +103,23 @@ pub fn check_time_optimal(
     cfg: &CheckConfig,
     opt: &OptimalConfig,
 ) -> Result<JointPlan, CheckError> {
-    let smooth = check(traj, model, cfg)?;
+    check_time_optimal_with(traj, model, cfg, opt, &never)
+}
+
+/// [`check_time_optimal`], asking `stop` as [`check_with`] does (the
+/// re-timing itself, a few milliseconds per motion, is not interrupted).
+pub fn check_time_optimal_with(
+    traj: &Trajectory,
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    opt: &OptimalConfig,
+    stop: Stop<'_>,
+) -> Result<JointPlan, CheckError> {
+    let smooth = check_with(traj, model, cfg, stop)?;
     let mut last = None;
     for &fraction in &FRACTIONS {
         let retimed = retime_plan(traj, &smooth, model, cfg, opt, fraction)?;
-        match check(&retimed, model, cfg) {
+        match check_with(&retimed, model, cfg, stop) {
             Ok(mut plan) => {
                 plan.retimed = Some(retimed);
                 return Ok(plan);
@@ -411,6 +423,7 @@ fn no_time_law(plan: &JointPlan, m: &Motion, g: &Grid, e: &toppra::ToppraError) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::check;
     use robodraw_path::TimingConfig;
     use robodraw_path::fixtures::plane_trajectory as plane;
 

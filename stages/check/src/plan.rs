@@ -5,8 +5,8 @@ use robodraw_path::{MAX_DURATION_S, Sample, TooLong, Trajectory};
 use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
 use robodraw_runtime::path_ik::{Fork, solve_path_with};
 use robodraw_runtime::{
-    ArmPose, GlobalConfig, IkConfig, Joints, N_JOINTS, PathIkConfig, RobotModel, Transform,
-    unwrap_angles,
+    ArmPose, GlobalConfig, IkConfig, Joints, N_JOINTS, PathIkConfig, PathIkReason, RobotModel,
+    Transform, unwrap_angles,
 };
 use schemars::JsonSchema;
 
@@ -179,6 +179,9 @@ pub enum CheckError {
         /// What did not fit.
         reason: String,
     },
+    /// The caller stopped the check ([`check_with`]'s `stop`): no verdict.
+    #[error("the check was stopped before its end")]
+    Stopped,
     /// The desired force exceeds the job's limit.
     #[error(
         "at t = {t:.3} s the desired contact force is {value:.2} N, over force.limit_n = {limit:.2} N"
@@ -193,16 +196,43 @@ pub enum CheckError {
     },
 }
 
+/// Asked between blocks of the check's work; `true` ends it with
+/// [`CheckError::Stopped`]. Once `true` it must stay `true`.
+pub type Stop<'a> = &'a (dyn Fn() -> bool + Sync);
+
+/// A [`Stop`] that never stops.
+pub fn never() -> bool {
+    false
+}
+
 /// Checks `traj` for `model` and returns the joint plan, or the first violation.
 pub fn check(
     traj: &Trajectory,
     model: &RobotModel,
     cfg: &CheckConfig,
 ) -> Result<JointPlan, CheckError> {
+    check_with(traj, model, cfg, &never)
+}
+
+/// [`check`], asking `stop` between blocks of work (a few milliseconds
+/// apart: every 4,096 samples of the sampling and the smoothing, every 512
+/// of the limit checks, between the path IK's blocks). A check that is not
+/// stopped answers exactly as [`check`]: the parallel chunks are judged in
+/// order, and a violation is reported only when every chunk before it was
+/// checked to its end.
+pub fn check_with(
+    traj: &Trajectory,
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    stop: Stop<'_>,
+) -> Result<JointPlan, CheckError> {
     // Each sample is turned into what the check needs of it (its tool
     // pose and desired force) where it is sampled: the samples themselves
     // (208 bytes each, a gigabyte on a long plan) are never stored.
     let (times, poses, forces) = sample(traj, cfg.period)?;
+    if stop() {
+        return Err(CheckError::Stopped);
+    }
     check_mount_side(model, &times, &poses)?;
     check_force(&times, &forces, cfg.force_limit)?;
     let ik = PathIkConfig {
@@ -221,9 +251,12 @@ pub fn check(
         ..PathIkConfig::default()
     };
     let solution =
-        solve_path_with(model, &poses, None, &ik, &Rayon).map_err(|e| CheckError::Unreachable {
-            t: times[e.index],
-            reason: e.reason.to_string(),
+        solve_path_with(model, &poses, None, &ik, &Rayon { stop }).map_err(|e| match e.reason {
+            PathIkReason::Stopped => CheckError::Stopped,
+            reason => CheckError::Unreachable {
+                t: times[e.index],
+                reason: reason.to_string(),
+            },
         })?;
     let config = solution.config;
     let (joints, arm_angles) = smooth_arm_angle(
@@ -233,7 +266,8 @@ pub fn check(
         config,
         cfg.period,
         &ik.ik,
-    )
+        stop,
+    )?
     .unwrap_or((solution.joints, solution.arm_angles));
     let mut peaks = Peaks {
         velocity: [0.0; N_JOINTS],
@@ -252,6 +286,9 @@ pub fn check(
     let chunks: Vec<Result<Peaks, CheckError>> = (0..n.div_ceil(LIMIT_CHUNK))
         .into_par_iter()
         .map(|c| {
+            if stop() {
+                return Err(CheckError::Stopped);
+            }
             let mut local = peaks.clone();
             let first = c * LIMIT_CHUNK;
             let mut before = (first > 0).then(|| derivatives(&joints, &times, first - 1));
@@ -291,14 +328,24 @@ pub fn check(
     })
 }
 
-/// [`Fork`] by `rayon::join`: the path IK's parallel parts on rayon's pool.
-struct Rayon;
+/// [`Fork`] by `rayon::join`: the path IK's parallel parts on rayon's pool,
+/// stopped by the check's [`Stop`].
+struct Rayon<'a> {
+    stop: Stop<'a>,
+}
 
-impl Fork for Rayon {
+impl Fork for Rayon<'_> {
     fn join(&self, a: &mut (dyn FnMut() + Send), b: &mut (dyn FnMut() + Send)) {
         rayon::join(a, b);
     }
+
+    fn stopped(&self) -> bool {
+        (self.stop)()
+    }
 }
+
+/// The joints and arm angles of the smoothed ψ(t).
+type Smoothed = (Vec<[f64; N_JOINTS]>, Vec<f64>);
 
 /// Smoothing windows tried for ψ(t), s, widest first (see [`smooth_arm_angle`]).
 const PSI_WINDOWS: [f64; 4] = [0.8, 0.4, 0.2, 0.1];
@@ -310,7 +357,8 @@ const PSI_WINDOWS: [f64; 4] = [0.8, 0.4, 0.2, 0.1];
 /// filter, ≈ a Gaussian — and every pose is solved again at the smoothed ψ
 /// in the same configuration. The widest window whose solution stays within
 /// the joint limits wins; `None` if none does (the raw solution is kept and
-/// the velocity/torque checks judge it).
+/// the velocity/torque checks judge it). [`CheckError::Stopped`] when `stop`
+/// says so between chunks.
 fn smooth_arm_angle(
     model: &RobotModel,
     poses: &[Transform],
@@ -318,13 +366,16 @@ fn smooth_arm_angle(
     gc: GlobalConfig,
     period: f64,
     ik: &IkConfig,
-) -> Option<(Vec<[f64; N_JOINTS]>, Vec<f64>)> {
+    stop: Stop<'_>,
+) -> Result<Option<Smoothed>, CheckError> {
     /// Why a pose has no solution at the smoothed ψ.
     enum Miss {
         /// The pose cannot be prepared at all: no window helps.
         Pose,
         /// Not at this ψ: a narrower window may do.
         Psi,
+        /// Not asked to the end.
+        Stopped,
     }
     let unwrapped = unwrap_angles(psi);
     for &w in &PSI_WINDOWS {
@@ -346,6 +397,9 @@ fn smooth_arm_angle(
             .par_chunks_mut(CHUNK)
             .zip(poses.par_chunks(CHUNK).zip(smooth.par_chunks(CHUNK)))
             .filter_map(|(out, (poses, smooth))| {
+                if stop() {
+                    return Some(Miss::Stopped);
+                }
                 let mut last: Option<(&Transform, ArmPose)> = None;
                 for ((q, pose), &p) in out.iter_mut().zip(poses).zip(smooth) {
                     let arm = match &mut last {
@@ -365,6 +419,9 @@ fn smooth_arm_angle(
             .collect();
         // The same answer whichever chunks ran first: a pose that cannot be
         // prepared ends the search, a ψ that misses tries the next window.
+        if misses.iter().any(|m| matches!(m, Miss::Stopped)) {
+            return Err(CheckError::Stopped);
+        }
         let joints = if misses.iter().any(|m| matches!(m, Miss::Pose)) {
             Err(Miss::Pose)
         } else if misses.is_empty() {
@@ -373,12 +430,14 @@ fn smooth_arm_angle(
             Err(Miss::Psi)
         };
         match joints {
-            Ok(joints) => return Some((joints, smooth.iter().map(|&p| wrap_pi(p)).collect())),
-            Err(Miss::Pose) => return None,
-            Err(Miss::Psi) => {}
+            Ok(joints) => {
+                return Ok(Some((joints, smooth.iter().map(|&p| wrap_pi(p)).collect())));
+            }
+            Err(Miss::Pose) => return Ok(None),
+            Err(_) => {}
         }
     }
-    None
+    Ok(None)
 }
 
 /// Samples per parallel work item: large enough that scheduling costs

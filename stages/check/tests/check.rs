@@ -1,7 +1,8 @@
 //! The check's verdicts on trajectories made with the path crate's analytic
 //! fixtures: a plane pattern at a reachable pose passes with a smooth joint
 //! motion; behind the base, out of reach, too fast and too much force are
-//! refused, naming the time and joint.
+//! refused, naming the time and joint; a check stopped by its caller gives
+//! way or answers exactly as one that was not.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use robodraw_check::{CheckConfig, CheckError, check};
@@ -127,4 +128,45 @@ fn a_desired_force_over_the_limit_is_refused() {
         }
         other => panic!("expected a force violation, got {other:?}"),
     }
+}
+
+/// Runs `check_with` stopped at its `k`-th question, for k = 0, 1, …, until
+/// it is not stopped; every answer must be `Stopped` or the unstopped one.
+/// Returns how many times it was stopped.
+fn stops_give_way_or_the_same_answer(traj: &Trajectory, cfg: &CheckConfig) -> usize {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let whole = check(traj, &model(), cfg);
+    for k in 0.. {
+        let asked = AtomicUsize::new(0);
+        let stop = || asked.fetch_add(1, Ordering::SeqCst) >= k;
+        match robodraw_check::check_with(traj, &model(), cfg, &stop) {
+            Err(CheckError::Stopped) => assert!(k < 1000, "never finished"),
+            answer => {
+                assert_eq!(answer, whole, "stopped at question {k}");
+                return k;
+            }
+        }
+    }
+    unreachable!()
+}
+
+#[test]
+fn a_stopped_check_gives_way_or_answers_as_an_unstopped_one() {
+    let traj = trajectory(&TimingConfig::default(), on_table(0.55, 0.0, 0.05));
+    let stops = stops_give_way_or_the_same_answer(&traj, &CheckConfig::default());
+    assert!(stops >= 5, "asked only {stops} times");
+    // A refusal is not hidden by a stop either: the same violation or Stopped.
+    let fast = TimingConfig {
+        speed: 2.0,
+        travel_speed: 3.0,
+        accel: 50.0,
+        angular_speed: 20.0,
+        ..TimingConfig::default()
+    };
+    let traj = trajectory(&fast, on_table(0.45, 0.0, 0.05));
+    let cfg = CheckConfig {
+        limit_fraction: 0.25,
+        ..CheckConfig::default()
+    };
+    assert!(stops_give_way_or_the_same_answer(&traj, &cfg) >= 1);
 }
