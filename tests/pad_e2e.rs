@@ -7,7 +7,8 @@
 //! they were skipped (`.ci/run` installs both, so CI always runs them).
 //!
 //! The slider-to-preview latencies the page measures (`window.padTimings`,
-//! from the `input` event to the frame that shows the new mapping) are
+//! from the `input` event to the frame that shows the new mapping drawn,
+//! which a WebGL fence tells) are
 //! printed, on the rabbit and, with `ROBODRAW_EXTRA_MESHES`, on the
 //! Stanford bunny, all together and split by whether the preview found
 //! `segment` cached (`window.padSegmentCached`: the size stayed on its
@@ -91,7 +92,7 @@ struct Latencies {
     /// share of the latency), ms.
     render_ms: Vec<f64>,
     /// Per move: the preview's round trip to the server, and the wait from
-    /// the preview shown to the next frame, ms.
+    /// the preview put into the page to its frame drawn (the fence), ms.
     request_ms: Vec<f64>,
     /// Per move: putting the preview into the page, ms.
     show_ms: Vec<f64>,
@@ -122,7 +123,7 @@ impl Latencies {
         format!(
             "{}; segment cached (same footprint rung): {}; segment ran: {}; \
              of which queued behind a request in flight: {}, the server round trip: {}, \
-             putting it into the page: {}, waiting for the frame: {}; render calls: {}",
+             putting it into the page: {}, drawing its frame: {}; render calls: {}",
             summary(&self.ms),
             part(pick(true)),
             part(pick(false)),

@@ -22,12 +22,12 @@ const state = {
   previewInFlight: false,
   checkInFlight: false,
   changedAt: 0,         // performance.now() of the newest change
-  timings: [],          // change → preview drawn, ms
+  timings: [],          // change → preview drawn (its frame rasterised), ms
   renderMs: [],         // how long each render of the scene took, ms
   queuedMs: [],         // per timing: from the change to its request (behind one in flight), ms
   requestMs: [],        // per timing: the preview's round trip to the server, ms
   showMs: [],           // per timing: putting the preview into the page (lines, tables, render), ms
-  frameWaitMs: [],      // per timing: from the preview shown to the next frame, ms
+  frameWaitMs: [],      // per timing: from the preview put into the page to its frame drawn, ms
   segmentCached: [],    // per timing: whether that preview's `segment` was cached
 };
 window.padTimings = state.timings;
@@ -218,6 +218,77 @@ Object.values(layers).forEach((g) => scene.add(g));
 const colours = { pattern: 0xd62828, draw: 0x1d4ed8, lift: 0xf59e0b, ink: 0x15803d };
 let meshObject = null, anchorMarker = null, meshSize = 100;
 
+// The object, cached in software GL. There a frame of the Stanford bunny
+// (69k triangles, both sides lit) costs 130–260 ms of rasterising on the
+// project's 2-core VM (measured with a fence), while a preview changes
+// only the lines drawn on it. So the object (mesh, anchor marker,
+// background: camera layer OBJECT) is drawn into a texture with its depth
+// only when it or the view changes; every frame copies that texture back,
+// colour and depth, so the lines (layer LINES) are still hidden behind the
+// object exactly as with the mesh drawn, and draws the lines over it
+// (a preview then copies back only the rectangle its lines cover, before
+// and after: the frame takes 6–106 ms there, median 69–71 ms).
+// A GPU draws the whole scene every frame (and keeps its multisampling).
+const OBJECT = 0, LINES = 1;
+const objectCache = softwareGl ? makeObjectCache() : null;
+let objectChanged = true;
+if (!objectCache) camera.layers.enable(LINES);
+
+function makeObjectCache() {
+  const target = new THREE.WebGLRenderTarget(1, 1, { depthTexture: new THREE.DepthTexture(1, 1) });
+  target.texture.colorSpace = THREE.SRGBColorSpace; // stored as shown: no banding in 8 bits
+  const copy = new THREE.ShaderMaterial({
+    uniforms: { tColour: { value: target.texture }, tDepth: { value: target.depthTexture } },
+    vertexShader: 'varying vec2 vUv;\nvoid main() { vUv = uv; gl_Position = vec4(position.xy, 0.0, 1.0); }',
+    fragmentShader: [
+      'uniform sampler2D tColour;', 'uniform sampler2D tDepth;', 'varying vec2 vUv;',
+      'void main() {',
+      '  gl_FragColor = texture2D(tColour, vUv);',
+      '  gl_FragDepth = texture2D(tDepth, vUv).r;',
+      '  #include <colorspace_fragment>',
+      '}'].join('\n'),
+    depthTest: false, depthWrite: true,
+  });
+  const quad = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), copy);
+  quad.frustumCulled = false;
+  quad.renderOrder = -1; // before the lines
+  quad.layers.set(LINES);
+  scene.add(quad);
+  return { target };
+}
+
+// The drawing-buffer rectangle (origin bottom left) the lines cover, two
+// pixels wider all round; the whole canvas if a point is behind the camera
+// or off the view's depth range; null if there are no lines.
+function linesRect() {
+  const v = new THREE.Vector3(), W = view.width, H = view.height;
+  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+  for (const group of Object.values(layers)) {
+    for (const child of group.children) {
+      const p = child.geometry.attributes.position;
+      for (let i = 0; i < p.count; i++) {
+        v.fromBufferAttribute(p, i).project(camera);
+        if (!(Math.abs(v.z) <= 1)) return { x: 0, y: 0, w: W, h: H };
+        const x = (v.x + 1) / 2 * W, y = (v.y + 1) / 2 * H;
+        x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
+      }
+    }
+  }
+  if (x0 > x1) return null;
+  const xa = clamp(Math.floor(x0) - 2, 0, W), ya = clamp(Math.floor(y0) - 2, 0, H);
+  const xb = clamp(Math.ceil(x1) + 2, 0, W), yb = clamp(Math.ceil(y1) + 2, 0, H);
+  return { x: xa, y: ya, w: xb - xa, h: yb - ya };
+}
+
+function unionRect(a, b) {
+  if (!a || !b) return a || b || { x: 0, y: 0, w: 0, h: 0 };
+  const x = Math.min(a.x, b.x), y = Math.min(a.y, b.y);
+  return { x, y, w: Math.max(a.x + a.w, b.x + b.w) - x, h: Math.max(a.y + a.h, b.y + b.h) - y };
+}
+
+// Call when the object or the view changes (not the lines).
+function objectMoved() { objectChanged = true; }
+
 function render() {
   const w = view.clientWidth, h = view.clientHeight;
   if (view.width !== Math.round(w * devicePixelRatio) || view.height !== Math.round(h * devicePixelRatio)) {
@@ -225,13 +296,40 @@ function render() {
     renderer.setSize(w, h, false);
     camera.aspect = w / h;
     camera.updateProjectionMatrix();
+    objectChanged = true;
   }
   sun.position.copy(camera.position);
   const t0 = performance.now();
-  renderer.render(scene, camera);
+  if (!objectCache) {
+    renderer.render(scene, camera);
+  } else {
+    const lines = linesRect();
+    // The canvas keeps its last frame (preserveDrawingBuffer): only the
+    // lines' rectangle, before and now, needs the object copied back.
+    let rect = objectChanged ? null : unionRect(objectCache.lines, lines);
+    if (objectChanged) {
+      const { target } = objectCache;
+      target.setSize(view.width, view.height);
+      camera.layers.set(OBJECT);
+      renderer.setRenderTarget(target);
+      renderer.render(scene, camera);
+      renderer.setRenderTarget(null);
+      objectChanged = false;
+    }
+    objectCache.lines = lines;
+    if (rect) {
+      const r = renderer.getPixelRatio();
+      renderer.setScissor(rect.x / r, rect.y / r, rect.w / r, rect.h / r);
+      renderer.setScissorTest(true);
+    }
+    camera.layers.set(LINES);
+    renderer.render(scene, camera);
+    renderer.setScissorTest(false);
+    camera.layers.set(OBJECT);
+  }
   if (state.renderMs.length < 10000) state.renderMs.push(performance.now() - t0); // a diagnostic: bounded
 }
-controls.addEventListener('change', render);
+controls.addEventListener('change', () => { objectMoved(); render(); });
 window.addEventListener('resize', () => { render(); redraw(); });
 
 async function loadMesh() {
@@ -258,6 +356,7 @@ async function loadMesh() {
   anchorMarker = marker;
   scene.add(marker);
   showAnchor();
+  objectMoved();
   render();
   document.body.dataset.mesh = 'ready';
 }
@@ -286,7 +385,9 @@ function setLines(group, lines, colour) {
   }
   const g = new THREE.BufferGeometry();
   g.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
-  group.add(new THREE.LineSegments(g, lineMaterial(colour)));
+  const segments = new THREE.LineSegments(g, lineMaterial(colour));
+  segments.layers.set(LINES);
+  group.add(segments);
 }
 
 // A click (not a drag) on the surface sets the anchor.
@@ -314,6 +415,7 @@ function showAnchor() {
   if (anchorMarker) {
     anchorMarker.visible = !!a;
     if (a) anchorMarker.position.set(...a);
+    objectMoved();
     render();
   }
 }
@@ -372,9 +474,8 @@ async function plan() {
       const answered = performance.now();
       showPlan(preview, false); // renders
       const shown = performance.now();
-      let frame = 0;
-      // The new mapping is on screen with the next frame.
-      await new Promise((r) => requestAnimationFrame(() => { frame = performance.now(); r(); }));
+      await drawn();
+      const frame = performance.now();
       state.timings.push(performance.now() - started);
       state.queuedMs.push(asked - started);
       state.requestMs.push(answered - asked);
@@ -392,6 +493,24 @@ async function plan() {
   }
   if (gen !== state.generation) plan();
   else if (ok) setTimeout(() => planCheck(gen), CHECK_DELAY_MS);
+}
+
+// Resolves when the frame rendered so far has been drawn: a WebGL2 fence
+// after it, polled between tasks (its status changes only then). The next
+// animation frame is not that: in software GL it comes while the frame is
+// still being rasterised, 130–260 ms before the preview is on screen.
+function drawn() {
+  const gl = renderer.getContext();
+  const sync = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
+  gl.flush();
+  return new Promise((resolve) => {
+    const poll = () => {
+      if (gl.getSyncParameter(sync, gl.SYNC_STATUS) !== gl.SIGNALED) return setTimeout(poll, 2);
+      gl.deleteSync(sync);
+      resolve();
+    };
+    setTimeout(poll, 0);
+  });
 }
 
 async function planCheck(gen) {
