@@ -91,8 +91,8 @@ fn an_object_out_of_reach_is_refused_at_its_first_pose() {
     assert!(err.to_string().contains("too far"), "{err}");
 }
 
-#[test]
-fn a_too_fast_plan_names_the_time_and_joint() {
+/// A plan far faster than a quarter of the robot's limits allows.
+fn too_fast() -> (Trajectory, CheckConfig) {
     let fast = TimingConfig {
         speed: 2.0,
         travel_speed: 3.0,
@@ -100,11 +100,16 @@ fn a_too_fast_plan_names_the_time_and_joint() {
         angular_speed: 20.0,
         ..TimingConfig::default()
     };
-    let traj = trajectory(&fast, on_table(0.45, 0.0, 0.05));
     let cfg = CheckConfig {
         limit_fraction: 0.25,
         ..CheckConfig::default()
     };
+    (trajectory(&fast, on_table(0.45, 0.0, 0.05)), cfg)
+}
+
+#[test]
+fn a_too_fast_plan_names_the_time_and_joint() {
+    let (traj, cfg) = too_fast();
     match check(&traj, &model(), &cfg) {
         Err(e @ (CheckError::Velocity { .. } | CheckError::Torque { .. })) => {
             let s = e.to_string();
@@ -156,17 +161,6 @@ fn a_stopped_check_gives_way_or_answers_as_an_unstopped_one() {
     let stops = stops_give_way_or_the_same_answer(&traj, &CheckConfig::default());
     assert!(stops >= 5, "asked only {stops} times");
     // A refusal is not hidden by a stop either: the same violation or Stopped.
-    let fast = TimingConfig {
-        speed: 2.0,
-        travel_speed: 3.0,
-        accel: 50.0,
-        angular_speed: 20.0,
-        ..TimingConfig::default()
-    };
-    let traj = trajectory(&fast, on_table(0.45, 0.0, 0.05));
-    let cfg = CheckConfig {
-        limit_fraction: 0.25,
-        ..CheckConfig::default()
-    };
+    let (traj, cfg) = too_fast();
     assert!(stops_give_way_or_the_same_answer(&traj, &cfg) >= 1);
 }
