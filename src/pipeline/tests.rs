@@ -115,6 +115,17 @@ impl World {
         let out = PIPE.run(job, &self.cache(), &opts, &mut |_| {}).unwrap();
         out.reports.iter().map(|r| (r.stage, r.status)).collect()
     }
+    /// A run whose stop says yes from its `question`-th asking on (0-based).
+    fn run_stopped_at(&self, job: &JobFile, question: usize) -> RunOutcome {
+        let asked = std::sync::atomic::AtomicUsize::new(0);
+        let stop = || asked.fetch_add(1, std::sync::atomic::Ordering::SeqCst) >= question;
+        let opts = RunOptions {
+            stop: Some(&stop),
+            lock_timeout: Duration::from_secs(5),
+            ..RunOptions::default()
+        };
+        PIPE.run(job, &self.cache(), &opts, &mut |_| {}).unwrap()
+    }
 }
 
 use Status::{Cached, Failed, Ran};
@@ -278,14 +289,7 @@ fn a_stopped_run_ends_before_the_next_stage_and_keeps_what_it_did() {
     let w = World::new();
     let job = w.job("");
     // Asked before a, b and c: stop at the third question, before c.
-    let asked = std::sync::atomic::AtomicUsize::new(0);
-    let stop = || asked.fetch_add(1, std::sync::atomic::Ordering::SeqCst) >= 2;
-    let opts = RunOptions {
-        stop: Some(&stop),
-        lock_timeout: Duration::from_secs(5),
-        ..RunOptions::default()
-    };
-    let out = PIPE.run(&job, &w.cache(), &opts, &mut |_| {}).unwrap();
+    let out = w.run_stopped_at(&job, 2);
     assert!(out.stopped);
     let done: Vec<_> = out.reports.iter().map(|r| (r.stage, r.status)).collect();
     assert_eq!(done, vec![("a", Ran), ("b", Ran)]);
@@ -301,14 +305,7 @@ fn a_stage_stopped_inside_is_neither_cached_nor_recorded() {
     let w = World::new();
     let job = w.job("");
     // Asked before a, b and c, then by c itself: stop there.
-    let asked = std::sync::atomic::AtomicUsize::new(0);
-    let stop = || asked.fetch_add(1, std::sync::atomic::Ordering::SeqCst) >= 3;
-    let opts = RunOptions {
-        stop: Some(&stop),
-        lock_timeout: Duration::from_secs(5),
-        ..RunOptions::default()
-    };
-    let out = PIPE.run(&job, &w.cache(), &opts, &mut |_| {}).unwrap();
+    let out = w.run_stopped_at(&job, 3);
     assert!(out.stopped && out.ok());
     let done: Vec<_> = out.reports.iter().map(|r| (r.stage, r.status)).collect();
     assert_eq!(done, vec![("a", Ran), ("b", Ran)]);

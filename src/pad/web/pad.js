@@ -254,7 +254,7 @@ function makeObjectCache() {
   quad.renderOrder = -1; // before the lines
   quad.layers.set(LINES);
   scene.add(quad);
-  return { target };
+  return { target, lines: null };
 }
 
 // The drawing-buffer rectangle (origin bottom left) the lines cover, two
@@ -300,35 +300,36 @@ function render() {
   }
   sun.position.copy(camera.position);
   const t0 = performance.now();
-  if (!objectCache) {
-    renderer.render(scene, camera);
-  } else {
-    const lines = linesRect();
-    // The canvas keeps its last frame (preserveDrawingBuffer): only the
-    // lines' rectangle, before and now, needs the object copied back.
-    let rect = objectChanged ? null : unionRect(objectCache.lines, lines);
-    if (objectChanged) {
-      const { target } = objectCache;
-      target.setSize(view.width, view.height);
-      camera.layers.set(OBJECT);
-      renderer.setRenderTarget(target);
-      renderer.render(scene, camera);
-      renderer.setRenderTarget(null);
-      objectChanged = false;
-    }
-    objectCache.lines = lines;
-    if (rect) {
-      const r = renderer.getPixelRatio();
-      renderer.setScissor(rect.x / r, rect.y / r, rect.w / r, rect.h / r);
-      renderer.setScissorTest(true);
-    }
-    camera.layers.set(LINES);
-    renderer.render(scene, camera);
-    renderer.setScissorTest(false);
-    camera.layers.set(OBJECT);
-  }
+  if (objectCache) renderOverCachedObject(objectCache);
+  else renderer.render(scene, camera);
   if (state.renderMs.length < 10000) state.renderMs.push(performance.now() - t0); // a diagnostic: bounded
 }
+// The lines over the object drawn once (see `makeObjectCache`).
+function renderOverCachedObject(cache) {
+  const lines = linesRect();
+  // The canvas keeps its last frame (preserveDrawingBuffer): only the
+  // lines' rectangle, before and now, needs the object copied back.
+  const rect = objectChanged ? null : unionRect(cache.lines, lines);
+  if (objectChanged) {
+    cache.target.setSize(view.width, view.height);
+    camera.layers.set(OBJECT);
+    renderer.setRenderTarget(cache.target);
+    renderer.render(scene, camera);
+    renderer.setRenderTarget(null);
+    objectChanged = false;
+  }
+  cache.lines = lines;
+  if (rect) {
+    const r = renderer.getPixelRatio();
+    renderer.setScissor(rect.x / r, rect.y / r, rect.w / r, rect.h / r);
+    renderer.setScissorTest(true);
+  }
+  camera.layers.set(LINES);
+  renderer.render(scene, camera);
+  renderer.setScissorTest(false);
+  camera.layers.set(OBJECT);
+}
+
 controls.addEventListener('change', () => { objectMoved(); render(); });
 window.addEventListener('resize', () => { render(); redraw(); });
 
