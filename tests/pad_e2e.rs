@@ -2,17 +2,18 @@
 //! WebDriver (chromedriver): draw a stroke with a pen (pointer events with
 //! pressure), click the object to set the anchor, move the size slider,
 //! save; then the SVG, the job file, `robodraw run` (cached up to `map`
-//! with the same keys) and a screenshot of the 3D view (not blank) are
-//! checked. Without `chromium` and `chromedriver` on PATH the tests say
-//! they were skipped (`.ci/run` installs both, so CI always runs them).
+//! with the same keys) and a screenshot of the 3D view (not blank, the pen
+//! path drawn over the object) are checked. Without `chromium` and
+//! `chromedriver` on PATH the tests say they were skipped (`.ci/run`
+//! installs both, so CI always runs them).
 //!
 //! The slider-to-preview latencies the page measures (`window.padTimings`,
-//! from the `input` event to the frame that shows the new mapping drawn,
-//! which a WebGL fence tells) are
-//! printed, on the rabbit and, with `ROBODRAW_EXTRA_MESHES`, on the
-//! Stanford bunny, all together and split by whether the preview found
-//! `segment` cached (`window.padSegmentCached`: the size stayed on its
-//! footprint rung, issue 12): figures for the README, not assertions.
+//! from the `input` event until the new lines are rasterised and the next
+//! animation frame has begun; see `drawn()` in pad.js) are printed, on the
+//! rabbit and, with `ROBODRAW_EXTRA_MESHES`, on the Stanford bunny, all
+//! together and split by whether the preview found `segment` cached
+//! (`window.padSegmentCached`: the size stayed on its footprint rung, issue
+//! 12): figures for the README, not assertions.
 
 mod common;
 mod pad_support;
@@ -198,15 +199,23 @@ fn summary(ms: &[f64]) -> String {
     )
 }
 
-/// Standard deviation of the luminance of a PNG's pixels, 0–255.
-fn luminance_spread(png_bytes: &[u8]) -> f64 {
+/// A PNG's pixels as RGB.
+fn rgb_pixels(png_bytes: &[u8]) -> Vec<[u8; 3]> {
     let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let info = reader.next_frame(&mut buf).unwrap();
     let channels = info.color_type.samples();
-    let lum: Vec<f64> = buf[..info.buffer_size()]
+    buf[..info.buffer_size()]
         .chunks(channels)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect()
+}
+
+/// Standard deviation of the luminance of a PNG's pixels, 0–255.
+fn luminance_spread(png_bytes: &[u8]) -> f64 {
+    let lum: Vec<f64> = rgb_pixels(png_bytes)
+        .iter()
         .map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64)
         .collect();
     let mean = lum.iter().sum::<f64>() / lum.len() as f64;
@@ -370,12 +379,25 @@ fn draw_place_resize_and_save_in_chromium() {
         assert!(shown.contains(&s["stage"].as_str().unwrap().to_string()));
     }
 
-    // The 3D view is not blank.
-    let spread = luminance_spread(&b.screenshot(&b.find("#view")));
-    eprintln!("pad_e2e: 3D view luminance standard deviation {spread:.1}");
+    // The 3D view is not blank, and the pen path is drawn over the object
+    // (the page's blue, #1d4ed8; the lines are a 2D canvas laid over the
+    // WebGL one, hidden where the object's depth is nearer).
+    let shot = b.screenshot(&b.find("#view"));
+    let spread = luminance_spread(&shot);
+    let pen_path = rgb_pixels(&shot)
+        .iter()
+        .filter(|p| p[0] < 90 && (50..=130).contains(&p[1]) && p[2] > 170)
+        .count();
+    eprintln!(
+        "pad_e2e: 3D view luminance standard deviation {spread:.1}, {pen_path} pen-path pixels"
+    );
     assert!(
         spread > 8.0,
         "the 3D view looks blank (luminance sd {spread:.1})"
+    );
+    assert!(
+        pen_path > 200,
+        "the pen path is not drawn on the 3D view ({pen_path} blue pixels)"
     );
 }
 

@@ -185,11 +185,13 @@ $('load').onchange = async (e) => {
 // ---------------------------------------------------------------- 3D view
 
 const view = $('view');
+const overlay = $('view-lines');
+const octx = overlay.getContext('2d');
 
 // The WebGL renderer's name. A software rasteriser (SwiftShader in headless
 // Chromium or on a machine without a GPU, llvmpipe) draws every sample of a
-// multisampled frame on the CPU: 4× the work per frame, and the preview
-// waits for the frame. So no multisampling there; a GPU keeps it.
+// multisampled frame on the CPU: 4× the work per frame. So no
+// multisampling there; a GPU keeps it.
 function glRenderer() {
   try {
     const gl = document.createElement('canvas').getContext('webgl2');
@@ -204,7 +206,7 @@ function glRenderer() {
 }
 window.padGlRenderer = glRenderer();
 const softwareGl = /swiftshader|llvmpipe|softpipe|software/i.test(window.padGlRenderer);
-const renderer = new THREE.WebGLRenderer({ canvas: view, antialias: !softwareGl, preserveDrawingBuffer: true });
+const renderer = new THREE.WebGLRenderer({ canvas: view, antialias: false, preserveDrawingBuffer: true });
 const scene = new THREE.Scene();
 scene.background = new THREE.Color(0xe9ecef);
 const camera = new THREE.PerspectiveCamera(35, 1, 0.1, 1e6);
@@ -213,77 +215,68 @@ const controls = new OrbitControls(camera, view);
 scene.add(new THREE.HemisphereLight(0xffffff, 0x667788, 2.2));
 const sun = new THREE.DirectionalLight(0xffffff, 1.6);
 scene.add(sun);
-const layers = { pattern: new THREE.Group(), draw: new THREE.Group(), lift: new THREE.Group(), ink: new THREE.Group() };
-Object.values(layers).forEach((g) => scene.add(g));
-const colours = { pattern: 0xd62828, draw: 0x1d4ed8, lift: 0xf59e0b, ink: 0x15803d };
 let meshObject = null, anchorMarker = null, meshSize = 100;
 
-// The object, cached in software GL. There a frame of the Stanford bunny
-// (69k triangles, both sides lit) costs 130–260 ms of rasterising on the
-// project's 2-core VM (measured with a fence), while a preview changes
-// only the lines drawn on it. So the object (mesh, anchor marker,
-// background: camera layer OBJECT) is drawn into a texture with its depth
-// only when it or the view changes; every frame copies that texture back,
-// colour and depth, so the lines (layer LINES) are still hidden behind the
-// object exactly as with the mesh drawn, and draws the lines over it
-// (a preview then copies back only the rectangle its lines cover, before
-// and after: the frame takes 6–106 ms there, median 69–71 ms).
-// A GPU draws the whole scene every frame (and keeps its multisampling).
-const OBJECT = 0, LINES = 1;
-const objectCache = softwareGl ? makeObjectCache() : null;
+// The 3D view is two canvases. The object (mesh, anchor marker,
+// background) is drawn with WebGL only when it or the view changes; the
+// lines (mapped pattern, pen path, lifts, ink) are drawn on a 2D canvas
+// laid over it, so a preview redraws only them. Why: in software GL
+// (SwiftShader in headless Chromium, the e2e test's browser) one WebGL
+// frame of the Stanford bunny costs 130–260 ms on the project's 2-core VM,
+// and even a frame that redraws only a 55×69 px rectangle of lines costs
+// 6–106 ms (measured with a fence); 2D lines cost about a millisecond.
+//
+// Lines behind the object stay hidden as they were with WebGL's depth test:
+// with each object frame its depth buffer is read back (asynchronously, a
+// fence and a pixel-pack buffer), and a line's vertex is drawn only where it
+// is not farther than the surface under it (the farthest of the 3×3 pixels
+// around, plus 1 % of the object's size: the lines lie on the surface and
+// are sampled about a millimetre apart). A segment is drawn when both its
+// ends are visible. Until the depth of a new view has arrived (a frame or
+// two on a GPU, one object frame in software GL) the visibility is that of
+// the view before, so lines may show or hide wrongly for that long while the
+// view is being turned; they are right when it stops.
+const lines = { pattern: [], draw: [], lift: [], ink: [] };
+const colours = { pattern: '#d62828', draw: '#1d4ed8', lift: '#f59e0b', ink: '#15803d' };
+const objectView = makeObjectView();
 let objectChanged = true;
-if (!objectCache) camera.layers.enable(LINES);
 
-function makeObjectCache() {
-  const target = new THREE.WebGLRenderTarget(1, 1, { depthTexture: new THREE.DepthTexture(1, 1) });
-  target.texture.colorSpace = THREE.SRGBColorSpace; // stored as shown: no banding in 8 bits
-  const copy = new THREE.ShaderMaterial({
-    uniforms: { tColour: { value: target.texture }, tDepth: { value: target.depthTexture } },
+function quad(fragmentShader, uniforms) {
+  const m = new THREE.ShaderMaterial({
+    uniforms,
     vertexShader: 'varying vec2 vUv;\nvoid main() { vUv = uv; gl_Position = vec4(position.xy, 0.0, 1.0); }',
-    fragmentShader: [
-      'uniform sampler2D tColour;', 'uniform sampler2D tDepth;', 'varying vec2 vUv;',
-      'void main() {',
-      '  gl_FragColor = texture2D(tColour, vUv);',
-      '  gl_FragDepth = texture2D(tDepth, vUv).r;',
-      '  #include <colorspace_fragment>',
-      '}'].join('\n'),
-    depthTest: false, depthWrite: true,
+    fragmentShader, depthTest: false, depthWrite: false,
   });
-  const quad = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), copy);
-  quad.frustumCulled = false;
-  quad.renderOrder = -1; // before the lines
-  quad.layers.set(LINES);
-  scene.add(quad);
-  return { target, lines: null };
+  const q = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), m);
+  q.frustumCulled = false;
+  const s = new THREE.Scene();
+  s.add(q);
+  return s;
 }
 
-// The drawing-buffer rectangle (origin bottom left) the lines cover, two
-// pixels wider all round; the whole canvas if a point is behind the camera
-// or off the view's depth range; null if there are no lines.
-function linesRect() {
-  const v = new THREE.Vector3(), W = view.width, H = view.height;
-  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
-  for (const group of Object.values(layers)) {
-    for (const child of group.children) {
-      const p = child.geometry.attributes.position;
-      for (let i = 0; i < p.count; i++) {
-        v.fromBufferAttribute(p, i).project(camera);
-        if (!(Math.abs(v.z) <= 1)) return { x: 0, y: 0, w: W, h: H };
-        const x = (v.x + 1) / 2 * W, y = (v.y + 1) / 2 * H;
-        x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
-      }
-    }
-  }
-  if (x0 > x1) return null;
-  const xa = clamp(Math.floor(x0) - 2, 0, W), ya = clamp(Math.floor(y0) - 2, 0, H);
-  const xb = clamp(Math.ceil(x1) + 2, 0, W), yb = clamp(Math.ceil(y1) + 2, 0, H);
-  return { x: xa, y: ya, w: xb - xa, h: yb - ya };
-}
-
-function unionRect(a, b) {
-  if (!a || !b) return a || b || { x: 0, y: 0, w: 0, h: 0 };
-  const x = Math.min(a.x, b.x), y = Math.min(a.y, b.y);
-  return { x, y, w: Math.max(a.x + a.w, b.x + b.w) - x, h: Math.max(a.y + a.h, b.y + b.h) - y };
+// The object drawn into a texture with its depth; copied to the canvas, and
+// its depth packed into 24 bits of RGBA8 for the read-back.
+function makeObjectView() {
+  const target = new THREE.WebGLRenderTarget(1, 1, {
+    depthTexture: new THREE.DepthTexture(1, 1), samples: softwareGl ? 0 : 4,
+  });
+  target.texture.colorSpace = THREE.SRGBColorSpace; // stored as shown: no banding in 8 bits
+  const packed = new THREE.WebGLRenderTarget(1, 1);
+  const copy = quad([
+    'uniform sampler2D tColour;', 'varying vec2 vUv;',
+    'void main() {', '  gl_FragColor = texture2D(tColour, vUv);', '  #include <colorspace_fragment>', '}',
+  ].join('\n'), { tColour: { value: target.texture } });
+  const pack = quad([
+    'uniform sampler2D tDepth;', 'varying vec2 vUv;',
+    'void main() {',
+    '  float v = floor(texture2D(tDepth, vUv).r * 16777215.0 + 0.5);',
+    '  float r = floor(v / 65536.0); v -= r * 65536.0;',
+    '  float g = floor(v / 256.0);',
+    '  gl_FragColor = vec4(r, g, v - g * 256.0, 255.0) / 255.0;',
+    '}',
+  ].join('\n'), { tDepth: { value: target.depthTexture } });
+  // depth: the newest depth read back, with the camera it was drawn with.
+  return { target, packed, copy, pack, depth: null, pending: null, asked: 0, unfenced: false };
 }
 
 // Call when the object or the view changes (not the lines).
@@ -294,40 +287,96 @@ function render() {
   if (view.width !== Math.round(w * devicePixelRatio) || view.height !== Math.round(h * devicePixelRatio)) {
     renderer.setPixelRatio(devicePixelRatio);
     renderer.setSize(w, h, false);
+    overlay.width = view.width;
+    overlay.height = view.height;
     camera.aspect = w / h;
     camera.updateProjectionMatrix();
     objectChanged = true;
   }
-  sun.position.copy(camera.position);
   const t0 = performance.now();
-  if (objectCache) renderOverCachedObject(objectCache);
-  else renderer.render(scene, camera);
-  if (state.renderMs.length < 10000) state.renderMs.push(performance.now() - t0); // a diagnostic: bounded
-}
-// The lines over the object drawn once (see `makeObjectCache`).
-function renderOverCachedObject(cache) {
-  const lines = linesRect();
-  // The canvas keeps its last frame (preserveDrawingBuffer): only the
-  // lines' rectangle, before and now, needs the object copied back.
-  const rect = objectChanged ? null : unionRect(cache.lines, lines);
   if (objectChanged) {
-    cache.target.setSize(view.width, view.height);
-    camera.layers.set(OBJECT);
-    renderer.setRenderTarget(cache.target);
-    renderer.render(scene, camera);
-    renderer.setRenderTarget(null);
+    drawObject(objectView);
     objectChanged = false;
   }
-  cache.lines = lines;
-  if (rect) {
-    const r = renderer.getPixelRatio();
-    renderer.setScissor(rect.x / r, rect.y / r, rect.w / r, rect.h / r);
-    renderer.setScissorTest(true);
-  }
-  camera.layers.set(LINES);
+  drawLines();
+  if (state.renderMs.length < 10000) state.renderMs.push(performance.now() - t0); // a diagnostic: bounded
+}
+
+function drawObject(o) {
+  sun.position.copy(camera.position);
+  camera.updateMatrixWorld();
+  o.target.setSize(view.width, view.height);
+  o.packed.setSize(view.width, view.height);
+  renderer.setRenderTarget(o.target);
   renderer.render(scene, camera);
-  renderer.setScissorTest(false);
-  camera.layers.set(OBJECT);
+  renderer.setRenderTarget(null);
+  renderer.render(o.copy, camera);
+  renderer.setRenderTarget(o.packed);
+  renderer.render(o.pack, camera);
+  renderer.setRenderTarget(null);
+  o.unfenced = true;
+  const asked = ++o.asked;
+  const seen = {
+    w: view.width, h: view.height, near: camera.near, far: camera.far,
+    viewMatrix: camera.matrixWorldInverse.clone(), projection: camera.projectionMatrix.clone(),
+  };
+  const buffer = new Uint8Array(view.width * view.height * 4);
+  o.pending = renderer.readRenderTargetPixelsAsync(o.packed, 0, 0, seen.w, seen.h, buffer).then(() => {
+    if (asked !== o.asked) return; // a newer view is on its way
+    o.depth = { ...seen, buffer };
+    o.pending = null;
+    drawLines();
+  });
+}
+
+// Whether `q` (object frame, mm) is not behind the object's surface in the
+// view `d` (a depth read back) was drawn in.
+const inView = new THREE.Vector3(), inClip = new THREE.Vector3();
+function visibleIn(d, q, eps) {
+  inView.set(q[0], q[1], q[2]).applyMatrix4(d.viewMatrix);
+  inClip.copy(inView).applyMatrix4(d.projection);
+  if (!(Math.abs(inClip.z) <= 1)) return false;
+  const x = Math.floor((inClip.x + 1) / 2 * d.w), y = Math.floor((inClip.y + 1) / 2 * d.h);
+  if (x < 0 || y < 0 || x >= d.w || y >= d.h) return true; // off the view: clipped by the canvas
+  let far = 0;
+  for (let j = Math.max(0, y - 1); j <= Math.min(d.h - 1, y + 1); j++) {
+    for (let i = Math.max(0, x - 1); i <= Math.min(d.w - 1, x + 1); i++) {
+      const k = 4 * (j * d.w + i), b = d.buffer;
+      far = Math.max(far, (b[k] * 65536 + b[k + 1] * 256 + b[k + 2]) / 16777215);
+    }
+  }
+  if (far >= 1) return true; // the background
+  // Window depth to the distance along the view axis (perspective).
+  const surface = (d.near * d.far) / (d.far - far * (d.far - d.near));
+  return -inView.z <= surface + eps;
+}
+
+function drawLines() {
+  octx.clearRect(0, 0, overlay.width, overlay.height);
+  const d = objectView.depth;
+  if (!d) return; // drawn when the depth arrives
+  const eps = 0.01 * meshSize, W = overlay.width, H = overlay.height;
+  const p = new THREE.Vector3();
+  const toCanvas = (q) => {
+    p.set(q[0], q[1], q[2]).project(camera);
+    return [(p.x + 1) / 2 * W, (1 - p.y) / 2 * H, Math.abs(p.z) <= 1];
+  };
+  octx.lineWidth = 1.5 * devicePixelRatio;
+  octx.lineJoin = 'round';
+  for (const [name, polylines] of Object.entries(lines)) {
+    octx.strokeStyle = colours[name];
+    octx.beginPath();
+    for (const l of polylines) {
+      let joined = false; // whether the previous vertex was drawn
+      for (const q of l) {
+        const c = toCanvas(q);
+        const shown = c[2] && visibleIn(d, q, eps);
+        if (shown) joined ? octx.lineTo(c[0], c[1]) : octx.moveTo(c[0], c[1]);
+        joined = shown;
+      }
+    }
+    octx.stroke();
+  }
 }
 
 controls.addEventListener('change', () => { objectMoved(); render(); });
@@ -362,35 +411,10 @@ async function loadMesh() {
   document.body.dataset.mesh = 'ready';
 }
 
-// One material per colour, made once: a new one per preview was never
-// disposed, and each is a program lookup for the renderer.
-const lineMaterials = new Map();
-function lineMaterial(colour) {
-  if (!lineMaterials.has(colour)) lineMaterials.set(colour, new THREE.LineBasicMaterial({ color: colour, depthTest: true }));
-  return lineMaterials.get(colour);
+// A layer's polylines (object frame, mm), drawn at the next render.
+function setLines(name, polylines) {
+  lines[name] = (polylines || []).filter((l) => l.length >= 2);
 }
-
-// All of a layer's polylines as one LineSegments (a vertex pair per
-// segment): one buffer and one draw call per layer, however many strokes.
-function setLines(group, lines, colour) {
-  for (const c of [...group.children]) { c.geometry.dispose(); group.remove(c); }
-  let n = 0;
-  for (const l of lines || []) if (l.length >= 2) n += l.length - 1;
-  if (n === 0) return;
-  const xyz = new Float32Array(n * 6);
-  let k = 0;
-  for (const l of lines) {
-    for (let i = 0; i + 1 < l.length; i++) {
-      xyz.set(l[i], k); xyz.set(l[i + 1], k + 3); k += 6;
-    }
-  }
-  const g = new THREE.BufferGeometry();
-  g.setAttribute('position', new THREE.BufferAttribute(xyz, 3));
-  const segments = new THREE.LineSegments(g, lineMaterial(colour));
-  segments.layers.set(LINES);
-  group.add(segments);
-}
-
 // A click (not a drag) on the surface sets the anchor.
 let downAt = null;
 view.addEventListener('pointerdown', (e) => { downAt = [e.clientX, e.clientY]; });
@@ -496,11 +520,27 @@ async function plan() {
   else if (ok) setTimeout(() => planCheck(gen), CHECK_DELAY_MS);
 }
 
-// Resolves when the frame rendered so far has been drawn: a WebGL2 fence
-// after it, polled between tasks (its status changes only then). The next
-// animation frame is not that: in software GL it comes while the frame is
-// still being rasterised, 130–260 ms before the preview is on screen.
-function drawn() {
+// Resolves when the preview is on its way to the screen: the object's
+// depth read back if a new view was drawn (the lines are drawn with it),
+// that WebGL frame completed (a fence, polled between tasks: in software GL
+// the next animation frame comes while a WebGL frame is still being
+// rasterised), the 2D lines rasterised (reading a pixel back forces it),
+// and then the next animation frame begun (the one that composites them).
+// A preview that drew no WebGL (the usual case) waits for no fence: one
+// would wait for whatever else the GPU process does (in headless Chromium
+// it also composites and rasterises the page), which the animation frame
+// already waits for when the page's frames are late.
+async function drawn() {
+  if (objectView.pending) await objectView.pending;
+  if (objectView.unfenced) {
+    objectView.unfenced = false;
+    await glFinished();
+  }
+  octx.getImageData(0, 0, 1, 1);
+  await new Promise((resolve) => requestAnimationFrame(resolve));
+}
+
+function glFinished() {
   const gl = renderer.getContext();
   const sync = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
   gl.flush();
@@ -541,16 +581,16 @@ function showPlan(p, full) {
   $('stages').tBodies[0].innerHTML = rows.join('');
   showError(p.error);
   if (p.map) {
-    setLines(layers.pattern, p.map.strokes.map((s) => s.points_mm), colours.pattern);
+    setLines('pattern', p.map.strokes.map((s) => s.points_mm));
     $('distortion').tBodies[0].innerHTML = p.map.strokes.map((s, i) =>
       `<tr><td>${i} (pattern ${s.pattern_stroke})</td><td>${signed(s.length_error_pct)} %</td><td>${s.max_corner_angle_error_deg.toFixed(2)}°</td></tr>`).join('');
   } else if (!p.ok) {
-    setLines(layers.pattern, [], colours.pattern);
+    setLines('pattern', []);
     $('distortion').tBodies[0].innerHTML = '';
   }
   if (full || !p.ok) {
-    setLines(layers.draw, p.path ? p.path.draw_mm : [], colours.draw);
-    setLines(layers.lift, p.path ? p.path.lift_mm : [], colours.lift);
+    setLines('draw', p.path ? p.path.draw_mm : []);
+    setLines('lift', p.path ? p.path.lift_mm : []);
   }
   const c = p.check;
   $('check').innerHTML = !c ? '' : c.feasible
@@ -585,7 +625,7 @@ $('simulate').onclick = async () => {
     const r = await api('/api/simulate', edit());
     showPlan(r, true);
     if (r.execute) {
-      setLines(layers.ink, r.execute.ink_mm, colours.ink);
+      setLines('ink', r.execute.ink_mm);
       const m = r.execute.metrics;
       $('metrics').innerHTML = `<h3>Simulation (${escape(r.execute.mode)})</h3>
         <table><tr><td>duration</td><td>${m.duration_s.toFixed(2)} s</td></tr>
