@@ -2,8 +2,9 @@
 //! WebDriver (chromedriver): draw a stroke with a pen (pointer events with
 //! pressure), click the object to set the anchor, move the size slider,
 //! save; then the SVG, the job file, `robodraw run` (cached up to `map`
-//! with the same keys) and a screenshot of the 3D view (not blank, the pen
-//! path drawn over the object) are checked. Without `chromium` and
+//! with the same keys) and screenshots of the 3D view (not blank, the pen
+//! path drawn over the object, hidden when the view is turned to the
+//! object's other side) are checked. Without `chromium` and
 //! `chromedriver` on PATH the tests say they were skipped (`.ci/run`
 //! installs both, so CI always runs them).
 //!
@@ -212,6 +213,26 @@ fn rgb_pixels(png_bytes: &[u8]) -> Vec<[u8; 3]> {
         .collect()
 }
 
+/// Pixels of the pen path's blue (#1d4ed8) in a PNG.
+fn pen_path_pixels(png_bytes: &[u8]) -> usize {
+    rgb_pixels(png_bytes)
+        .iter()
+        .filter(|p| p[0] < 90 && (50..=130).contains(&p[1]) && p[2] > 170)
+        .count()
+}
+
+/// Turns the 3D view about its vertical axis by a drag of `dx` px (the
+/// orbit control turns 2π per view height of drag, and the view is 560 px
+/// high) and waits until its lines are drawn with the new view's depth.
+fn turn_view(b: &Browser, dx: i64) {
+    b.actions(drag(&b.find("#view"), -dx / 2, dx / 2));
+    b.wait_for(
+        "return document.body.dataset.view === 'drawn'",
+        60,
+        "the turned view's depth",
+    );
+}
+
 /// Standard deviation of the luminance of a PNG's pixels, 0–255.
 fn luminance_spread(png_bytes: &[u8]) -> f64 {
     let lum: Vec<f64> = rgb_pixels(png_bytes)
@@ -384,10 +405,7 @@ fn draw_place_resize_and_save_in_chromium() {
     // WebGL one, hidden where the object's depth is nearer).
     let shot = b.screenshot(&b.find("#view"));
     let spread = luminance_spread(&shot);
-    let pen_path = rgb_pixels(&shot)
-        .iter()
-        .filter(|p| p[0] < 90 && (50..=130).contains(&p[1]) && p[2] > 170)
-        .count();
+    let pen_path = pen_path_pixels(&shot);
     eprintln!(
         "pad_e2e: 3D view luminance standard deviation {spread:.1}, {pen_path} pen-path pixels"
     );
@@ -398,6 +416,26 @@ fn draw_place_resize_and_save_in_chromium() {
     assert!(
         pen_path > 200,
         "the pen path is not drawn on the 3D view ({pen_path} blue pixels)"
+    );
+
+    // Turned half round, the pen path (on the side the anchor was clicked
+    // on, facing the camera) is behind the object: hidden by its depth,
+    // all but the part over the top of the back that the raised camera
+    // still sees (about a sixth: the anchor is high on the body; drawn
+    // without the depth, about as many pixels as from the front). Turned
+    // back, it shows again.
+    turn_view(&b, 280);
+    let behind = pen_path_pixels(&b.screenshot(&b.find("#view")));
+    turn_view(&b, -280);
+    let again = pen_path_pixels(&b.screenshot(&b.find("#view")));
+    eprintln!("pad_e2e: pen-path pixels turned half round {behind}, turned back {again}");
+    assert!(
+        behind * 3 < pen_path,
+        "lines behind the object are drawn: {behind} blue pixels from behind, {pen_path} in front"
+    );
+    assert!(
+        again > 200,
+        "the pen path is gone after turning the view back ({again} blue pixels)"
     );
 }
 

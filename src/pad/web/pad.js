@@ -315,6 +315,7 @@ function drawObject(o) {
   renderer.render(o.pack, camera);
   renderer.setRenderTarget(null);
   o.unfenced = true;
+  document.body.dataset.view = 'drawing';
   const asked = ++o.asked;
   const seen = {
     w: view.width, h: view.height, near: camera.near, far: camera.far,
@@ -326,6 +327,7 @@ function drawObject(o) {
     o.depth = { ...seen, buffer };
     o.pending = null;
     drawLines();
+    document.body.dataset.view = 'drawn'; // the lines hidden by this view's depth
   });
 }
 
