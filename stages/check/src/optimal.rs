@@ -59,7 +59,13 @@ pub struct OptimalConfig {
     /// the joints' accelerations (1.2 m/s² at the tip) left the simulated
     /// hybrid controller pressing 10–40 N during the next contact ramp (the
     /// run was stopped); with the last and first 3 mm at `accel` the run
-    /// draws as with the smooth law (ink p95 0.34 mm, coverage 100 %).
+    /// draws as with the smooth law (ink p95 0.34 mm, coverage 100 %). The
+    /// start of a travel, where the pen leaves the surface, needs the zone
+    /// too: without it (tried 2026-12-18; the rabbit plan 0.7 s shorter)
+    /// the whiteboard job's pen, lifted at the joints' accelerations,
+    /// stayed on the board while the plan had it in the air, and the
+    /// simulated run stopped ("contact 10.2 mm before the planned
+    /// touch-down").
     pub touch_zone: f64,
     /// Joint acceleration limits, rad/s².
     pub acceleration: [f64; N_JOINTS],
