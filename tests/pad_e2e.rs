@@ -94,7 +94,8 @@ struct Latencies {
     /// share of the latency), ms.
     render_ms: Vec<f64>,
     /// Per move: the preview's round trip to the server, and the wait from
-    /// the preview put into the page to its frame drawn (the fence), ms.
+    /// the preview put into the page to its frame drawn (see `drawn()` in
+    /// pad.js), ms.
     request_ms: Vec<f64>,
     /// Per move: putting the preview into the page, ms.
     show_ms: Vec<f64>,

@@ -533,7 +533,8 @@ async function plan() {
 // it also composites and rasterises the page), which the animation frame
 // already waits for when the page's frames are late.
 async function drawn() {
-  if (objectView.pending) await objectView.pending;
+  // A view drawn meanwhile replaces the read-back awaited: wait for the newest.
+  while (objectView.pending) await objectView.pending;
   if (objectView.unfenced) {
     objectView.unfenced = false;
     await glFinished();
