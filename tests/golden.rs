@@ -32,7 +32,6 @@ const REL: f64 = 1e-7;
 #[test]
 fn every_stage_of_every_example_job_matches_its_golden_artifact() {
     let bless = std::env::var_os("ROBODRAW_BLESS").is_some_and(|v| v == "1");
-    let mut failures = Vec::new();
     let mut jobs: Vec<_> = std::fs::read_dir(common::repo().join("jobs"))
         .unwrap()
         .flatten()
@@ -41,66 +40,84 @@ fn every_stage_of_every_example_job_matches_its_golden_artifact() {
         .collect();
     jobs.sort();
     assert!(!jobs.is_empty());
-    for path in jobs {
-        let name = path.file_stem().unwrap().to_str().unwrap().to_string();
-        let job = JobFile::load(&path).unwrap_or_else(|d| panic!("{d}"));
-        let cache_dir = tempfile::tempdir().unwrap();
-        let cache = Cache::create(cache_dir.path()).unwrap();
-        let opts = RunOptions {
-            until: None,
-            force: &[],
-            lock_timeout: Duration::from_secs(60),
-            observer: None,
-            stop: None,
-        };
-        let outcome = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
-        for report in &outcome.reports {
-            assert_eq!(
-                report.status,
-                Status::Ran,
-                "{name}/{}: {:?}",
-                report.stage,
-                report.error
-            );
-            let def = PIPELINE.stage(report.stage).unwrap();
-            let files = (def.export)(&outcome.artifacts, &job, &Default::default()).unwrap();
-            let artifact = files
-                .iter()
-                .find(|f| f.name == format!("{}.json", report.stage))
-                .expect("artifact JSON");
-            let value: Value = serde_json::from_slice(&artifact.bytes).unwrap();
-            let summary = summarise(&value);
-            let golden = common::repo()
-                .join("tests/golden")
-                .join(report.stage)
-                .join(format!("{name}.json"));
-            if bless {
-                write(&golden, &summary);
-                continue;
-            }
-            match std::fs::read(&golden) {
-                Err(_) => failures.push(format!("{}: missing (bless to create)", golden.display())),
-                Ok(bytes) => {
-                    let expected: Value = serde_json::from_slice(&bytes).unwrap();
-                    let mut diffs = Vec::new();
-                    compare("", &expected, &summary, &mut diffs);
-                    if !diffs.is_empty() {
-                        diffs.truncate(10);
-                        failures.push(format!(
-                            "{}:\n    {}",
-                            golden.display(),
-                            diffs.join("\n    ")
-                        ));
-                    }
-                }
-            }
-        }
-    }
+    // One thread per job: a job's stages are mostly sequential (the
+    // simulated `execute` entirely), so the jobs side by side keep both of
+    // CI's cores busy. Artifacts are the same bytes for any thread count,
+    // and the failures are reported in the jobs' order.
+    let failures: Vec<String> = std::thread::scope(|scope| {
+        let runs: Vec<_> = jobs
+            .iter()
+            .map(|path| scope.spawn(move || compare_job(path, bless)))
+            .collect();
+        runs.into_iter()
+            .flat_map(|run| run.join().expect("a job's comparison panicked"))
+            .collect()
+    });
     assert!(
         failures.is_empty(),
         "golden artifacts differ (bless with ROBODRAW_BLESS=1 if intended):\n  {}",
         failures.join("\n  ")
     );
+}
+
+/// Runs the job at `path` in a fresh cache and compares (or, with `bless`,
+/// writes) every stage's golden artifact; the differences found.
+fn compare_job(path: &Path, bless: bool) -> Vec<String> {
+    let mut failures = Vec::new();
+    let name = path.file_stem().unwrap().to_str().unwrap().to_string();
+    let job = JobFile::load(path).unwrap_or_else(|d| panic!("{d}"));
+    let cache_dir = tempfile::tempdir().unwrap();
+    let cache = Cache::create(cache_dir.path()).unwrap();
+    let opts = RunOptions {
+        until: None,
+        force: &[],
+        lock_timeout: Duration::from_secs(60),
+        observer: None,
+        stop: None,
+    };
+    let outcome = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
+    for report in &outcome.reports {
+        assert_eq!(
+            report.status,
+            Status::Ran,
+            "{name}/{}: {:?}",
+            report.stage,
+            report.error
+        );
+        let def = PIPELINE.stage(report.stage).unwrap();
+        let files = (def.export)(&outcome.artifacts, &job, &Default::default()).unwrap();
+        let artifact = files
+            .iter()
+            .find(|f| f.name == format!("{}.json", report.stage))
+            .expect("artifact JSON");
+        let value: Value = serde_json::from_slice(&artifact.bytes).unwrap();
+        let summary = summarise(&value);
+        let golden = common::repo()
+            .join("tests/golden")
+            .join(report.stage)
+            .join(format!("{name}.json"));
+        if bless {
+            write(&golden, &summary);
+            continue;
+        }
+        match std::fs::read(&golden) {
+            Err(_) => failures.push(format!("{}: missing (bless to create)", golden.display())),
+            Ok(bytes) => {
+                let expected: Value = serde_json::from_slice(&bytes).unwrap();
+                let mut diffs = Vec::new();
+                compare("", &expected, &summary, &mut diffs);
+                if !diffs.is_empty() {
+                    diffs.truncate(10);
+                    failures.push(format!(
+                        "{}:\n    {}",
+                        golden.display(),
+                        diffs.join("\n    ")
+                    ));
+                }
+            }
+        }
+    }
+    failures
 }
 
 fn write(path: &Path, v: &Value) {
