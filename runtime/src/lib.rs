@@ -30,6 +30,7 @@ pub mod control;
 pub mod dynamics;
 mod fastmath;
 pub mod ik;
+pub mod interval;
 pub mod model;
 pub mod path_ik;
 pub mod plant;

@@ -23,11 +23,32 @@
 //!   1/256 of the piece; a bound still over the limit there refuses the
 //!   plan, with the time of the sub-piece.
 //!
-//! The positions are bounded the same way against the joint limits. The
-//! torques stay sampled: they are a non-polynomial function (the dynamics)
-//! of the pieces, and a rigorous bound between samples needs bounds of the
-//! inertia and Coriolis terms over a box of states, which this module does
-//! not attempt (the crate docs give the sampling argument that covers them).
+//! The positions are bounded the same way against the joint limits.
+//!
+//! The torques are not a polynomial of the pieces but the dynamics of them,
+//! `τ = M(q) q̈ + C(q, q̇) q̇ + g(q) − Jᵀ h` (2.36, 4.21), so they are bounded
+//! by interval arithmetic ([`prove_torques`]): the Bernstein hulls of `q`,
+//! `q̇` and `q̈` of a block of consecutive spans (all seven joints) make a
+//! box of states, and the RNEA run on intervals over that box
+//! ([`RobotModel::torque_bounds`]) encloses the torque of every state in
+//! it. A block whose enclosure keeps every limit is proven at once; one
+//! that does not is halved, down to a single span and then to halves of it
+//! ([`MAX_TORQUE_DEPTH`] times, 1/64 of a span); an enclosure still over
+//! the limit there refuses the plan, with the sub-span's time. Interval
+//! enclosures grow with the box (and faster than it, by the wrapping of
+//! interval rotations), so [`TORQUE_BLOCK`] spans are taken together: on
+//! drawing motions their box is narrow, a plan whose torques stay well
+//! inside the limits is proven by one evaluation per block, and the halving
+//! only happens near a limit. The desired force between two samples is
+//! taken within the range of its two sample values: the force law is
+//! constant or a monotone ramp between any two of them.
+//!
+//! Rigour: the interval operations round outward; the hull coefficients
+//! (here and for the velocities) are computed in ordinary floating point,
+//! a few ulps from the exact ones.
+
+use robodraw_runtime::interval::Interval;
+use robodraw_runtime::{N_JOINTS, RobotModel};
 
 /// One joint's motion between two samples: the quintic Hermite piece.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,6 +105,54 @@ impl Piece {
     pub fn velocity_hull(&self) -> [f64; 5] {
         let b = self.position_hull();
         std::array::from_fn(|i| 5.0 * (b[i + 1] - b[i]) / self.h)
+    }
+
+    /// The acceleration's Bernstein coefficients.
+    pub fn acceleration_hull(&self) -> [f64; 4] {
+        let b = self.velocity_hull();
+        std::array::from_fn(|i| 4.0 * (b[i + 1] - b[i]) / self.h)
+    }
+
+    /// Intervals holding `q`, `q̇` and `q̈` over the whole piece: the ranges
+    /// of their Bernstein coefficients (of the end values if `h` is 0).
+    pub fn state_box(&self) -> [Interval; 3] {
+        if self.h <= 0.0 {
+            return std::array::from_fn(|i| Interval::new(self.start[i], self.end[i]));
+        }
+        fn range(c: &[f64]) -> Interval {
+            let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            Interval::new(lo, hi)
+        }
+        [
+            range(&self.position_hull()),
+            range(&self.velocity_hull()),
+            range(&self.acceleration_hull()),
+        ]
+    }
+
+    /// The piece's two halves: the same polynomial on each half of the
+    /// time, as the quintics through the state at the middle (de Casteljau
+    /// of each derivative's coefficients).
+    pub fn halves(&self) -> (Piece, Piece) {
+        let mid = [
+            split(self.position_hull()).0[5],
+            split(self.velocity_hull()).0[4],
+            split(self.acceleration_hull()).0[3],
+        ];
+        let h = 0.5 * self.h;
+        (
+            Piece {
+                start: self.start,
+                end: mid,
+                h,
+            },
+            Piece {
+                start: mid,
+                end: self.end,
+                h,
+            },
+        )
     }
 
     /// The hulls' range: bounds of `|q̇|` and of `q` over the piece without
@@ -168,6 +237,118 @@ fn extreme<const N: usize>(c: [f64; N], f: impl Fn(f64) -> f64 + Copy, limit: f6
         stack.push((left, s0, mid, depth + 1));
     }
     best
+}
+
+/// Spans proven together by one interval evaluation before halving
+/// ([`prove_torques`]): 256 × 5 ms = 1.28 s of motion. On the example jobs
+/// (61,419 samples, torques at up to 21 % of their limits) the blocks of
+/// 64, 128, 256 and 512 spans took 964, 484, 246 and 138 evaluations, so
+/// hardly any block was halved at any of these sizes; at 256 the proof
+/// costs about one interval RNEA (20 point RNEAs) per 250 samples, ≈ 1 %
+/// of the check, and a block near a limit is halved 8 times to one span.
+pub const TORQUE_BLOCK: usize = 256;
+
+/// Halvings of a single span whose enclosure crosses a limit before the
+/// plan is refused: 1/64 of the span, where the enclosure is within a
+/// fraction of a newton metre of the torques themselves.
+pub const MAX_TORQUE_DEPTH: u32 = 6;
+
+/// The motion of every joint between two consecutive samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Span {
+    /// Time of the first sample, s.
+    pub t0: f64,
+    /// Each joint's piece (all of the same duration).
+    pub pieces: [Piece; N_JOINTS],
+    /// The desired contact force's range over the span, N (signed along
+    /// the pen axis, as the check's samples).
+    pub force: Interval,
+}
+
+impl Span {
+    /// Duration, s.
+    pub fn h(&self) -> f64 {
+        self.pieces[0].h
+    }
+}
+
+/// A torque whose enclosure over a span stays over its limit after every
+/// halving ([`prove_torques`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorqueOver {
+    /// Start of the (sub-)span, s.
+    pub t0: f64,
+    /// Its end, s.
+    pub t1: f64,
+    /// 0-based joint.
+    pub joint: usize,
+    /// The bound of `|τ|` there, N m.
+    pub bound: f64,
+}
+
+/// Proves that `|τ_j| ≤ limit[j]` over every span (see the module docs for
+/// the method), or names the first (sub-)span and joint where it cannot.
+pub fn prove_torques(
+    model: &RobotModel,
+    spans: &[Span],
+    limit: &[f64; N_JOINTS],
+) -> Result<(), TorqueOver> {
+    spans
+        .chunks(TORQUE_BLOCK)
+        .try_for_each(|block| prove(model, block, limit, 0))
+}
+
+fn prove(
+    model: &RobotModel,
+    spans: &[Span],
+    limit: &[f64; N_JOINTS],
+    depth: u32,
+) -> Result<(), TorqueOver> {
+    let Some(first) = spans.first() else {
+        return Ok(());
+    };
+    let mut q = [Interval::point(0.0); N_JOINTS];
+    let (mut qd, mut qdd) = (q, q);
+    let mut force = first.force;
+    for (k, span) in spans.iter().enumerate() {
+        for (j, piece) in span.pieces.iter().enumerate() {
+            let [p, v, a] = piece.state_box();
+            let join = |acc: Interval, x: Interval| if k == 0 { x } else { acc.hull(x) };
+            q[j] = join(q[j], p);
+            qd[j] = join(qd[j], v);
+            qdd[j] = join(qdd[j], a);
+        }
+        force = force.hull(span.force);
+    }
+    let tau = model.torque_bounds(&q, &qd, &qdd, force);
+    let Some(joint) = (0..N_JOINTS).find(|&j| tau[j].mag() > limit[j]) else {
+        return Ok(());
+    };
+    if spans.len() > 1 {
+        let (left, right) = spans.split_at(spans.len() / 2);
+        prove(model, left, limit, depth)?;
+        return prove(model, right, limit, depth);
+    }
+    if depth == MAX_TORQUE_DEPTH {
+        return Err(TorqueOver {
+            t0: first.t0,
+            t1: first.t0 + first.h(),
+            joint,
+            bound: tau[joint].mag(),
+        });
+    }
+    let halves = first.pieces.map(|p| p.halves());
+    let left = Span {
+        pieces: halves.map(|h| h.0),
+        ..*first
+    };
+    let right = Span {
+        t0: first.t0 + 0.5 * first.h(),
+        pieces: halves.map(|h| h.1),
+        ..*first
+    };
+    prove(model, &[left], limit, depth + 1)?;
+    prove(model, &[right], limit, depth + 1)
 }
 
 /// De Casteljau at `s = 1/2`: the Bernstein coefficients of both halves.
@@ -255,6 +436,116 @@ mod tests {
                 tight.value
             );
         }
+    }
+
+    #[test]
+    fn the_state_box_and_the_halves_hold_the_piece() {
+        for p in pieces() {
+            let [q, v, a] = p.state_box();
+            let (left, right) = p.halves();
+            for k in 0..=200 {
+                let s = k as f64 / 200.0;
+                let (qs, vs) = eval(&p, s);
+                assert!(q.contains(qs) && v.contains(vs), "{p:?} at {s}");
+                // the halves are the same polynomial on each half
+                let (half, u) = if s <= 0.5 {
+                    (&left, 2.0 * s)
+                } else {
+                    (&right, 2.0 * s - 1.0)
+                };
+                let (qh, vh) = eval(half, u);
+                assert!((qh - qs).abs() <= 1e-9 * (1.0 + qs.abs()), "{qh} vs {qs}");
+                assert!((vh - vs).abs() <= 1e-7 * (1.0 + vs.abs()), "{vh} vs {vs}");
+            }
+            // q̈ at the ends is the hull's first and last coefficient
+            let c = p.acceleration_hull();
+            assert!((c[0] - p.start[2]).abs() <= 1e-6 * (1.0 + p.start[2].abs()));
+            assert!((c[3] - p.end[2]).abs() <= 1e-6 * (1.0 + p.end[2].abs()));
+            for k in 0..=200 {
+                assert!(a.contains(bernstein(&c, k as f64 / 200.0)), "{p:?}");
+            }
+        }
+    }
+
+    /// The polynomial with Bernstein coefficients `c` at `u ∈ [0, 1]`.
+    fn bernstein(c: &[f64], u: f64) -> f64 {
+        let n = c.len() - 1;
+        (0..=n)
+            .map(|i| {
+                let b = (1..=i).fold(1.0, |b, m| b * (n + 1 - m) as f64 / m as f64);
+                b * u.powi(i as i32) * (1.0 - u).powi((n - i) as i32) * c[i]
+            })
+            .sum()
+    }
+
+    /// Spans of a motion of all seven joints: a smooth swing sampled
+    /// every 5 ms, with q̇ and q̈ exact.
+    fn swing(n: usize, amplitude: f64, period: f64) -> Vec<Span> {
+        let w = std::f64::consts::TAU / period;
+        let state = |t: f64, j: usize| {
+            let (phase, base) = (j as f64 * 0.7, [0.2, 0.6, -0.3, -1.2, 0.4, 0.9, -0.2][j]);
+            let (s, c) = (w * t + phase).sin_cos();
+            [
+                base + amplitude * s,
+                amplitude * w * c,
+                -amplitude * w * w * s,
+            ]
+        };
+        (0..n)
+            .map(|k| {
+                let (t0, h) = (k as f64 * 0.005, 0.005);
+                Span {
+                    t0,
+                    pieces: std::array::from_fn(|j| Piece {
+                        start: state(t0, j),
+                        end: state(t0 + h, j),
+                        h,
+                    }),
+                    force: Interval::new(-4.0, -4.0),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_drawing_motion_is_proven_and_a_limit_at_its_peak_is_found() {
+        let model = RobotModel::iiwa14();
+        let spans = swing(400, 0.3, 2.0);
+        // the torques at 4,000 instants of the motion: their peak per joint
+        let mut peak = [0.0f64; N_JOINTS];
+        for span in &spans {
+            for k in 0..10 {
+                let u = k as f64 / 10.0;
+                let (mut q, mut qd, mut qdd) = ([0.0; 7], [0.0; 7], [0.0; 7]);
+                for (j, p) in span.pieces.iter().enumerate() {
+                    let s = |c: &[f64]| bernstein(c, u);
+                    q[j] = s(&p.position_hull());
+                    qd[j] = s(&p.velocity_hull());
+                    qdd[j] = s(&p.acceleration_hull());
+                }
+                let tau = model.rnea(&q.into(), &qd.into(), &qdd.into())
+                    - model.tool_jacobian(&q.into()).transpose() * {
+                        let f = model.tool_pose(&q.into()).rotation.column(2) * -4.0;
+                        robodraw_runtime::nalgebra::Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0)
+                    };
+                for j in 0..N_JOINTS {
+                    peak[j] = peak[j].max(tau[j].abs());
+                }
+            }
+        }
+        // the iiwa's own limits: proven
+        prove_torques(&model, &spans, &model.limits().effort).unwrap();
+        // limits 1 % of the iiwa's above each joint's peak (3.2 N m for
+        // joints 1–2, 0.4 N m for 6–7): still proven, by halving near them
+        let effort = model.limits().effort;
+        let near: [f64; N_JOINTS] = std::array::from_fn(|j| peak[j] + 0.01 * effort[j]);
+        prove_torques(&model, &spans, &near).unwrap();
+        // 0.5 % under joint 2's peak: refused, at joint 2
+        let mut limit = peak.map(|p| 2.0 * p);
+        limit[1] = 0.995 * peak[1];
+        let over = prove_torques(&model, &spans, &limit).unwrap_err();
+        assert_eq!(over.joint, 1, "{over:?}");
+        assert!(over.bound > limit[1] && over.t1 > over.t0, "{over:?}");
     }
 
     #[test]

@@ -18,14 +18,20 @@
 //!    controller runs between two samples' q, q̇, q̈ stays within the
 //!    velocity limits and the joint range);
 //! 4. joint torques — inverse dynamics (RNEA) of the sampled motion minus
-//!    the contact force mapped by Jᵀ (4.21) — are within the limits;
+//!    the contact force mapped by Jᵀ (4.21) — are within the limits, at the
+//!    samples and, proven by interval bounds of the dynamics over boxes of
+//!    the pieces' states, between them (`between`, with
+//!    [`robodraw_runtime::interval`]);
 //! 5. the desired contact force never exceeds the job's force limit.
 //!
-//! What stays sampled, and why 5 ms: the torques (a function of the
-//! dynamics, not a polynomial; see `between`). Between samples they change
-//! with q̈ and the state; at Δt = 5 ms the iiwa's accelerations change by at
-//! most |q⃛|·Δt, a few rad/s² on the jerk-bounded laws, and the runtime's own
-//! guards watch the torques at 8 kHz.
+//! So the joint limits (range, velocity, torque) of a passed check hold
+//! for the motion between the samples too, as a joint trajectory
+//! controller runs it. The 5 ms period is where the IK is solved (and what
+//! the hand-off gives the controller); the pieces between samples are
+//! bounded, not sampled more densely. The mounting plane and the force
+//! limit are judged at the samples (the pen moves at most 0.3 mm between
+//! two, at the travel speed cap, and the desired force is monotone between
+//! them).
 //!
 //! With `timing.method = "time_optimal"`, [`check_time_optimal`] checks the
 //! plan, re-times it by TOPP-RA along the joint path it found, and checks
@@ -50,4 +56,7 @@ pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, Stop, check, check_wit
 /// 5: velocities and position margins are proven between samples
 /// (`between`): the peaks are the pieces' bounds, and a plan whose pieces
 /// break a limit the samples keep is refused.
-pub const VERSION: u32 = 5;
+/// 6: torques are proven between samples (`between::prove_torques`): a
+/// plan whose motion between two samples needs more than a limit is
+/// refused.
+pub const VERSION: u32 = 6;

@@ -130,7 +130,11 @@ pub fn check_time_optimal_with(
                 plan.retimed = Some(retimed);
                 return Ok(plan);
             }
-            Err(e @ (CheckError::Velocity { .. } | CheckError::Torque { .. })) => last = Some(e),
+            Err(
+                e @ (CheckError::Velocity { .. }
+                | CheckError::Torque { .. }
+                | CheckError::TorqueBetween { .. }),
+            ) => last = Some(e),
             Err(e) => return Err(e),
         }
     }

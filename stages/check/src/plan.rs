@@ -2,6 +2,7 @@
 
 use rayon::prelude::*;
 use robodraw_path::{MAX_DURATION_S, Sample, TooLong, Trajectory};
+use robodraw_runtime::interval::Interval;
 use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
 use robodraw_runtime::path_ik::{Fork, solve_path_with};
 use robodraw_runtime::{
@@ -10,7 +11,7 @@ use robodraw_runtime::{
 };
 use schemars::JsonSchema;
 
-use crate::between::Piece;
+use crate::between::{Piece, Span, prove_torques};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the check.
@@ -74,7 +75,9 @@ pub struct Peaks {
     pub velocity: [f64; N_JOINTS],
     /// Velocity limits, rad/s.
     pub velocity_limit: [f64; N_JOINTS],
-    /// Largest |τ|, N m, at the samples.
+    /// Largest |τ|, N m, at the samples. Between them the torques are
+    /// proven within the limits by interval bounds, which are wider than
+    /// the torques and not reported.
     pub torque: [f64; N_JOINTS],
     /// Torque limits, N m.
     pub torque_limit: [f64; N_JOINTS],
@@ -156,6 +159,25 @@ pub enum CheckError {
         joint: usize,
         /// |τ|, N m.
         value: f64,
+        /// Limit, N m.
+        limit: f64,
+    },
+    /// A torque the samples keep within its limit may cross it between
+    /// them: its bound over the motion between two samples (module
+    /// `between`) stays over the limit after every halving.
+    #[error(
+        "between t = {t0:.4} and {t1:.4} s joint {joint} may need up to {bound:.1} N m, over its limit of {limit:.1} N m \
+         (proven from the motion between two samples, which keep it); lower path.accel_mm_s2 or force.target_n"
+    )]
+    TorqueBetween {
+        /// Start of the interval where the bound crosses the limit, s.
+        t0: f64,
+        /// Its end, s.
+        t1: f64,
+        /// 1-based joint.
+        joint: usize,
+        /// The bound of |τ| there, N m.
+        bound: f64,
         /// Limit, N m.
         limit: f64,
     },
@@ -292,6 +314,7 @@ pub fn check_with(
             let mut local = peaks.clone();
             let first = c * LIMIT_CHUNK;
             let mut before = (first > 0).then(|| derivatives(&joints, &times, first - 1));
+            let mut spans = Vec::with_capacity(LIMIT_CHUNK);
             for k in first..((c + 1) * LIMIT_CHUNK).min(n) {
                 let (qd, qdd) = derivatives(&joints, &times, k);
                 if let Some((qd0, qdd0)) = before {
@@ -299,13 +322,16 @@ pub fn check_with(
                         (&joints[k - 1].into(), &qd0, &qdd0),
                         (&joints[k].into(), &qd, &qdd),
                     ];
-                    check_between(model, cfg, [times[k - 1], times[k]], ends, &mut local)?;
+                    let span = span([times[k - 1], times[k]], ends, [forces[k - 1], forces[k]]);
+                    check_between(model, cfg, &span, &mut local)?;
+                    spans.push(span);
                 }
                 before = Some((qd, qdd));
                 check_velocity(model, cfg, times[k], &qd, &mut local)?;
                 let tau = torque(model, &joints[k].into(), &qd, &qdd, &poses[k], forces[k]);
                 check_torque(model, cfg, times[k], &tau, &mut local)?;
             }
+            check_torque_between(model, cfg, &spans)?;
             Ok(local)
         })
         .collect();
@@ -621,26 +647,36 @@ fn position_margins(model: &RobotModel, joints: &[[f64; N_JOINTS]]) -> [f64; N_J
     })
 }
 
-/// The joint motion between samples `k − 1` and `k` (their times and
-/// `(q, q̇, q̈)`), judged by [`crate::between`]'s bounds: velocity against
-/// its limit, position against the joint range; the position margins are
-/// the pieces' proven ones.
+/// The joint motion between two samples (their times, `(q, q̇, q̈)` and
+/// desired forces) as the pieces [`crate::between`] bounds.
+fn span(times: [f64; 2], ends: [(&Joints, &Joints, &Joints); 2], forces: [f64; 2]) -> Span {
+    let h = times[1] - times[0];
+    Span {
+        t0: times[0],
+        pieces: std::array::from_fn(|j| {
+            let state = |(q, qd, qdd): (&Joints, &Joints, &Joints)| [q[j], qd[j], qdd[j]];
+            Piece {
+                start: state(ends[0]),
+                end: state(ends[1]),
+                h,
+            }
+        }),
+        force: Interval::new(forces[0], forces[1]),
+    }
+}
+
+/// The joint motion of `span`, judged by [`crate::between`]'s bounds:
+/// velocity against its limit, position against the joint range; the
+/// position margins are the pieces' proven ones.
 fn check_between(
     model: &RobotModel,
     cfg: &CheckConfig,
-    times: [f64; 2],
-    ends: [(&Joints, &Joints, &Joints); 2],
+    span: &Span,
     peaks: &mut Peaks,
 ) -> Result<(), CheckError> {
     let l = model.limits();
-    let h = times[1] - times[0];
-    for j in 0..N_JOINTS {
-        let state = |(q, qd, qdd): (&Joints, &Joints, &Joints)| [q[j], qd[j], qdd[j]];
-        let piece = Piece {
-            start: state(ends[0]),
-            end: state(ends[1]),
-            h,
-        };
+    let h = span.h();
+    for (j, piece) in span.pieces.iter().enumerate() {
         let limit = l.velocity[j] * cfg.limit_fraction;
         // the hulls alone settle almost every piece
         let hull = piece.hull_range();
@@ -654,7 +690,7 @@ fn check_between(
         peaks.velocity[j] = peaks.velocity[j].max(speed.value);
         if speed.value > limit {
             return Err(CheckError::Velocity {
-                t: times[0] + speed.at * h,
+                t: span.t0 + speed.at * h,
                 joint: j + 1,
                 value: speed.value,
                 limit,
@@ -670,7 +706,7 @@ fn check_between(
                 (below.at, -below.value)
             };
             return Err(CheckError::Unreachable {
-                t: times[0] + at * h,
+                t: span.t0 + at * h,
                 reason: format!(
                     "joint {} would pass its range [{:.3}, {:.3}] rad between samples, reaching {value:.3} rad",
                     j + 1,
@@ -681,6 +717,23 @@ fn check_between(
         }
     }
     Ok(())
+}
+
+/// The torques over `spans`, proven within the limits by
+/// [`prove_torques`] (the samples themselves are [`check_torque`]'s).
+fn check_torque_between(
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    spans: &[Span],
+) -> Result<(), CheckError> {
+    let limit = model.limits().effort.map(|e| e * cfg.limit_fraction);
+    prove_torques(model, spans, &limit).map_err(|over| CheckError::TorqueBetween {
+        t0: over.t0,
+        t1: over.t1,
+        joint: over.joint + 1,
+        bound: over.bound,
+        limit: limit[over.joint],
+    })
 }
 
 fn check_velocity(
@@ -800,13 +853,8 @@ mod tests {
             position_margin: [f64::MAX; N_JOINTS],
             force: 0.0,
         };
-        let e = check_between(
-            &model,
-            &cfg,
-            [1.0, 1.005],
-            [(&q0, &z, &z), (&q1, &z, &z)],
-            &mut peaks,
-        );
+        let span = span([1.0, 1.005], [(&q0, &z, &z), (&q1, &z, &z)], [0.0, 0.0]);
+        let e = check_between(&model, &cfg, &span, &mut peaks);
         match e {
             Err(CheckError::Velocity {
                 t, joint: 1, value, ..
@@ -816,6 +864,43 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn a_torque_reached_only_between_two_samples_is_refused_there() {
+        // Joint 2 (carrying the whole arm, stretched out horizontally) at
+        // rest at both samples, 40 mrad apart in 20 ms: the quintic between
+        // them accelerates at up to 10/√3 · 0.04 / 0.02² ≈ 577 rad/s² in the
+        // first and last quarters. The samples have q̈ = 0 and only gravity's
+        // torque; between them the inertia's needs more than any limit.
+        let (model, cfg) = (RobotModel::iiwa14(), CheckConfig::default());
+        let mut q0 = Joints::zeros();
+        q0[1] = std::f64::consts::FRAC_PI_2;
+        let mut q1 = q0;
+        q1[1] += 0.04;
+        let z = Joints::zeros();
+        let limit = model.limits().effort.map(|e| e * cfg.limit_fraction);
+        let at_rest = |q: &Joints| model.rnea(q, &z, &z);
+        for q in [&q0, &q1] {
+            assert!(at_rest(q).iter().zip(&limit).all(|(t, l)| t.abs() < *l));
+        }
+        let fast = span([2.0, 2.02], [(&q0, &z, &z), (&q1, &z, &z)], [0.0, 0.0]);
+        match check_torque_between(&model, &cfg, &[fast]) {
+            Err(CheckError::TorqueBetween {
+                t0,
+                t1,
+                joint: 2,
+                bound,
+                limit,
+            }) => {
+                assert!(2.0 <= t0 && t0 < t1 && t1 <= 2.02, "{t0}..{t1}");
+                assert!(bound > limit, "{bound} vs {limit}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // the same motion in 2 s (q̈ ≈ 0.06 rad/s²) is proven
+        let slow = span([2.0, 4.0], [(&q0, &z, &z), (&q1, &z, &z)], [0.0, 0.0]);
+        check_torque_between(&model, &cfg, &[slow]).unwrap();
     }
 
     #[test]
