@@ -68,6 +68,15 @@ impl RobotModel {
     /// Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (2.36) by the recursive
     /// Newton–Euler algorithm.
     pub fn rnea(&self, q: &Joints, qd: &Joints, qdd: &Joints) -> Joints {
+        self.rnea_pressing(q, qd, qdd, 0.0)
+    }
+
+    /// [`RobotModel::rnea`] with a contact force `force` (N) on the pen
+    /// tip along the pen axis, as the surface exerts it (negative while
+    /// pressing): `τ = M q̈ + C q̇ + g − Jᵀ h_c` (2.36, 4.21), the force
+    /// taken off link 7's in the backward pass instead of a Jacobian. With
+    /// `force = 0` it is [`RobotModel::rnea`], bit for bit.
+    pub fn rnea_pressing(&self, q: &Joints, qd: &Joints, qdd: &Joints, force: f64) -> Joints {
         let trig = joint_trig(q);
         let mut cs = [(1.0, 0.0); N_JOINTS];
         let mut fn_ = [Vector3::zeros(); N_JOINTS];
@@ -93,6 +102,13 @@ impl RobotModel {
             // f = I a + v ×* I v
             fn_[i] = n + w.cross(&hn) + v.cross(&hf);
             ff[i] = f + w.cross(&hf);
+        }
+        if force != 0.0 {
+            // the force on the tool in link 7's frame, at the pen tip
+            let tool = &self.tool_in_link7;
+            let h = tool.rotation.column(2) * force;
+            ff[N_JOINTS - 1] -= h;
+            fn_[N_JOINTS - 1] -= tool.translation.cross(&h);
         }
         let mut tau = Joints::zeros();
         for i in (0..N_JOINTS).rev() {

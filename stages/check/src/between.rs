@@ -43,9 +43,11 @@
 //! taken within the range of its two sample values: the force law is
 //! constant or a monotone ramp between any two of them.
 //!
-//! Rigour: the interval operations round outward; the hull coefficients
-//! (here and for the velocities) are computed in ordinary floating point,
-//! a few ulps from the exact ones.
+//! Rigour: the interval operations round outward, and the boxes of states
+//! are grown by a bound of the rounding of the hull coefficients they come
+//! from (a few ulps of the positions, divided by the piece's duration for
+//! each derivative: 10⁻⁸ rad/s² at 5 ms). The velocity bounds compare
+//! their hull coefficients, a few ulps from the exact ones, as they are.
 
 use robodraw_runtime::interval::Interval;
 use robodraw_runtime::{N_JOINTS, RobotModel};
@@ -113,22 +115,50 @@ impl Piece {
         std::array::from_fn(|i| 4.0 * (b[i + 1] - b[i]) / self.h)
     }
 
-    /// Intervals holding `q`, `q̇` and `q̈` over the whole piece: the ranges
-    /// of their Bernstein coefficients (of the end values if `h` is 0).
-    pub fn state_box(&self) -> [Interval; 3] {
+    /// Widens `lo`/`hi` (indexed q, q̇, q̈) to hold the piece's `q`, `q̇`
+    /// and `q̈` over its whole time: the ranges of their Bernstein
+    /// coefficients (the end values if `h` is 0), each grown by a bound of
+    /// the rounding of those coefficients. One pass, no intervals: it runs
+    /// for every joint of every span.
+    fn widen(&self, lo: &mut [f64; 3], hi: &mut [f64; 3]) {
+        let mut add = |k: usize, low: f64, high: f64| {
+            lo[k] = lo[k].min(low);
+            hi[k] = hi[k].max(high);
+        };
         if self.h <= 0.0 {
-            return std::array::from_fn(|i| Interval::new(self.start[i], self.end[i]));
+            for k in 0..3 {
+                add(
+                    k,
+                    self.start[k].min(self.end[k]),
+                    self.start[k].max(self.end[k]),
+                );
+            }
+            return;
         }
-        fn range(c: &[f64]) -> Interval {
-            let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            Interval::new(lo, hi)
+        let range = |c: &[f64]| {
+            c.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                    (l.min(x), h.max(x))
+                })
+        };
+        let b = self.position_hull();
+        let (k5, k4) = (5.0 / self.h, 4.0 / self.h);
+        let v: [f64; 5] = std::array::from_fn(|i| k5 * (b[i + 1] - b[i]));
+        let a: [f64; 4] = std::array::from_fn(|i| k4 * (v[i + 1] - v[i]));
+        // Each coefficient is a few roundings of values of magnitude up to
+        // `m` away from the exact one; the differences divide that by h.
+        let m = b.iter().fold(0.0f64, |m, x| m.max(x.abs())) * (8.0 * f64::EPSILON);
+        let margin = [m, 10.0 * m / self.h, 100.0 * m / (self.h * self.h)];
+        for (k, (low, high)) in [range(&b), range(&v), range(&a)].into_iter().enumerate() {
+            add(k, low - margin[k], high + margin[k]);
         }
-        [
-            range(&self.position_hull()),
-            range(&self.velocity_hull()),
-            range(&self.acceleration_hull()),
-        ]
+    }
+
+    /// Intervals holding `q`, `q̇` and `q̈` over the whole piece.
+    pub fn state_box(&self) -> [Interval; 3] {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        self.widen(&mut lo, &mut hi);
+        std::array::from_fn(|k| Interval::new(lo[k], hi[k]))
     }
 
     /// The piece's two halves: the same polynomial on each half of the
@@ -307,20 +337,17 @@ fn prove(
     let Some(first) = spans.first() else {
         return Ok(());
     };
-    let mut q = [Interval::point(0.0); N_JOINTS];
-    let (mut qd, mut qdd) = (q, q);
+    let mut lo = [[f64::INFINITY; 3]; N_JOINTS];
+    let mut hi = [[f64::NEG_INFINITY; 3]; N_JOINTS];
     let mut force = first.force;
-    for (k, span) in spans.iter().enumerate() {
+    for span in spans {
         for (j, piece) in span.pieces.iter().enumerate() {
-            let [p, v, a] = piece.state_box();
-            let join = |acc: Interval, x: Interval| if k == 0 { x } else { acc.hull(x) };
-            q[j] = join(q[j], p);
-            qd[j] = join(qd[j], v);
-            qdd[j] = join(qdd[j], a);
+            piece.widen(&mut lo[j], &mut hi[j]);
         }
         force = force.hull(span.force);
     }
-    let tau = model.torque_bounds(&q, &qd, &qdd, force);
+    let range = |k: usize| std::array::from_fn(|j| Interval::new(lo[j][k], hi[j][k]));
+    let tau = model.torque_bounds(&range(0), &range(1), &range(2), force);
     let Some(joint) = (0..N_JOINTS).find(|&j| tau[j].mag() > limit[j]) else {
         return Ok(());
     };

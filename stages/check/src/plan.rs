@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 use robodraw_path::{MAX_DURATION_S, Sample, TooLong, Trajectory};
 use robodraw_runtime::interval::Interval;
-use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
+use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use robodraw_runtime::path_ik::{Fork, solve_path_with};
 use robodraw_runtime::{
     ArmPose, GlobalConfig, IkConfig, Joints, N_JOINTS, PathIkConfig, PathIkReason, RobotModel,
@@ -11,7 +11,7 @@ use robodraw_runtime::{
 };
 use schemars::JsonSchema;
 
-use crate::between::{Piece, Span, prove_torques};
+use crate::between::{Piece, Span, TORQUE_BLOCK, prove_torques};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the check.
@@ -314,7 +314,8 @@ pub fn check_with(
             let mut local = peaks.clone();
             let first = c * LIMIT_CHUNK;
             let mut before = (first > 0).then(|| derivatives(&joints, &times, first - 1));
-            let mut spans = Vec::with_capacity(LIMIT_CHUNK);
+            // proven a block at a time, in time order with the samples
+            let mut spans = Vec::with_capacity(TORQUE_BLOCK);
             for k in first..((c + 1) * LIMIT_CHUNK).min(n) {
                 let (qd, qdd) = derivatives(&joints, &times, k);
                 if let Some((qd0, qdd0)) = before {
@@ -325,10 +326,14 @@ pub fn check_with(
                     let span = span([times[k - 1], times[k]], ends, [forces[k - 1], forces[k]]);
                     check_between(model, cfg, &span, &mut local)?;
                     spans.push(span);
+                    if spans.len() == TORQUE_BLOCK {
+                        check_torque_between(model, cfg, &spans)?;
+                        spans.clear();
+                    }
                 }
                 before = Some((qd, qdd));
                 check_velocity(model, cfg, times[k], &qd, &mut local)?;
-                let tau = torque(model, &joints[k].into(), &qd, &qdd, &poses[k], forces[k]);
+                let tau = torque(model, &joints[k].into(), &qd, &qdd, forces[k]);
                 check_torque(model, cfg, times[k], &tau, &mut local)?;
             }
             check_torque_between(model, cfg, &spans)?;
@@ -760,26 +765,10 @@ fn check_velocity(
 
 /// Motor torques for the sampled motion: τ = M q̈ + C q̇ + g − Jᵀ h_c (2.36,
 /// 4.21), with h_c the contact force the surface exerts on the pen: the
-/// desired force (signed along the pen axis z_e, negative while pressing).
-/// `pose` is the sample's tool pose (its rotation is [`rotation`] of the
-/// sample), `force` its desired force.
-fn torque(
-    model: &RobotModel,
-    q: &Joints,
-    qd: &Joints,
-    qdd: &Joints,
-    pose: &Transform,
-    force: f64,
-) -> Joints {
-    if force == 0.0 {
-        // Jᵀ·0 = 0: the same torques, without the Jacobian (all of the
-        // travel, three quarters of a pen-plotter plan).
-        return model.rnea(q, qd, qdd);
-    }
-    let z = pose.rotation.column(2).into_owned();
-    let f = z * force;
-    let h = Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
-    model.rnea(q, qd, qdd) - model.tool_jacobian(q).transpose() * h
+/// desired force (signed along the pen axis z_e, negative while pressing),
+/// taken off the last link inside the RNEA ([`RobotModel::rnea_pressing`]).
+fn torque(model: &RobotModel, q: &Joints, qd: &Joints, qdd: &Joints, force: f64) -> Joints {
+    model.rnea_pressing(q, qd, qdd, force)
 }
 
 fn check_torque(
@@ -807,26 +796,19 @@ fn check_torque(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn pressing(force: f64) -> Sample {
-        // Pen pointing straight down (tool z = −z of the base).
-        Sample {
-            orientation: [0.0, 1.0, 0.0, 0.0],
-            force,
-            mode: 1.0,
-            ..Sample::default()
-        }
-    }
+    use robodraw_runtime::nalgebra::Vector6;
 
     #[test]
     fn pressing_changes_the_torques_by_the_transposed_jacobian() {
         let model = RobotModel::iiwa14();
         let q = Joints::from_column_slice(&[0.1, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0]);
         let z = Joints::zeros();
-        let free = torque(&model, &q, &z, &z, &tool_pose(&pressing(0.0)), 0.0);
-        let pressed = torque(&model, &q, &z, &z, &tool_pose(&pressing(-10.0)), -10.0);
-        // The surface pushes the pen up with 10 N (along −z_e = +z_0).
-        let h = Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0);
+        let free = torque(&model, &q, &z, &z, 0.0);
+        assert_eq!(free, model.rnea(&q, &z, &z));
+        let pressed = torque(&model, &q, &z, &z, -10.0);
+        // The surface pushes the pen back along its axis with 10 N.
+        let f = model.tool_pose(&q).rotation.column(2) * -10.0;
+        let h = Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
         let expected = free - model.tool_jacobian(&q).transpose() * h;
         assert!((pressed - expected).norm() < 1e-9);
         assert!(
