@@ -43,9 +43,17 @@
 //! taken within the range of its two sample values: the force law is
 //! constant or a monotone ramp between any two of them.
 //!
+//! The check runs all of this a block of [`TORQUE_BLOCK`] spans at a time,
+//! in one pass over them ([`Block`]): the ranges of the block's Bernstein
+//! coefficients, joint by joint, are the largest of its pieces' hull
+//! bounds, so where they keep the velocity and position limits every piece
+//! does, with the same peaks, and grown by their rounding they are the box
+//! of states of the torque proof. Only a block whose ranges cross a limit
+//! has its spans rebuilt and judged one by one.
+//!
 //! Rigour: the interval operations round outward, and the boxes of states
 //! are grown by a bound of the rounding of the hull coefficients they come
-//! from (a few ulps of the positions, divided by the piece's duration for
+//! from (a few ulps of the positions, divided by the shortest piece's duration for
 //! each derivative: 10⁻⁸ rad/s² at 5 ms). The velocity bounds compare
 //! their hull coefficients, a few ulps from the exact ones, as they are.
 
@@ -71,17 +79,6 @@ pub struct Extreme {
     pub value: f64,
     /// Fraction of the piece in `[0, 1]` where the bound sits.
     pub at: f64,
-}
-
-/// Bounds of a piece from its hulls alone ([`Piece::hull_range`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HullRange {
-    /// Upper bound of `|q̇|`.
-    pub speed: f64,
-    /// Lower bound of `q`.
-    pub low: f64,
-    /// Upper bound of `q`.
-    pub high: f64,
 }
 
 /// Halvings before a hull over the limit is taken as the answer: 1/256 of
@@ -115,50 +112,10 @@ impl Piece {
         std::array::from_fn(|i| 4.0 * (b[i + 1] - b[i]) / self.h)
     }
 
-    /// Widens `lo`/`hi` (indexed q, q̇, q̈) to hold the piece's `q`, `q̇`
-    /// and `q̈` over its whole time: the ranges of their Bernstein
-    /// coefficients (the end values if `h` is 0), each grown by a bound of
-    /// the rounding of those coefficients. One pass, no intervals: it runs
-    /// for every joint of every span.
-    fn widen(&self, lo: &mut [f64; 3], hi: &mut [f64; 3]) {
-        let mut add = |k: usize, low: f64, high: f64| {
-            lo[k] = lo[k].min(low);
-            hi[k] = hi[k].max(high);
-        };
-        if self.h <= 0.0 {
-            for k in 0..3 {
-                add(
-                    k,
-                    self.start[k].min(self.end[k]),
-                    self.start[k].max(self.end[k]),
-                );
-            }
-            return;
-        }
-        let range = |c: &[f64]| {
-            c.iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
-                    (l.min(x), h.max(x))
-                })
-        };
-        let b = self.position_hull();
-        let (k5, k4) = (5.0 / self.h, 4.0 / self.h);
-        let v: [f64; 5] = std::array::from_fn(|i| k5 * (b[i + 1] - b[i]));
-        let a: [f64; 4] = std::array::from_fn(|i| k4 * (v[i + 1] - v[i]));
-        // Each coefficient is a few roundings of values of magnitude up to
-        // `m` away from the exact one; the differences divide that by h.
-        let m = b.iter().fold(0.0f64, |m, x| m.max(x.abs())) * (8.0 * f64::EPSILON);
-        let margin = [m, 10.0 * m / self.h, 100.0 * m / (self.h * self.h)];
-        for (k, (low, high)) in [range(&b), range(&v), range(&a)].into_iter().enumerate() {
-            add(k, low - margin[k], high + margin[k]);
-        }
-    }
-
     /// Intervals holding `q`, `q̇` and `q̈` over the whole piece.
     pub fn state_box(&self) -> [Interval; 3] {
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        self.widen(&mut lo, &mut hi);
-        std::array::from_fn(|k| Interval::new(lo[k], hi[k]))
+        let state = Block::of_piece(self).state();
+        std::array::from_fn(|k| state[k][0])
     }
 
     /// The piece's two halves: the same polynomial on each half of the
@@ -183,28 +140,6 @@ impl Piece {
                 h,
             },
         )
-    }
-
-    /// The hulls' range: bounds of `|q̇|` and of `q` over the piece without
-    /// any halving.
-    pub fn hull_range(&self) -> HullRange {
-        let b = self.position_hull();
-        if self.h <= 0.0 {
-            let speed = self.start[1].abs().max(self.end[1].abs());
-            let (low, high) = (b[0].min(b[5]), b[0].max(b[5]));
-            return HullRange { speed, low, high };
-        }
-        let (mut step, mut low, mut high) = (0.0f64, b[0], b[0]);
-        for i in 0..5 {
-            step = step.max((b[i + 1] - b[i]).abs());
-            low = low.min(b[i + 1]);
-            high = high.max(b[i + 1]);
-        }
-        HullRange {
-            speed: step * (5.0 / self.h),
-            low,
-            high,
-        }
     }
 
     /// An upper bound of `|q̇|` over the piece, tightened where the hull
@@ -316,6 +251,140 @@ pub struct TorqueOver {
     pub bound: f64,
 }
 
+/// The hulls of a block of consecutive spans, joint by joint: the range of
+/// all their Bernstein coefficients of `q`, `q̇` and `q̈`, and of their
+/// desired force. Built span by span in one pass without intervals (it runs
+/// for every joint of every span), it settles a whole block at once: its
+/// `q̇` range bounds every piece's speed, its `q` range every piece's
+/// position, exactly as the pieces' own hulls would (the largest of their
+/// bounds), and grown by a bound of the coefficients' rounding it is the box
+/// of states whose interval RNEA encloses every torque of the block.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Block {
+    low: [[f64; 3]; N_JOINTS],
+    high: [[f64; 3]; N_JOINTS],
+    force: [f64; 2],
+    /// The shortest piece with a duration: the rounding of a derivative's
+    /// coefficients is divided by it.
+    min_h: f64,
+    spans: usize,
+}
+
+impl Default for Block {
+    fn default() -> Self {
+        Block {
+            low: [[f64::INFINITY; 3]; N_JOINTS],
+            high: [[f64::NEG_INFINITY; 3]; N_JOINTS],
+            force: [f64::INFINITY, f64::NEG_INFINITY],
+            min_h: f64::INFINITY,
+            spans: 0,
+        }
+    }
+}
+
+impl Block {
+    /// The block of `spans`.
+    pub fn of(spans: &[Span]) -> Self {
+        let mut block = Block::default();
+        spans.iter().for_each(|span| block.add(span));
+        block
+    }
+
+    /// The hull of a single piece, as joint 0's.
+    pub fn of_piece(piece: &Piece) -> Self {
+        let mut block = Block::default();
+        block.add_piece(0, piece, piece.h);
+        block
+    }
+
+    /// Adds a span.
+    pub fn add(&mut self, span: &Span) {
+        let h = span.h();
+        for (j, piece) in span.pieces.iter().enumerate() {
+            self.add_piece(j, piece, h);
+        }
+        self.force = [
+            self.force[0].min(span.force.lo),
+            self.force[1].max(span.force.hi),
+        ];
+        self.spans += 1;
+    }
+
+    /// Adds joint `j`'s piece (of duration `h`): its Bernstein
+    /// coefficients, or its end values where they are exact (no duration,
+    /// or the joint at rest).
+    fn add_piece(&mut self, j: usize, piece: &Piece, h: f64) {
+        // the samples are finite: plain comparisons, without the NaN
+        // handling of `f64::min`
+        let (low, high) = (&mut self.low[j], &mut self.high[j]);
+        let mut grow = |k: usize, x: f64| {
+            low[k] = if x < low[k] { x } else { low[k] };
+            high[k] = if x > high[k] { x } else { high[k] };
+        };
+        let at_rest = piece.start == piece.end && piece.start[1] == 0.0 && piece.start[2] == 0.0;
+        if h <= 0.0 || at_rest {
+            for k in 0..3 {
+                grow(k, piece.start[k]);
+                grow(k, piece.end[k]);
+            }
+            return;
+        }
+        self.min_h = self.min_h.min(h);
+        let b = piece.position_hull();
+        let (k5, k4) = (5.0 / h, 4.0 / h);
+        let v: [f64; 5] = std::array::from_fn(|i| k5 * (b[i + 1] - b[i]));
+        let a: [f64; 4] = std::array::from_fn(|i| k4 * (v[i + 1] - v[i]));
+        b.into_iter().for_each(|x| grow(0, x));
+        v.into_iter().for_each(|x| grow(1, x));
+        a.into_iter().for_each(|x| grow(2, x));
+    }
+
+    /// Spans added.
+    pub fn spans(&self) -> usize {
+        self.spans
+    }
+
+    /// An upper bound of joint `j`'s `|q̇|` over the block, from the
+    /// coefficients as computed (a few ulps from the exact ones).
+    pub fn speed(&self, j: usize) -> f64 {
+        self.low[j][1].abs().max(self.high[j][1].abs())
+    }
+
+    /// Bounds of joint `j`'s `q` over the block, as [`Block::speed`].
+    pub fn position(&self, j: usize) -> (f64, f64) {
+        (self.low[j][0], self.high[j][0])
+    }
+
+    /// Intervals holding every `q`, `q̇` and `q̈` (indexed so, then by
+    /// joint) of the block: the coefficients' ranges grown by a bound of
+    /// their rounding. Each coefficient is a few roundings of values of
+    /// magnitude up to `m` away from the exact one; the differences of the
+    /// derivatives divide that by the piece's duration.
+    pub fn state(&self) -> [[Interval; N_JOINTS]; 3] {
+        let m: [f64; N_JOINTS] = std::array::from_fn(|j| {
+            self.low[j][0].abs().max(self.high[j][0].abs()) * (8.0 * f64::EPSILON)
+        });
+        let h = self.min_h;
+        let rounding = |j: usize| match h.is_finite() {
+            true => [m[j], 10.0 * m[j] / h, 100.0 * m[j] / (h * h)],
+            false => [0.0; 3],
+        };
+        std::array::from_fn(|k| {
+            std::array::from_fn(|j| {
+                let r = rounding(j)[k];
+                Interval::new(self.low[j][k] - r, self.high[j][k] + r)
+            })
+        })
+    }
+
+    /// Bounds of the torques of every state of the block.
+    pub fn torque_bounds(&self, model: &RobotModel) -> [Interval; N_JOINTS] {
+        let [q, qd, qdd] = self.state();
+        let force = Interval::new(self.force[0], self.force[1]);
+        model.torque_bounds(&q, &qd, &qdd, force)
+    }
+}
+
 /// Proves that `|τ_j| ≤ limit[j]` over every span (see the module docs for
 /// the method), or names the first (sub-)span and joint where it cannot.
 pub fn prove_torques(
@@ -325,7 +394,32 @@ pub fn prove_torques(
 ) -> Result<(), TorqueOver> {
     spans
         .chunks(TORQUE_BLOCK)
-        .try_for_each(|block| prove(model, block, limit, 0))
+        .try_for_each(|block| prove_block(model, &Block::of(block), limit, || block.to_vec()))
+}
+
+/// Proves the torques of `block`, whose spans are `spans`: at once over its
+/// box of states, which settles nearly every block; only where that
+/// enclosure crosses a limit are the spans (rebuilt for it) halved.
+pub fn prove_block(
+    model: &RobotModel,
+    block: &Block,
+    limit: &[f64; N_JOINTS],
+    spans: impl FnOnce() -> Vec<Span>,
+) -> Result<(), TorqueOver> {
+    if block.spans == 0 || over(&block.torque_bounds(model), limit).is_none() {
+        return Ok(());
+    }
+    let spans = spans();
+    let (left, right) = spans.split_at(spans.len() / 2);
+    prove(model, left, limit, 0)?;
+    prove(model, right, limit, 0)
+}
+
+/// The first joint whose torque bound crosses its limit, and the bound.
+fn over(tau: &[Interval; N_JOINTS], limit: &[f64; N_JOINTS]) -> Option<(usize, f64)> {
+    (0..N_JOINTS)
+        .find(|&j| tau[j].mag() > limit[j])
+        .map(|j| (j, tau[j].mag()))
 }
 
 fn prove(
@@ -337,18 +431,7 @@ fn prove(
     let Some(first) = spans.first() else {
         return Ok(());
     };
-    let mut lo = [[f64::INFINITY; 3]; N_JOINTS];
-    let mut hi = [[f64::NEG_INFINITY; 3]; N_JOINTS];
-    let mut force = first.force;
-    for span in spans {
-        for (j, piece) in span.pieces.iter().enumerate() {
-            piece.widen(&mut lo[j], &mut hi[j]);
-        }
-        force = force.hull(span.force);
-    }
-    let range = |k: usize| std::array::from_fn(|j| Interval::new(lo[j][k], hi[j][k]));
-    let tau = model.torque_bounds(&range(0), &range(1), &range(2), force);
-    let Some(joint) = (0..N_JOINTS).find(|&j| tau[j].mag() > limit[j]) else {
+    let Some((joint, bound)) = over(&Block::of(spans).torque_bounds(model), limit) else {
         return Ok(());
     };
     if spans.len() > 1 {
@@ -361,7 +444,7 @@ fn prove(
             t0: first.t0,
             t1: first.t0 + first.h(),
             joint,
-            bound: tau[joint].mag(),
+            bound,
         });
     }
     let halves = first.pieces.map(|p| p.halves());

@@ -11,7 +11,7 @@ use robodraw_runtime::{
 };
 use schemars::JsonSchema;
 
-use crate::between::{Piece, Span, TORQUE_BLOCK, prove_torques};
+use crate::between::{Block, Piece, Span, TORQUE_BLOCK, prove_block};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the check.
@@ -314,29 +314,43 @@ pub fn check_with(
             let mut local = peaks.clone();
             let first = c * LIMIT_CHUNK;
             let mut before = (first > 0).then(|| derivatives(&joints, &times, first - 1));
-            // proven a block at a time, in time order with the samples
-            let mut spans = Vec::with_capacity(TORQUE_BLOCK);
-            for k in first..((c + 1) * LIMIT_CHUNK).min(n) {
+            // the spans judged a block at a time (`start` is the block's
+            // first span, span `k` running from sample k − 1 to k), in time
+            // order with the samples
+            let (mut block, mut start) = (Block::default(), first.max(1));
+            let last = ((c + 1) * LIMIT_CHUNK).min(n);
+            let spans =
+                |ends: std::ops::Range<usize>| spans_between(&joints, &times, &forces, ends);
+            for k in first..last {
                 let (qd, qdd) = derivatives(&joints, &times, k);
                 if let Some((qd0, qdd0)) = before {
                     let ends = [
                         (&joints[k - 1].into(), &qd0, &qdd0),
                         (&joints[k].into(), &qd, &qdd),
                     ];
-                    let span = span([times[k - 1], times[k]], ends, [forces[k - 1], forces[k]]);
-                    check_between(model, cfg, &span, &mut local)?;
-                    spans.push(span);
-                    if spans.len() == TORQUE_BLOCK {
-                        check_torque_between(model, cfg, &spans)?;
-                        spans.clear();
-                    }
+                    block.add(&span(
+                        [times[k - 1], times[k]],
+                        ends,
+                        [forces[k - 1], forces[k]],
+                    ));
                 }
                 before = Some((qd, qdd));
-                check_velocity(model, cfg, times[k], &qd, &mut local)?;
                 let tau = torque(model, &joints[k].into(), &qd, &qdd, forces[k]);
-                check_torque(model, cfg, times[k], &tau, &mut local)?;
+                let sample = check_velocity(model, cfg, times[k], &qd, &mut local)
+                    .and_then(|()| check_torque(model, cfg, times[k], &tau, &mut local));
+                if let Err(e) = sample {
+                    // a violation between the block's earlier samples comes first
+                    for span in spans(start..k + 1) {
+                        check_between(model, cfg, &span, &mut local)?;
+                    }
+                    return Err(e);
+                }
+                if block.spans() == TORQUE_BLOCK {
+                    check_block(model, cfg, &block, || spans(start..k + 1), &mut local)?;
+                    (block, start) = (Block::default(), k + 1);
+                }
             }
-            check_torque_between(model, cfg, &spans)?;
+            check_block(model, cfg, &block, || spans(start..last), &mut local)?;
             Ok(local)
         })
         .collect();
@@ -670,9 +684,68 @@ fn span(times: [f64; 2], ends: [(&Joints, &Joints, &Joints); 2], forces: [f64; 2
     }
 }
 
-/// The joint motion of `span`, judged by [`crate::between`]'s bounds:
-/// velocity against its limit, position against the joint range; the
-/// position margins are the pieces' proven ones.
+/// The spans ending at the samples `ends` (span `k` runs from sample
+/// `k − 1` to `k`), rebuilt as the limit pass built them: for the rare
+/// torque block whose box alone crosses a limit.
+fn spans_between(
+    joints: &[[f64; N_JOINTS]],
+    times: &[f64],
+    forces: &[f64],
+    ends: std::ops::Range<usize>,
+) -> Vec<Span> {
+    ends.map(|k| {
+        let (qd0, qdd0) = derivatives(joints, times, k - 1);
+        let (qd, qdd) = derivatives(joints, times, k);
+        let ends = [
+            (&joints[k - 1].into(), &qd0, &qdd0),
+            (&joints[k].into(), &qd, &qdd),
+        ];
+        span([times[k - 1], times[k]], ends, [forces[k - 1], forces[k]])
+    })
+    .collect()
+}
+
+/// The joint motion of a block of spans (`spans` rebuilds them), judged
+/// by [`crate::between`]'s bounds: velocity against its limit, position
+/// against the joint range, torques proven within theirs. The block's hulls
+/// settle nearly every block at once; where they do not, its spans are
+/// judged one by one ([`check_between`]). The position margins are the
+/// pieces' proven ones.
+fn check_block(
+    model: &RobotModel,
+    cfg: &CheckConfig,
+    block: &Block,
+    spans: impl Fn() -> Vec<Span>,
+    peaks: &mut Peaks,
+) -> Result<(), CheckError> {
+    let l = model.limits();
+    let within = |j: usize| {
+        let (low, high) = block.position(j);
+        block.speed(j) <= l.velocity[j] * cfg.limit_fraction
+            && low >= l.lower[j]
+            && high <= l.upper[j]
+    };
+    if block.spans() == 0 {
+        return Ok(());
+    }
+    if (0..N_JOINTS).all(within) {
+        for j in 0..N_JOINTS {
+            let (low, high) = block.position(j);
+            peaks.velocity[j] = peaks.velocity[j].max(block.speed(j));
+            let margin = (l.upper[j] - high).min(low - l.lower[j]);
+            peaks.position_margin[j] = peaks.position_margin[j].min(margin);
+        }
+        return check_torque_between(model, cfg, block, spans);
+    }
+    let rebuilt = spans();
+    for span in &rebuilt {
+        check_between(model, cfg, span, peaks)?;
+    }
+    check_torque_between(model, cfg, block, || rebuilt)
+}
+
+/// The joint motion of `span`, judged piece by piece by
+/// [`crate::between`]'s bounds (see [`check_block`]).
 fn check_between(
     model: &RobotModel,
     cfg: &CheckConfig,
@@ -683,11 +756,12 @@ fn check_between(
     let h = span.h();
     for (j, piece) in span.pieces.iter().enumerate() {
         let limit = l.velocity[j] * cfg.limit_fraction;
-        // the hulls alone settle almost every piece
-        let hull = piece.hull_range();
-        if hull.speed <= limit && hull.low >= l.lower[j] && hull.high <= l.upper[j] {
-            peaks.velocity[j] = peaks.velocity[j].max(hull.speed);
-            let margin = (l.upper[j] - hull.high).min(hull.low - l.lower[j]);
+        // the hull alone settles most pieces
+        let hull = Block::of_piece(piece);
+        let ((low, high), speed) = (hull.position(0), hull.speed(0));
+        if speed <= limit && low >= l.lower[j] && high <= l.upper[j] {
+            peaks.velocity[j] = peaks.velocity[j].max(speed);
+            let margin = (l.upper[j] - high).min(low - l.lower[j]);
             peaks.position_margin[j] = peaks.position_margin[j].min(margin);
             continue;
         }
@@ -724,15 +798,17 @@ fn check_between(
     Ok(())
 }
 
-/// The torques over `spans`, proven within the limits by
-/// [`prove_torques`] (the samples themselves are [`check_torque`]'s).
+/// The torques of `block` (whose spans `spans` rebuilds), proven within
+/// the limits by [`prove_block`] (the samples themselves are
+/// [`check_torque`]'s).
 fn check_torque_between(
     model: &RobotModel,
     cfg: &CheckConfig,
-    spans: &[Span],
+    block: &Block,
+    spans: impl FnOnce() -> Vec<Span>,
 ) -> Result<(), CheckError> {
     let limit = model.limits().effort.map(|e| e * cfg.limit_fraction);
-    prove_torques(model, spans, &limit).map_err(|over| CheckError::TorqueBetween {
+    prove_block(model, block, &limit, spans).map_err(|over| CheckError::TorqueBetween {
         t0: over.t0,
         t1: over.t1,
         joint: over.joint + 1,
@@ -818,6 +894,75 @@ mod tests {
         );
     }
 
+    fn empty_peaks(model: &RobotModel) -> Peaks {
+        Peaks {
+            velocity: [0.0; N_JOINTS],
+            velocity_limit: model.limits().velocity,
+            torque: [0.0; N_JOINTS],
+            torque_limit: model.limits().effort,
+            position_margin: [f64::MAX; N_JOINTS],
+            force: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_block_is_judged_as_its_spans_one_by_one() {
+        let (model, cfg) = (RobotModel::iiwa14(), CheckConfig::default());
+        // every joint swinging at its own pace, sampled every 5 ms
+        let state = |t: f64| {
+            let q = Joints::from_fn(|j, _| 0.3 * (t * (1.0 + 0.3 * j as f64)).sin());
+            let qd = Joints::from_fn(|j, _| {
+                let w = 1.0 + 0.3 * j as f64;
+                0.3 * w * (t * w).cos()
+            });
+            let qdd = Joints::from_fn(|j, _| {
+                let w = 1.0 + 0.3 * j as f64;
+                -0.3 * w * w * (t * w).sin()
+            });
+            (q, qd, qdd)
+        };
+        let mut spans: Vec<Span> = (0..TORQUE_BLOCK)
+            .map(|k| {
+                let t = [k as f64 * 0.005, (k + 1) as f64 * 0.005];
+                let (a, b) = (state(t[0]), state(t[1]));
+                span(t, [(&a.0, &a.1, &a.2), (&b.0, &b.1, &b.2)], [-4.0, -4.0])
+            })
+            .collect();
+        let mut whole = empty_peaks(&model);
+        check_block(
+            &model,
+            &cfg,
+            &Block::of(&spans),
+            || spans.clone(),
+            &mut whole,
+        )
+        .unwrap();
+        let mut one_by_one = empty_peaks(&model);
+        for span in &spans {
+            check_between(&model, &cfg, span, &mut one_by_one).unwrap();
+        }
+        assert_eq!(whole, one_by_one);
+        assert!(whole.velocity.iter().all(|&v| v > 0.2), "{whole:?}");
+        // joint 1 at rest in the middle, 5 mrad in 5 ms: over its speed
+        // limit between those two samples only, and refused there
+        let (z, mut q1) = (Joints::zeros(), Joints::zeros());
+        q1[0] = 0.005;
+        spans[100] = span([0.5, 0.505], [(&z, &z, &z), (&q1, &z, &z)], [-4.0, -4.0]);
+        let mut peaks = empty_peaks(&model);
+        match check_block(
+            &model,
+            &cfg,
+            &Block::of(&spans),
+            || spans.clone(),
+            &mut peaks,
+        ) {
+            Err(CheckError::Velocity { t, joint: 1, .. }) => {
+                assert!((0.5..0.505).contains(&t), "at {t}")
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
     fn a_speed_reached_only_between_two_samples_is_refused_there() {
         // joint 1 at rest at both samples, 5 mrad apart in 5 ms: the
@@ -827,14 +972,7 @@ mod tests {
         let (q0, mut q1) = (Joints::zeros(), Joints::zeros());
         q1[0] = 0.005;
         let z = Joints::zeros();
-        let mut peaks = Peaks {
-            velocity: [0.0; N_JOINTS],
-            velocity_limit: model.limits().velocity,
-            torque: [0.0; N_JOINTS],
-            torque_limit: model.limits().effort,
-            position_margin: [f64::MAX; N_JOINTS],
-            force: 0.0,
-        };
+        let mut peaks = empty_peaks(&model);
         let span = span([1.0, 1.005], [(&q0, &z, &z), (&q1, &z, &z)], [0.0, 0.0]);
         let e = check_between(&model, &cfg, &span, &mut peaks);
         match e {
@@ -867,7 +1005,7 @@ mod tests {
             assert!(at_rest(q).iter().zip(&limit).all(|(t, l)| t.abs() < *l));
         }
         let fast = span([2.0, 2.02], [(&q0, &z, &z), (&q1, &z, &z)], [0.0, 0.0]);
-        match check_torque_between(&model, &cfg, &[fast]) {
+        match check_torque_between(&model, &cfg, &Block::of(&[fast]), || vec![fast]) {
             Err(CheckError::TorqueBetween {
                 t0,
                 t1,
@@ -882,7 +1020,7 @@ mod tests {
         }
         // the same motion in 2 s (q̈ ≈ 0.06 rad/s²) is proven
         let slow = span([2.0, 4.0], [(&q0, &z, &z), (&q1, &z, &z)], [0.0, 0.0]);
-        check_torque_between(&model, &cfg, &[slow]).unwrap();
+        check_torque_between(&model, &cfg, &Block::of(&[slow]), || vec![slow]).unwrap();
     }
 
     #[test]
