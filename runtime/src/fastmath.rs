@@ -1,7 +1,7 @@
-//! `atan2` and `hypot` for the arm-angle plan's grid, where millions of
-//! grid solutions are only compared with each other (cost, limits, joint
-//! travel): within a few ulp of the standard library's, at a third of the
-//! time of glibc's `atan2`.
+//! `atan2` and `hypot` for the arm-angle IK ([`crate::ik::ArmPose::solve`]),
+//! which the check runs on millions of grid arm angles and poses: within a
+//! few ulp of the standard library's, at a third of the time of glibc's
+//! `atan2`, and the same bits on every machine.
 //!
 //! Design: Cephes' `atan` (S. L. Moshier; peak relative error 1.9e-16 on
 //! ±10): the argument is reduced to |x| ≤ 0.66 by `atan x = π/2 − atan 1/x`

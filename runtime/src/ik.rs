@@ -306,25 +306,37 @@ fn reference_shoulder(xsw: &Vector3<f64>, q4: f64, d3: f64, d5: f64) -> Matrix3<
     reference_shoulder_sin_cos(xsw, q4.sin_cos(), d3, d5)
 }
 
-/// [`reference_shoulder`] from `(sin q4, cos q4)`.
+/// [`reference_shoulder`] from `(sin q4, cos q4)`. The angles of (2.14)
+/// are needed only through their sines and cosines, which are those of the
+/// vectors they are the `atan2` of: `q1° = atan2(y, x)` has `(y, x) / ρ`,
+/// and `q2° = α − β` the difference formulas of `α = atan2(z, ρ)` and
+/// `β = atan2(d3 + d5 c4, d5 s4)` (no `atan2`, no `sin_cos`: this runs for
+/// every pose the check solves).
 fn reference_shoulder_sin_cos(
     xsw: &Vector3<f64>,
     (s4, c4): (f64, f64),
     d3: f64,
     d5: f64,
 ) -> Matrix3<f64> {
-    let q1 = xsw.y.atan2(xsw.x);
+    // the unit vector along (x, y) (atan2's zero angle for the null vector)
+    let unit = |x: f64, y: f64| {
+        let r = (x * x + y * y).sqrt();
+        if r > 0.0 { (y / r, x / r) } else { (0.0, 1.0) }
+    };
     let rho = xsw.x.hypot(xsw.y);
-    let q2 = xsw.z.atan2(rho) - (d3 + d5 * c4).atan2(d5 * s4);
+    let s1c1 = unit(xsw.x, xsw.y);
+    let (sa, ca) = unit(rho, xsw.z);
+    let (sb, cb) = unit(d5 * s4, d3 + d5 * c4);
+    let s2c2 = (sa * cb - ca * sb, ca * cb + sa * sb);
     // sin 0 and cos 0 are 0 and 1 exactly
-    r03_sin_cos(q1.sin_cos(), q2.sin_cos(), (0.0, 1.0))
+    r03_sin_cos(s1c1, s2c2, (0.0, 1.0))
 }
 
 /// |q4| for a shoulder–wrist distance `l` (half-angle law of cosines, 2.13).
 fn elbow_angle(l: f64, d3: f64, d5: f64) -> f64 {
     let far = ((d3 + d5) * (d3 + d5) - l * l).max(0.0);
     let near = (l * l - (d3 - d5) * (d3 - d5)).max(0.0);
-    2.0 * far.sqrt().atan2(near.sqrt())
+    2.0 * crate::fastmath::atan2(far.sqrt(), near.sqrt())
 }
 
 impl ArmPose {
@@ -388,7 +400,7 @@ impl ArmPose {
                 distance: l,
             });
         }
-        let off_axis = xsw.x.hypot(xsw.y).atan2(xsw.z.abs());
+        let off_axis = crate::fastmath::atan2(xsw.x.hypot(xsw.y), xsw.z.abs());
         if off_axis < cfg.shoulder_tolerance {
             return Err(IkError::ShoulderSingular { angle: off_axis });
         }
@@ -462,33 +474,25 @@ impl ArmPose {
 
     /// [`ArmPose::solve`] given `(sin ψ, cos ψ)` (for callers that solve
     /// many poses at the same arm angles); the same bits.
+    ///
+    /// The angles come from [`crate::fastmath`]'s `atan2` and `hypot`:
+    /// within 3 ulp of libm's, at a third of glibc's time (its `atan2` was
+    /// a tenth of the check's instructions), and the same bits on every
+    /// machine (only `+ − × ÷ √`), where libm's may differ between library
+    /// versions and CPUs (glibc picks an FMA variant at run time).
     #[inline]
     pub fn solve_sin_cos(&self, s: f64, c: f64, gc: GlobalConfig) -> Joints {
-        let br = self.branch(gc);
-        // only the ten entries the joints need
-        let r = |i, j| br.shoulder.at_entry(i, j, s, c);
-        let g2 = f64::from(gc.shoulder);
-        let g6 = f64::from(gc.wrist);
-        let (r01, r11, r21) = (r(0, 1), r(1, 1), r(2, 1));
-        let q1 = (g2 * r11).atan2(g2 * r01);
-        let q2 = g2 * r01.hypot(r11).atan2(-r21);
-        let q3 = (-g2 * r(2, 2)).atan2(g2 * r(2, 0));
-        let w = |i, j| br.wrist.at_entry(i, j, s, c);
-        let (w02, w12) = (w(0, 2), w(1, 2));
-        let q5 = (-g6 * w12).atan2(-g6 * w02);
-        let q6 = g6 * w02.hypot(w12).atan2(w(2, 2));
-        let q7 = (-g6 * w(2, 1)).atan2(g6 * w(2, 0));
-        Joints::from([q1, q2, q3, br.q4, q5, q6, q7])
+        self.solve_grid(s, c, gc).0
     }
 
-    /// [`ArmPose::solve_sin_cos`] by [`crate::fastmath`]'s `atan2` and
-    /// `hypot` (each joint within a few ulp of it), with `|sin q2|` and
-    /// `|sin q6|` from the same entries: for the arm-angle plan's grid,
-    /// whose millions of solutions are only compared with each other.
+    /// [`ArmPose::solve_sin_cos`] with `|sin q2|` and `|sin q6|` from the
+    /// same entries: for the arm-angle plan's grid, which scores the
+    /// distance of the hinges from their singularities.
     #[inline]
     pub(crate) fn solve_grid(&self, s: f64, c: f64, gc: GlobalConfig) -> (Joints, [f64; 2]) {
         use crate::fastmath::{atan2, hypot};
         let br = self.branch(gc);
+        // only the ten entries the joints need
         let r = |i, j| br.shoulder.at_entry(i, j, s, c);
         let g2 = f64::from(gc.shoulder);
         let g6 = f64::from(gc.wrist);
@@ -930,8 +934,28 @@ mod tests {
         ));
     }
 
+    /// Eqs. (2.15)–(2.22) with libm's `atan2` and `hypot`: the reference
+    /// for [`ArmPose::solve_sin_cos`].
+    fn solve_by_libm(a: &ArmPose, s: f64, c: f64, gc: GlobalConfig) -> Joints {
+        let br = a.branch(gc);
+        let r = |i, j| br.shoulder.at_entry(i, j, s, c);
+        let (g2, g6) = (f64::from(gc.shoulder), f64::from(gc.wrist));
+        let (r01, r11, r21) = (r(0, 1), r(1, 1), r(2, 1));
+        let w = |i, j| br.wrist.at_entry(i, j, s, c);
+        let (w02, w12) = (w(0, 2), w(1, 2));
+        Joints::from([
+            (g2 * r11).atan2(g2 * r01),
+            g2 * r01.hypot(r11).atan2(-r21),
+            (-g2 * r(2, 2)).atan2(g2 * r(2, 0)),
+            br.q4,
+            (-g6 * w12).atan2(-g6 * w02),
+            g6 * w02.hypot(w12).atan2(w(2, 2)),
+            (-g6 * w(2, 1)).atan2(g6 * w(2, 0)),
+        ])
+    }
+
     #[test]
-    fn the_grid_solve_is_the_solve_within_a_few_ulp() {
+    fn the_solve_is_libms_within_a_few_ulp_and_the_grid_sines_are_the_hinges() {
         let m = arm();
         let q = Joints::from([0.4, -1.1, 0.9, 1.3, -0.7, 0.8, 2.0]);
         let a = ArmPose::new(&m, &m.tool_pose(&q), &IkConfig::default()).unwrap();
@@ -939,7 +963,8 @@ mod tests {
             let (s, c) = (-PI + TAU * f64::from(k) / 720.0).sin_cos();
             for gc in GlobalConfig::ALL {
                 let (fast, sines) = a.solve_grid(s, c, gc);
-                let exact = a.solve_sin_cos(s, c, gc);
+                assert_eq!(fast, a.solve_sin_cos(s, c, gc));
+                let exact = solve_by_libm(&a, s, c, gc);
                 for i in 0..N_JOINTS {
                     assert!((fast[i] - exact[i]).abs() <= 2e-15, "{gc} joint {}", i + 1);
                 }

@@ -59,4 +59,7 @@ pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, Stop, check, check_wit
 /// 6: torques are proven between samples (`between::prove_torques`): a
 /// plan whose motion between two samples needs more than a limit is
 /// refused.
-pub const VERSION: u32 = 6;
+/// 7: every angle of the arm-angle IK comes from `fastmath` (the solve's
+/// `atan2`, and the reference plane's sines and cosines without any): the
+/// joints within a few ulp of version 6's.
+pub const VERSION: u32 = 7;

@@ -62,7 +62,9 @@ pub use reference::PlanReference;
 /// 2: the log keeps the pen's true, desired and estimated poses, the
 /// observer residual and the ink count (for the telemetry).
 /// 2 also keeps the tracking and absolute pen errors (for the report).
-pub const VERSION: u32 = 2;
+/// 3: the home pose above the plan's start is solved by the IK of check
+/// version 7 (its joints within a few ulp of version 2's).
+pub const VERSION: u32 = 3;
 
 /// The job's `[execute]` section, in job units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
