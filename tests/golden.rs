@@ -17,7 +17,6 @@
 mod common;
 
 use std::path::Path;
-use std::time::Duration;
 
 use serde_json::{Map, Value, json};
 
@@ -68,13 +67,7 @@ fn compare_job(path: &Path, bless: bool) -> Vec<String> {
     let job = JobFile::load(path).unwrap_or_else(|d| panic!("{d}"));
     let cache_dir = tempfile::tempdir().unwrap();
     let cache = Cache::create(cache_dir.path()).unwrap();
-    let opts = RunOptions {
-        until: None,
-        force: &[],
-        lock_timeout: Duration::from_secs(60),
-        observer: None,
-        stop: None,
-    };
+    let opts = RunOptions::default();
     let outcome = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
     for report in &outcome.reports {
         assert_eq!(

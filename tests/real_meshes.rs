@@ -7,7 +7,6 @@ mod common;
 
 use std::f64::consts::FRAC_1_SQRT_2;
 use std::path::PathBuf;
-use std::time::Duration;
 
 use robodraw::cache::Cache;
 use robodraw::job::JobFile;
@@ -89,13 +88,7 @@ fn every_real_mesh_runs_through_check_without_folds_and_with_a_conformal_anchor_
         );
         let job = JobFile::load(&sb.write("job.toml", &text)).unwrap_or_else(|d| panic!("{d}"));
         let cache = Cache::create(&sb.cache()).unwrap();
-        let opts = RunOptions {
-            until: None,
-            force: &[],
-            lock_timeout: Duration::from_secs(60),
-            observer: None,
-            stop: None,
-        };
+        let opts = RunOptions::default();
         let out = PIPELINE.run(&job, &cache, &opts, &mut |_| {}).unwrap();
         if let Some(r) = out.reports.iter().find(|r| r.error.is_some()) {
             panic!(
