@@ -26,11 +26,14 @@ pub(super) struct Course<'a> {
 }
 
 /// Poses prepared ahead of the tracker per block (and computed while it
-/// tracks the block before).
-const BLOCK: usize = 8192;
+/// tracks the block before). Two blocks of prepared poses (640 bytes each)
+/// are 1.3 MB, reused block after block: a fresh process pays a page fault
+/// for every page it first writes, and blocks of 8192 poses cost the
+/// rabbit's re-plan 600 of its 3,300 faults (the instructions are the same).
+const BLOCK: usize = 1024;
 
 /// Poses per parallel work item when preparing a block.
-const GRAIN: usize = 1024;
+const GRAIN: usize = 256;
 
 /// A prepared pose, or why the pose has none.
 type Prepared = Option<Result<ArmPose, IkError>>;
