@@ -475,7 +475,8 @@ impl ArmPose {
     /// [`ArmPose::solve`] given `(sin ψ, cos ψ)` (for callers that solve
     /// many poses at the same arm angles); the same bits.
     ///
-    /// The angles come from [`crate::fastmath`]'s `atan2` and `hypot`:
+    /// The angles come from the crate's own `atan2` and `hypot` (module
+    /// `fastmath`, Cephes' `atan`):
     /// within 3 ulp of libm's, at a third of glibc's time (its `atan2` was
     /// a tenth of the check's instructions), and the same bits on every
     /// machine (only `+ − × ÷ √`), where libm's may differ between library
