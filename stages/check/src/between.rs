@@ -100,16 +100,25 @@ impl Piece {
         ]
     }
 
+    /// The Bernstein coefficients of `q`, `q̇` and `q̈` in one pass (each
+    /// derivative's from the differences of the one before); `h` must be
+    /// positive.
+    pub fn hulls(&self) -> ([f64; 6], [f64; 5], [f64; 4]) {
+        let b = self.position_hull();
+        let (k5, k4) = (5.0 / self.h, 4.0 / self.h);
+        let v: [f64; 5] = std::array::from_fn(|i| k5 * (b[i + 1] - b[i]));
+        let a: [f64; 4] = std::array::from_fn(|i| k4 * (v[i + 1] - v[i]));
+        (b, v, a)
+    }
+
     /// The velocity's Bernstein coefficients.
     pub fn velocity_hull(&self) -> [f64; 5] {
-        let b = self.position_hull();
-        std::array::from_fn(|i| 5.0 * (b[i + 1] - b[i]) / self.h)
+        self.hulls().1
     }
 
     /// The acceleration's Bernstein coefficients.
     pub fn acceleration_hull(&self) -> [f64; 4] {
-        let b = self.velocity_hull();
-        std::array::from_fn(|i| 4.0 * (b[i + 1] - b[i]) / self.h)
+        self.hulls().2
     }
 
     /// Intervals holding `q`, `q̇` and `q̈` over the whole piece.
@@ -293,15 +302,14 @@ impl Block {
     /// The hull of a single piece, as joint 0's.
     pub fn of_piece(piece: &Piece) -> Self {
         let mut block = Block::default();
-        block.add_piece(0, piece, piece.h);
+        block.add_piece(0, piece);
         block
     }
 
     /// Adds a span.
     pub fn add(&mut self, span: &Span) {
-        let h = span.h();
         for (j, piece) in span.pieces.iter().enumerate() {
-            self.add_piece(j, piece, h);
+            self.add_piece(j, piece);
         }
         self.force = [
             self.force[0].min(span.force.lo),
@@ -310,10 +318,10 @@ impl Block {
         self.spans += 1;
     }
 
-    /// Adds joint `j`'s piece (of duration `h`): its Bernstein
-    /// coefficients, or its end values where they are exact (no duration,
-    /// or the joint at rest).
-    fn add_piece(&mut self, j: usize, piece: &Piece, h: f64) {
+    /// Adds joint `j`'s piece: its Bernstein coefficients, or its end
+    /// values where they are exact (no duration, or the joint at rest).
+    fn add_piece(&mut self, j: usize, piece: &Piece) {
+        let h = piece.h;
         // the samples are finite: plain comparisons, without the NaN
         // handling of `f64::min`
         let (low, high) = (&mut self.low[j], &mut self.high[j]);
@@ -330,10 +338,7 @@ impl Block {
             return;
         }
         self.min_h = self.min_h.min(h);
-        let b = piece.position_hull();
-        let (k5, k4) = (5.0 / h, 4.0 / h);
-        let v: [f64; 5] = std::array::from_fn(|i| k5 * (b[i + 1] - b[i]));
-        let a: [f64; 4] = std::array::from_fn(|i| k4 * (v[i + 1] - v[i]));
+        let (b, v, a) = piece.hulls();
         b.into_iter().for_each(|x| grow(0, x));
         v.into_iter().for_each(|x| grow(1, x));
         a.into_iter().for_each(|x| grow(2, x));
