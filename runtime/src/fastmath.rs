@@ -1,7 +1,9 @@
-//! `atan2` and `hypot` for the arm-angle IK ([`crate::ik::ArmPose::solve`]),
-//! which the check runs on millions of grid arm angles and poses: within a
-//! few ulp of the standard library's, at a third of the time of glibc's
-//! `atan2`, and the same bits on every machine.
+//! `atan2`, `hypot` and `sin_cos` for the arm-angle IK
+//! ([`crate::ik::ArmPose::solve`]) and the joint trigonometry of every
+//! kinematics and dynamics algorithm, which the check runs on millions of
+//! grid arm angles, poses and samples and the simulated cell at 8 kHz:
+//! within a few ulp of the standard library's, at a third to a half of the
+//! time of glibc's, and the same bits on every machine.
 //!
 //! Design: Cephes' `atan` (S. L. Moshier; peak relative error 1.9e-16 on
 //! ±10): the argument is reduced to |x| ≤ 0.66 by `atan x = π/2 − atan 1/x`
@@ -11,8 +13,15 @@
 //! non-finite arguments go to the standard library (their signed-zero and
 //! infinity rules). `hypot` is `√(x² + y²)`, exact to an ulp or two for
 //! the rotation entries it is used on (|x|, |y| ≤ 1 + ε: no overflow nor
-//! underflow to guard against). Only plain `+ − × ÷ √` (no fused
-//! multiply-add), so the results are the same bits on every machine.
+//! underflow to guard against). `sin_cos` is Cephes' `sin`/`cos` (peak
+//! relative error 2.2e-16 on ±2³⁰): the argument is reduced by the nearest
+//! even multiple of π/4 in three parts (Cody–Waite; the first two have
+//! short mantissas, so their products with the multiple are exact), then
+//! degree-13 and degree-12 polynomials on |z| ≤ π/4; one reduction serves
+//! both. Arguments beyond 2²⁹ and non-finite ones go to the standard
+//! library. Only plain `+ − × ÷ √` (no fused multiply-add), so the results
+//! are the same bits on every machine — glibc's `sin_cos` and `atan2` pick
+//! an FMA variant at run time where the CPU has one, so theirs are not.
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
@@ -73,6 +82,62 @@ pub(crate) fn hypot(x: f64, y: f64) -> f64 {
     (x * x + y * y).sqrt()
 }
 
+/// π/4 in three parts (Cephes' DP1–DP3): DP1 and DP2 have 24-bit
+/// mantissas, so `k · DP1` and `k · DP2` are exact for the `k < 2²⁹` used.
+const DP: [f64; 3] = [
+    7.853_981_256_484_985e-1,
+    3.774_894_707_930_798e-8,
+    2.695_151_429_079_059_5e-15,
+];
+/// Largest |x| reduced here.
+const SIN_COS_RANGE: f64 = 536_870_912.0;
+const SIN: [f64; 6] = [
+    1.589_623_015_765_465_7e-10,
+    -2.505_074_776_285_780_7e-8,
+    2.755_731_362_138_572_4e-6,
+    -1.984_126_982_958_954e-4,
+    8.333_333_333_322_118e-3,
+    -1.666_666_666_666_663e-1,
+];
+const COS: [f64; 6] = [
+    -1.135_853_652_138_768_2e-11,
+    2.087_570_084_197_473e-9,
+    -2.755_731_417_929_674e-7,
+    2.480_158_728_885_170_5e-5,
+    -1.388_888_888_887_305_6e-3,
+    4.166_666_666_666_659_3e-2,
+];
+
+/// `x.sin_cos()`, within a couple of ulp (see the module documentation).
+#[inline]
+pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
+    let a = x.abs();
+    if a.is_nan() || a > SIN_COS_RANGE {
+        return x.sin_cos();
+    }
+    // j = ⌊a / (π/4)⌋ (truncation is the floor for a ≥ 0, and needs no
+    // library call where the baseline x86-64 has no rounding instruction),
+    // rounded up to even: z = a − jπ/4 in [−π/4, π/4]
+    let mut j = (a * (4.0 / PI)) as u64;
+    j += j & 1;
+    let k = j as f64;
+    let j = j & 7;
+    let z = ((a - k * DP[0]) - k * DP[1]) - k * DP[2];
+    let zz = z * z;
+    let poly =
+        |c: &[f64; 6]| ((((c[0] * zz + c[1]) * zz + c[2]) * zz + c[3]) * zz + c[4]) * zz + c[5];
+    let s = z + z * zz * poly(&SIN);
+    let c = 1.0 - 0.5 * zz + zz * zz * poly(&COS);
+    // a = jπ/4 + z: quadrant j/2 of the circle
+    let (sin_a, cos_a) = match j {
+        0 => (s, c),
+        2 => (c, -s),
+        4 => (-s, -c),
+        _ => (-c, s),
+    };
+    (if x.is_sign_negative() { -sin_a } else { sin_a }, cos_a)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -111,6 +176,53 @@ mod tests {
             );
         }
         assert!(worst >= 0.0, "{worst}");
+    }
+
+    #[test]
+    fn sin_cos_is_within_two_ulp_of_std() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        // absolute error near the zeros of sin and cos, where an ulp of
+        // the result is tiny and the reduction's rounding dominates
+        let close =
+            |fast: f64, exact: f64| ulps(fast, exact) <= 2.0 || (fast - exact).abs() <= 2e-17;
+        for k in 0..2_000_000 {
+            let x: f64 = match k % 4 {
+                // joint angles and arm angles, and unwrapped ψ of long plans
+                0 | 1 => rng.random_range(-PI..PI),
+                2 => rng.random_range(-1e3..1e3),
+                // near the multiples of π/4 where the quadrant changes
+                _ => {
+                    FRAC_PI_4 * f64::from(rng.random_range(-64..64)) + rng.random_range(-1e-9..1e-9)
+                }
+            };
+            let (s, c) = sin_cos(x);
+            let (es, ec) = x.sin_cos();
+            assert!(
+                close(s, es) && close(c, ec),
+                "sin_cos({x}) = ({s}, {c}), std ({es}, {ec})"
+            );
+        }
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            FRAC_PI_2,
+            -PI,
+            PI,
+            1e9,
+            f64::NAN,
+            f64::INFINITY,
+        ] {
+            let ((s, c), (es, ec)) = (sin_cos(x), x.sin_cos());
+            assert!(
+                (s.is_nan() && es.is_nan())
+                    || (close(s, es)
+                        && close(c, ec)
+                        && s.is_sign_negative() == es.is_sign_negative()),
+                "sin_cos({x}) = ({s}, {c}), std ({es}, {ec})"
+            );
+        }
     }
 
     #[test]

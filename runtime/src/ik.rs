@@ -408,7 +408,7 @@ impl ArmPose {
         let usk = skew(&u);
         let branch = |gc4: f64| {
             let q4 = gc4 * q4abs;
-            let (s4, c4) = q4.sin_cos();
+            let (s4, c4) = crate::fastmath::sin_cos(q4);
             let r3o = reference_shoulder_sin_cos(&xsw, (s4, c4), d3, d5);
             let ur = u * (u.transpose() * r3o);
             // ψ measured from the GC4 = +1 reference: ψ_thesis = ψ − π for GC4 = −1
@@ -468,7 +468,7 @@ impl ArmPose {
     /// (2.15)–(2.22), without any limit check; pivots in (−π, π].
     #[inline]
     pub fn solve(&self, psi: f64, gc: GlobalConfig) -> Joints {
-        let (s, c) = psi.sin_cos();
+        let (s, c) = crate::fastmath::sin_cos(psi);
         self.solve_sin_cos(s, c, gc)
     }
 

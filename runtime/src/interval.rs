@@ -8,7 +8,8 @@
 //!   interval computed from intervals contains every value the same
 //!   expression takes for any inputs inside them. `sin` and `cos` use
 //!   `|sin x − sin m| ≤ |x − m|` (same for `cos`) around the midpoint `m`,
-//!   plus 4 ulps for libm's own error (documented as under 1 ulp).
+//!   plus 4 ε for the error of the crate's `sin_cos` at `m` (within 2 ulp
+//!   of libm's, which is documented as under 1 ulp; values are at most 1).
 //! - **[`RobotModel::torque_bounds`]** is the RNEA of
 //!   [`RobotModel::rnea`] (the same recursion in the same local frames) on
 //!   intervals of `q`, `q̇`, `q̈` and of the desired contact force, which acts
@@ -80,9 +81,9 @@ impl Interval {
     /// `(sin, cos)` over the interval.
     pub fn sin_cos(self) -> (Interval, Interval) {
         let m = 0.5 * (self.lo + self.hi);
-        // The distance from m to either end, rounded up, plus libm's error.
+        // The distance from m to either end, rounded up, plus the sine's error.
         let r = (self.hi - m).max(m - self.lo).next_up() + 4.0 * f64::EPSILON;
-        let (s, c) = m.sin_cos();
+        let (s, c) = crate::fastmath::sin_cos(m);
         let around = |v: f64| Interval {
             lo: (v - r).next_down().max(-1.0),
             hi: (v + r).next_up().min(1.0),

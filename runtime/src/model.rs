@@ -206,7 +206,7 @@ pub(crate) fn joint_trig(q: &Joints) -> [(f64, f64); N_JOINTS] {
                 return trig;
             }
         }
-        let trig = std::array::from_fn(|i| q[i].sin_cos());
+        let trig = std::array::from_fn(|i| crate::fastmath::sin_cos(q[i]));
         last[1] = last[0];
         last[0] = Some((key, trig));
         trig

@@ -73,7 +73,7 @@ impl ArmAngleCost {
     /// `|sin q2|` and `|sin q6|`.
     #[inline]
     pub(super) fn hinge_sines(q: &Joints) -> [f64; 2] {
-        HINGES.map(|i| q[i].sin().abs())
+        HINGES.map(|i| crate::fastmath::sin_cos(q[i]).0.abs())
     }
 }
 

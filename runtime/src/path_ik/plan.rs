@@ -342,7 +342,9 @@ struct GridTrig([(f64, f64); GRID]);
 
 impl GridTrig {
     fn new() -> Self {
-        Self(std::array::from_fn(|g| cell_psi(g).sin_cos()))
+        Self(std::array::from_fn(|g| {
+            crate::fastmath::sin_cos(cell_psi(g))
+        }))
     }
 }
 

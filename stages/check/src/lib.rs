@@ -62,4 +62,7 @@ pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, Stop, check, check_wit
 /// 7: every angle of the arm-angle IK comes from `fastmath` (the solve's
 /// `atan2`, and the reference plane's sines and cosines without any): the
 /// joints within a few ulp of version 6's.
-pub const VERSION: u32 = 7;
+/// 8: every joint sine and cosine (the kinematics, the RNEA, the IK's
+/// `sin ψ`) comes from `fastmath::sin_cos` instead of libm's: joints and
+/// torques within a few ulp of version 7's, the same bits on every machine.
+pub const VERSION: u32 = 8;

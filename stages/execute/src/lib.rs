@@ -64,7 +64,11 @@ pub use reference::PlanReference;
 /// 2 also keeps the tracking and absolute pen errors (for the report).
 /// 3: the home pose above the plan's start is solved by the IK of check
 /// version 7 (its joints within a few ulp of version 2's).
-pub const VERSION: u32 = 3;
+/// 4: the simulated cell's and controllers' joint sines and cosines come
+/// from `fastmath::sin_cos` (check version 8): the same bits on every
+/// machine, the drawings within the goldens' tolerances but for the ink
+/// traces at pen lift-off.
+pub const VERSION: u32 = 4;
 
 /// The job's `[execute]` section, in job units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
