@@ -353,3 +353,58 @@ fn a_stopped_path_ik_answers_stopped_or_the_whole_solution() {
     assert!(stopped_at.windows(2).all(|w| w[0] <= w[1]));
     assert!(stopped_at.iter().any(|&i| i > 0), "{stopped_at:?}");
 }
+
+/// ψ smoothed while it is tracked is the same, bit for bit, as smoothing
+/// the tracked ψ afterwards and solving every pose at it (what the check
+/// did before): over several of the tracker's blocks, with a rest (the
+/// same pose repeated) in the middle, and the narrow window that no pose
+/// misses as well as the whole pass.
+#[test]
+fn arm_angle_smoothed_while_tracking_is_smoothing_afterwards() {
+    use robodraw_runtime::path_ik::{Sequential, Smoothing, box_filter, solve_path_smoothed};
+    let m = RobotModel::iiwa14();
+    let mut poses = line(
+        &m,
+        Vector3::new(0.55, -0.25, 0.2),
+        Vector3::new(0.55, 0.25, 0.2),
+        1500,
+    );
+    let rest = vec![poses[1499]; 700];
+    poses.extend(rest);
+    poses.extend(line(
+        &m,
+        Vector3::new(0.55, 0.25, 0.2),
+        Vector3::new(0.45, 0.0, 0.3),
+        1200,
+    ));
+    let cfg = PathIkConfig {
+        max_psi_step: 0.01,
+        ..PathIkConfig::default()
+    };
+    for half in [3, 80] {
+        let (sol, smoothing) =
+            solve_path_smoothed(&m, &poses, None, &cfg, half, &Sequential).unwrap();
+        let Smoothing::Done(smoothed) = smoothing else {
+            panic!("half {half}: {smoothing:?}")
+        };
+        let unwrapped = robodraw_runtime::ik::unwrap_angles(&sol.arm_angles);
+        let psi = box_filter(&box_filter(&box_filter(&unwrapped, half), half), half);
+        let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<u64>>();
+        assert_eq!(bits(&smoothed.arm_angles), bits(&psi), "half {half}: ψ");
+        for (k, pose) in poses.iter().enumerate() {
+            let arm = ArmPose::new(&m, pose, &cfg.ik).unwrap();
+            let q = arm.solve_checked(psi[k], sol.config).unwrap();
+            assert_eq!(
+                bits(q.as_slice()),
+                bits(&smoothed.joints[k]),
+                "half {half}: pose {k}"
+            );
+        }
+        // the smoothed ψ moves less than the tracked one
+        let travel = |v: &[f64]| v.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>();
+        assert!(travel(&psi) <= travel(&unwrapped) + 1e-12, "half {half}");
+    }
+    // a window the tracker cannot keep prepared poses for is left to the caller
+    let (_, smoothing) = solve_path_smoothed(&m, &poses, None, &cfg, 400, &Sequential).unwrap();
+    assert_eq!(smoothing, Smoothing::NotTried);
+}

@@ -89,7 +89,10 @@
 
 mod cost;
 mod plan;
+mod smooth;
 mod track;
+
+pub use smooth::{SmoothedPath, Smoothing, box_filter};
 
 use crate::ik::{
     ArmPose, ConfigError, FeasibleArmAngles, GlobalConfig, IkConfig, IkError, arm_angle,
@@ -279,12 +282,28 @@ pub fn solve_path_with(
     cfg: &PathIkConfig,
     fork: &dyn Fork,
 ) -> Result<PathIkSolution, PathIkError> {
+    solve_path_smoothed(model, poses, start, cfg, 0, fork).map(|(solution, _)| solution)
+}
+
+/// [`solve_path_with`], and the tracked ψ smoothed by three passes of
+/// [`box_filter`] of half-width `smooth_half` poses with every pose solved
+/// again at it, while it is tracked ([`smooth`]'s module doc): the same
+/// bits as smoothing the solution's arm angles afterwards.
+pub fn solve_path_smoothed(
+    model: &RobotModel,
+    poses: &[Transform],
+    start: Option<&Joints>,
+    cfg: &PathIkConfig,
+    smooth_half: usize,
+    fork: &dyn Fork,
+) -> Result<(PathIkSolution, Smoothing), PathIkError> {
     if poses.is_empty() {
-        return Ok(PathIkSolution {
+        let solution = PathIkSolution {
             joints: Vec::new(),
             arm_angles: Vec::new(),
             config: GlobalConfig::ALL[0],
-        });
+        };
+        return Ok((solution, Smoothing::NotTried));
     }
     let cost = ArmAngleCost::new(model.limits(), cfg.singularity_weight);
     let path = Path {
@@ -292,6 +311,7 @@ pub fn solve_path_with(
         poses,
         cfg,
         stages: Stages::new(model, poses, cfg, fork),
+        smooth_half,
         weights: PlanWeights {
             cost,
             inverse_velocity: model.limits().velocity.map(|v| {
@@ -312,18 +332,22 @@ pub fn solve_path_with(
     }
 }
 
+/// A path's solution and its smoothing, or where it fails.
+type Solved = Result<(PathIkSolution, Smoothing), PathIkError>;
+
 /// One call of [`solve_path`]: the path and what every configuration shares.
 struct Path<'a> {
     model: &'a RobotModel,
     poses: &'a [Transform],
     cfg: &'a PathIkConfig,
     stages: Stages,
+    smooth_half: usize,
     weights: PlanWeights,
 }
 
 impl Path<'_> {
     /// From a known start configuration: its GC, a plan from its ψ.
-    fn solve_from(&self, q0: &Joints, fork: &dyn Fork) -> Result<PathIkSolution, PathIkError> {
+    fn solve_from(&self, q0: &Joints, fork: &dyn Fork) -> Solved {
         let at0 = |reason| PathIkError { index: 0, reason };
         let gc = GlobalConfig::of(q0).ok_or_else(|| {
             at0(PathIkReason::Start(ConfigError::Singular {
@@ -353,7 +377,7 @@ impl Path<'_> {
 
     /// Without a start: every GC feasible at the first pose, cheapest plan
     /// first, then those without a plan (module doc).
-    fn solve_free(&self, fork: &dyn Fork) -> Result<PathIkSolution, PathIkError> {
+    fn solve_free(&self, fork: &dyn Fork) -> Solved {
         let at0 = |reason| PathIkError { index: 0, reason };
         let arm =
             ArmPose::new(self.model, &self.poses[0], &self.cfg.ik).map_err(|e| at0(e.into()))?;
@@ -396,12 +420,13 @@ impl Path<'_> {
         start: Option<Joints>,
         plan: Option<&Plan>,
         fork: &dyn Fork,
-    ) -> Result<PathIkSolution, PathIkError> {
+    ) -> Solved {
         let course = Course {
             gc,
             psi0,
             start,
             target: plan.map(|p| p.psi.as_slice()),
+            smooth_half: self.smooth_half,
         };
         track::track(
             self.model,

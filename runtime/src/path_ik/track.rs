@@ -3,6 +3,7 @@
 //! down the cost of eq. C1.
 
 use super::cost::ArmAngleCost;
+use super::smooth::{Smoother, Smoothing};
 use super::{Fork, PathIkConfig, PathIkError, PathIkReason, PathIkSolution, fill};
 use crate::ik::{ArmPose, GlobalConfig, IkError, wrap};
 use crate::model::{Joints, RobotModel};
@@ -23,25 +24,32 @@ pub(super) struct Course<'a> {
     pub start: Option<Joints>,
     /// The planned ψ per pose (continuous), if there is a plan.
     pub target: Option<&'a [f64]>,
+    /// Half-width of the box filter that smooths the tracked ψ while it is
+    /// tracked ([`super::smooth`]), in poses; 0 for none.
+    pub smooth_half: usize,
 }
 
 /// Poses prepared ahead of the tracker per block (and computed while it
-/// tracks the block before). Two blocks of prepared poses (640 bytes each)
-/// are 1.3 MB, reused block after block: a fresh process pays a page fault
-/// for every page it first writes, and blocks of 8192 poses cost the
-/// rabbit's re-plan 600 of its 3,300 faults (the instructions are the same).
+/// tracks the block before). Three blocks of prepared poses (640 bytes
+/// each: the one tracked, the one before for the smoother, the one being
+/// prepared) are 2 MB, reused block after block: a fresh process pays a
+/// page fault for every page it first writes, and blocks of 8192 poses cost
+/// the rabbit's re-plan 600 of its 3,300 faults (the instructions are the
+/// same).
 const BLOCK: usize = 1024;
 
 /// Poses per parallel work item when preparing a block.
 const GRAIN: usize = 256;
 
 /// A prepared pose, or why the pose has none.
-type Prepared = Option<Result<ArmPose, IkError>>;
+pub(super) type Prepared = Option<Result<ArmPose, IkError>>;
 
 /// Solves every pose of `poses` along `course`. The poses are prepared
 /// ([`ArmPose`], the costly part) a block ahead, in parallel by `fork`;
 /// the tracking itself is sequential. A pose that repeats the one before
-/// bit for bit (a pen at rest) reuses its preparation.
+/// bit for bit (a pen at rest) reuses its preparation. With
+/// `course.smooth_half`, the tracked ψ is smoothed and solved again as it
+/// goes, with the same preparations.
 pub(super) fn track(
     model: &RobotModel,
     poses: &[Transform],
@@ -49,7 +57,7 @@ pub(super) fn track(
     cost: &ArmAngleCost,
     cfg: &PathIkConfig,
     fork: &dyn Fork,
-) -> Result<PathIkSolution, PathIkError> {
+) -> Result<(PathIkSolution, Smoothing), PathIkError> {
     let gc = course.gc;
     let n = poses.len();
     let mut joints = Vec::with_capacity(n);
@@ -79,7 +87,9 @@ pub(super) fn track(
             },
         );
     };
-    let (mut cur, mut next) = (Vec::new(), Vec::new());
+    let mut smoother = Smoother::new(course.smooth_half, n, gc, BLOCK);
+    let tried = smoother.is_some();
+    let (mut before, mut cur, mut next) = (Vec::new(), Vec::new(), Vec::new());
     prepare(0..n.min(BLOCK), &mut cur);
     let mut start = 0;
     while start < n {
@@ -117,17 +127,39 @@ pub(super) fn track(
                     }
                     Ok(())
                 })();
+                // Smoothing trails by less than a block: the poses it
+                // solves now are in this block or the one before.
+                let prepared = |k: usize| {
+                    if k >= start {
+                        &cur[k - start]
+                    } else {
+                        &before[k + BLOCK - start]
+                    }
+                };
+                if tracked.is_ok()
+                    && let Some(s) = smoother.as_mut()
+                    && s.feed(&arm_angles[start..end], prepared).is_err()
+                {
+                    smoother = None;
+                }
             },
         );
         tracked?;
+        std::mem::swap(&mut before, &mut cur);
         std::mem::swap(&mut cur, &mut next);
         start = end;
     }
-    Ok(PathIkSolution {
+    let smoothing = match smoother {
+        Some(s) => s.finish(),
+        None if tried => Smoothing::Missed,
+        None => Smoothing::NotTried,
+    };
+    let solution = PathIkSolution {
         joints,
         arm_angles,
         config: gc,
-    })
+    };
+    Ok((solution, smoothing))
 }
 
 /// Whether two poses are the same bits (not only equal: `-0.0` and `0.0`

@@ -4,7 +4,7 @@ use rayon::prelude::*;
 use robodraw_path::{MAX_DURATION_S, Sample, TooLong, Trajectory};
 use robodraw_runtime::interval::Interval;
 use robodraw_runtime::nalgebra::{Matrix3, UnitQuaternion, Vector3};
-use robodraw_runtime::path_ik::{Fork, solve_path_with};
+use robodraw_runtime::path_ik::{Fork, Smoothing, box_filter, solve_path_smoothed};
 use robodraw_runtime::{
     ArmPose, GlobalConfig, IkConfig, Joints, N_JOINTS, PathIkConfig, PathIkReason, RobotModel,
     Transform, unwrap_angles,
@@ -272,25 +272,40 @@ pub fn check_with(
             * cfg.period,
         ..PathIkConfig::default()
     };
-    let solution =
-        solve_path_with(model, &poses, None, &ik, &Rayon { stop }).map_err(|e| match e.reason {
-            PathIkReason::Stopped => CheckError::Stopped,
-            reason => CheckError::Unreachable {
-                t: times[e.index],
-                reason: reason.to_string(),
+    // The widest window is smoothed while ψ is tracked (with the tracker's
+    // pose preparations); the narrower ones, where it misses, afterwards.
+    let half = half_width(PSI_WINDOWS[0], cfg.period);
+    let (solution, smoothing) =
+        solve_path_smoothed(model, &poses, None, &ik, half, &Rayon { stop }).map_err(
+            |e| match e.reason {
+                PathIkReason::Stopped => CheckError::Stopped,
+                reason => CheckError::Unreachable {
+                    t: times[e.index],
+                    reason: reason.to_string(),
+                },
             },
-        })?;
+        )?;
     let config = solution.config;
-    let (joints, arm_angles) = smooth_arm_angle(
-        model,
-        &poses,
-        &solution.arm_angles,
-        config,
-        cfg.period,
-        &ik.ik,
-        stop,
-    )?
-    .unwrap_or((solution.joints, solution.arm_angles));
+    let (joints, arm_angles) = match smoothing {
+        Smoothing::Done(s) => (s.joints, s.arm_angles.into_iter().map(wrap_pi).collect()),
+        other => {
+            let first = usize::from(matches!(other, Smoothing::Missed));
+            let halves: Vec<usize> = PSI_WINDOWS[first..]
+                .iter()
+                .map(|&w| half_width(w, cfg.period))
+                .collect();
+            smooth_arm_angle(
+                model,
+                &poses,
+                &solution.arm_angles,
+                config,
+                &halves,
+                &ik.ik,
+                stop,
+            )?
+            .unwrap_or((solution.joints, solution.arm_angles))
+        }
+    };
     let mut peaks = Peaks {
         velocity: [0.0; N_JOINTS],
         velocity_limit: model.limits().velocity,
@@ -395,21 +410,29 @@ type Smoothed = (Vec<[f64; N_JOINTS]>, Vec<f64>);
 /// Smoothing windows tried for ψ(t), s, widest first (see [`smooth_arm_angle`]).
 const PSI_WINDOWS: [f64; 4] = [0.8, 0.4, 0.2, 0.1];
 
+/// The half-width in samples of a box filter `window` seconds wide.
+fn half_width(window: f64, period: f64) -> usize {
+    ((window / period) / 2.0).round() as usize
+}
+
 /// The path IK tracks ψ greedily, in steps of up to `max_psi_step` towards
 /// the middle of the joint ranges; each step is a kink in q(t), i.e. a spike
 /// in q̈ (hundreds of rad/s² at 5 ms). The executed motion must be C2 like
 /// the Cartesian one, so ψ(t) is smoothed — three passes of a centred box
 /// filter, ≈ a Gaussian — and every pose is solved again at the smoothed ψ
-/// in the same configuration. The widest window whose solution stays within
-/// the joint limits wins; `None` if none does (the raw solution is kept and
-/// the velocity/torque checks judge it). [`CheckError::Stopped`] when `stop`
-/// says so between chunks.
+/// in the same configuration. The widest of the windows (`halves`: their
+/// half-widths in samples) whose solution stays within the joint limits
+/// wins; `None` if none does (the raw solution is kept and the
+/// velocity/torque checks judge it). The widest of [`PSI_WINDOWS`] is
+/// smoothed while ψ is tracked ([`solve_path_smoothed`]); this is for the
+/// narrower ones, where it misses. [`CheckError::Stopped`] when `stop` says
+/// so between chunks.
 fn smooth_arm_angle(
     model: &RobotModel,
     poses: &[Transform],
     psi: &[f64],
     gc: GlobalConfig,
-    period: f64,
+    halves: &[usize],
     ik: &IkConfig,
     stop: Stop<'_>,
 ) -> Result<Option<Smoothed>, CheckError> {
@@ -423,8 +446,7 @@ fn smooth_arm_angle(
         Stopped,
     }
     let unwrapped = unwrap_angles(psi);
-    for &w in &PSI_WINDOWS {
-        let half = ((w / period) / 2.0).round() as usize;
+    for &half in halves {
         let smooth = box_filter(&box_filter(&box_filter(&unwrapped, half), half), half);
         // Each pose is prepared where it is solved rather than all of them
         // kept for every window: an `ArmPose` is 632 bytes, gigabytes over the
@@ -511,24 +533,6 @@ fn same_bits(a: &Transform, b: &Transform) -> bool {
 
 fn wrap_pi(a: f64) -> f64 {
     (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
-}
-
-/// Centred moving average over `2·half + 1` samples, holding the end values
-/// (the trajectory rests at both ends, so ψ's ends stay put).
-fn box_filter(x: &[f64], half: usize) -> Vec<f64> {
-    let n = x.len();
-    if half == 0 || n == 0 {
-        return x.to_vec();
-    }
-    let at = |i: isize| x[i.clamp(0, n as isize - 1) as usize];
-    let width = (2 * half + 1) as f64;
-    let mut sum: f64 = (-(half as isize)..=half as isize).map(at).sum();
-    let mut out = Vec::with_capacity(n);
-    for i in 0..n as isize {
-        out.push(sum / width);
-        sum += at(i + half as isize + 1) - at(i - half as isize);
-    }
-    out
 }
 
 /// The sample times, tool poses and desired forces.
@@ -1058,15 +1062,6 @@ mod tests {
                 j + 1
             );
         }
-    }
-
-    #[test]
-    fn box_filter_keeps_constants_and_ends() {
-        assert_eq!(box_filter(&[2.0; 7], 3), vec![2.0; 7]);
-        let ramp: Vec<f64> = (0..11).map(|i| i as f64).collect();
-        let f = box_filter(&ramp, 2);
-        assert_eq!(f[5], 5.0);
-        assert!(f[0] > 0.0 && f[0] < 1.0, "held ends: {}", f[0]);
     }
 
     #[test]
