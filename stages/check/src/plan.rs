@@ -350,7 +350,10 @@ pub fn check_with(
                     ));
                 }
                 before = Some((qd, qdd));
-                let tau = torque(model, &joints[k].into(), &qd, &qdd, forces[k]);
+                // τ = M q̈ + C q̇ + g − Jᵀ h_c (2.36, 4.21), h_c the desired
+                // force along the pen axis (negative while pressing), taken
+                // off the last link inside the RNEA
+                let tau = model.rnea_pressing(&joints[k].into(), &qd, &qdd, forces[k]);
                 let sample = check_velocity(model, cfg, times[k], &qd, &mut local)
                     .and_then(|()| check_torque(model, cfg, times[k], &tau, &mut local));
                 if let Err(e) = sample {
@@ -843,14 +846,6 @@ fn check_velocity(
     Ok(())
 }
 
-/// Motor torques for the sampled motion: τ = M q̈ + C q̇ + g − Jᵀ h_c (2.36,
-/// 4.21), with h_c the contact force the surface exerts on the pen: the
-/// desired force (signed along the pen axis z_e, negative while pressing),
-/// taken off the last link inside the RNEA ([`RobotModel::rnea_pressing`]).
-fn torque(model: &RobotModel, q: &Joints, qd: &Joints, qdd: &Joints, force: f64) -> Joints {
-    model.rnea_pressing(q, qd, qdd, force)
-}
-
 fn check_torque(
     model: &RobotModel,
     cfg: &CheckConfig,
@@ -883,9 +878,9 @@ mod tests {
         let model = RobotModel::iiwa14();
         let q = Joints::from_column_slice(&[0.1, 0.6, 0.0, -1.2, 0.0, 1.0, 0.0]);
         let z = Joints::zeros();
-        let free = torque(&model, &q, &z, &z, 0.0);
+        let free = model.rnea_pressing(&q, &z, &z, 0.0);
         assert_eq!(free, model.rnea(&q, &z, &z));
-        let pressed = torque(&model, &q, &z, &z, -10.0);
+        let pressed = model.rnea_pressing(&q, &z, &z, -10.0);
         // The surface pushes the pen back along its axis with 10 N.
         let f = model.tool_pose(&q).rotation.column(2) * -10.0;
         let h = Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
