@@ -287,8 +287,11 @@ pub fn solve_path_with(
 
 /// [`solve_path_with`], and the tracked ψ smoothed by three passes of
 /// [`box_filter`] of half-width `smooth_half` poses with every pose solved
-/// again at it, while it is tracked ([`smooth`]'s module doc): the same
-/// bits as smoothing the solution's arm angles afterwards.
+/// again at it, block by block while ψ is tracked, with the poses the
+/// tracker has prepared: the same bits as smoothing the solution's arm
+/// angles afterwards. [`Smoothing`] says whether that was done, missed (a
+/// pose has no valid solution at its smoothed ψ) or not tried
+/// (`smooth_half` 0, or a window too wide for the tracker's blocks).
 pub fn solve_path_smoothed(
     model: &RobotModel,
     poses: &[Transform],
