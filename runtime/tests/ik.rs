@@ -408,3 +408,62 @@ fn arm_angle_smoothed_while_tracking_is_smoothing_afterwards() {
     let (_, smoothing) = solve_path_smoothed(&m, &poses, None, &cfg, 400, &Sequential).unwrap();
     assert_eq!(smoothing, Smoothing::NotTried);
 }
+
+/// A pose path of `n` poses from the tool pose at one random joint vector to
+/// that at another: positions linear, orientations by slerp. The `trial`-th
+/// such path of the random sequence `seed` (two joint vectors a path).
+fn random_path(m: &RobotModel, seed: u64, trial: usize, n: usize) -> Vec<Transform> {
+    use nalgebra::{Rotation3, UnitQuaternion};
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let ends: Vec<Transform> = (0..2 * (trial + 1))
+        .map(|_| m.tool_pose(&random_q(&mut rng, m)))
+        .collect();
+    let (a, b) = (&ends[2 * trial], &ends[2 * trial + 1]);
+    let quat = |t: &Transform| {
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(t.rotation))
+    };
+    let (qa, qb) = (quat(a), quat(b));
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / (n - 1) as f64;
+            let r = qa.slerp(&qb, t).to_rotation_matrix().into_inner();
+            Transform::new(r, a.translation + (b.translation - a.translation) * t)
+        })
+        .collect()
+}
+
+/// Where the widest window's smoothed ψ leaves the joints' valid set, the
+/// tracker says `Missed` (and `check` tries narrower windows): then
+/// smoothing afterwards finds a pose with no solution at its smoothed ψ too,
+/// and a narrow enough window is `Done`. (Two of 300 random joint-space
+/// paths miss at half-width 80; this is the first.)
+#[test]
+fn a_smoothed_arm_angle_that_leaves_the_valid_set_is_missed() {
+    use robodraw_runtime::path_ik::{Sequential, Smoothing, box_filter, solve_path_smoothed};
+    let m = RobotModel::iiwa14();
+    let cfg = PathIkConfig {
+        max_psi_step: 0.01,
+        ..PathIkConfig::default()
+    };
+    let poses = random_path(&m, 7, 48, 1000);
+    let (sol, smoothing) = solve_path_smoothed(&m, &poses, None, &cfg, 80, &Sequential).unwrap();
+    assert_eq!(smoothing, Smoothing::Missed);
+    let unwrapped = robodraw_runtime::ik::unwrap_angles(&sol.arm_angles);
+    let psi = box_filter(&box_filter(&box_filter(&unwrapped, 80), 80), 80);
+    let unsolved = poses.iter().zip(&psi).position(|(pose, &psi)| {
+        let arm = ArmPose::new(&m, pose, &cfg.ik).unwrap();
+        arm.solve_checked(psi, sol.config).is_err()
+    });
+    assert!(
+        unsolved.is_some(),
+        "missed, but every pose solves at the smoothed ψ"
+    );
+    let narrow = [40, 20, 10, 5, 3].into_iter().find(|&half| {
+        let (_, s) = solve_path_smoothed(&m, &poses, None, &cfg, half, &Sequential).unwrap();
+        matches!(s, Smoothing::Done(_))
+    });
+    eprintln!(
+        "first unsolved pose {unsolved:?}; the widest narrower window that smooths: half {narrow:?}"
+    );
+    assert!(narrow.is_some(), "no window smooths this path");
+}
