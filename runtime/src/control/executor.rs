@@ -11,8 +11,7 @@
 //! 3. **Draw**: the plan in operational space; motion (4.19) or hybrid
 //!    (4.44) by [`ControlMode`], null space (4.47) always. The observer is
 //!    tared again shortly before every planned touch-down, while the pen is
-//!    still free and the plan quiet (a low tip acceleration:
-//!    [`ExecutorConfig::tare_quiet_m_s2`]).
+//!    still free.
 //! 4. **Hold** the last pose, then done. A fatal fault instead **retracts**
 //!    the pen along its axis and holds, or — when the fault is in the
 //!    controller itself (torque over a limit, non-finite values) — **stops**:
@@ -121,13 +120,6 @@ pub struct ExecutorConfig {
     pub torque_limit: Joints,
     /// The observer is tared this long before each planned touch-down, s.
     pub tare_lead_s: f64,
-    /// The observer is tared only while the planned tip acceleration is at
-    /// most this, m/s². At higher accelerations the residual holds the
-    /// model's inertia error as well as the slowly varying offset a tare is
-    /// for (on the simulated cell about 4 N of force estimate per m/s² at
-    /// the tip), and a tare would keep that error as an offset through the
-    /// whole next stroke. Within the lead, the first quiet moment is taken.
-    pub tare_quiet_m_s2: f64,
 }
 
 impl ExecutorConfig {
@@ -152,7 +144,6 @@ impl ExecutorConfig {
             settle_s: 0.3,
             torque_limit: Joints::from_fn(|i, _| limits.effort[i]),
             tare_lead_s: 0.05,
-            tare_quiet_m_s2: 0.5,
         }
     }
 }
@@ -769,9 +760,8 @@ impl<P: Reference> Executor<P> {
         // the surface, and right before each touch-down
         let released = plan_t - cs.last_release > 0.3;
         let free = cs.clamp.is_none() && !contact && cs.above == 0;
-        let quiet = d.acceleration.norm() <= self.config.tare_quiet_m_s2;
         let lead = t_td - plan_t <= self.config.tare_lead_s && cs.tared_for != t_td;
-        if free && quiet && (lead || (released && plan_t - cs.last_tare > 0.5)) {
+        if free && (lead || (released && plan_t - cs.last_tare > 0.5)) {
             if lead {
                 cs.tared_for = t_td;
             }
@@ -943,77 +933,5 @@ mod tests {
         let (tau, rec) = ex.step(&s);
         assert_eq!(rec.phase, Phase::Approach);
         assert!((tau - g).norm() < 1e-9, "{tau} vs {g}");
-    }
-
-    /// Holds one pose whose planned acceleration is high until `loud_until`
-    /// (plan time), with a touch-down at `touchdown`.
-    struct Landing {
-        pose: Desired,
-        touchdown: f64,
-        loud_until: f64,
-    }
-
-    impl Reference for Landing {
-        fn duration(&self) -> f64 {
-            1.0
-        }
-        fn sample(&mut self, t: f64) -> Desired {
-            let mut d = self.pose;
-            if t < self.loud_until {
-                d.acceleration = Vector3::new(0.0, 0.0, -1.2);
-            }
-            d
-        }
-        fn next_touchdown(&self, t: f64) -> Option<(f64, Vector3<f64>)> {
-            (t <= self.touchdown).then_some((self.touchdown, self.pose.position))
-        }
-    }
-
-    /// Runs a held arm until 5 ms before the touch-down; returns the plan
-    /// time of the tare for that touch-down, if there was one.
-    fn lead_tare(loud_until: f64) -> Option<f64> {
-        let model = RobotModel::iiwa14();
-        let q = Joints::from([0.1, 0.6, -0.1, -1.2, 0.2, 0.9, 0.0]);
-        let g = model.gravity_torques(&q);
-        let touchdown = 0.6;
-        let reference = Landing {
-            pose: pose_of(&model, &q),
-            touchdown,
-            loud_until,
-        };
-        let cfg = ExecutorConfig::new(&model, ControlMode::Hybrid);
-        let mut ex = Executor::new(model, cfg, reference, 125e-6, q, q);
-        let mut k = 0;
-        loop {
-            let time = k as f64 * 125e-6;
-            let s = Sensors {
-                time,
-                q,
-                tau: g,
-                optical: None,
-            };
-            ex.step(&s);
-            let plan_t = time - ex.plan_start();
-            if ex.phase() == Phase::Draw && plan_t >= touchdown - 0.005 {
-                break;
-            }
-            k += 1;
-        }
-        assert!(ex.faults().is_empty(), "{:?}", ex.faults());
-        let cs = &ex.supervisor;
-        (cs.tared_for == touchdown).then_some(cs.last_tare)
-    }
-
-    /// The tare before a touch-down waits for a quiet moment of the plan
-    /// (a tare while the arm decelerates hard keeps the residual's inertia
-    /// error as an offset for the whole stroke), and is skipped if the lead
-    /// has none.
-    #[test]
-    fn the_observer_is_tared_before_a_touch_down_only_while_the_plan_is_quiet() {
-        let at = lead_tare(0.0).expect("a quiet lead is tared");
-        assert!((at - 0.55).abs() < 1e-3, "tared at {at}");
-        let at = lead_tare(0.58).expect("tared once the plan is quiet");
-        assert!((0.58..0.581).contains(&at), "tared at {at}");
-        assert_eq!(lead_tare(1.0), None, "a lead that is never quiet");
     }
 }

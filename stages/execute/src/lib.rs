@@ -68,11 +68,7 @@ pub use reference::PlanReference;
 /// from `fastmath::sin_cos` (check version 8): the same bits on every
 /// machine, the drawings within the goldens' tolerances but for the ink
 /// traces at pen lift-off.
-/// 5: the contact observer is tared only while the plan's tip acceleration
-/// is low (`ExecutorConfig::tare_quiet_m_s2`): the same runs for every plan
-/// whose tares fall at quiet moments (all the example jobs), a different one
-/// where a tare used to fall in a hard deceleration.
-pub const VERSION: u32 = 5;
+pub const VERSION: u32 = 4;
 
 /// The job's `[execute]` section, in job units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
