@@ -60,6 +60,15 @@ pub struct OptimalConfig {
     /// hybrid controller pressing 10–40 N during the next contact ramp (the
     /// run was stopped); with the last and first 3 mm at `accel` the run
     /// draws as with the smooth law (ink p95 0.34 mm, coverage 100 %). The
+    /// cause is in the executor, not the pen: it tares the contact observer
+    /// 50 ms before each touch-down, which without the zone falls in the
+    /// approach's hard deceleration, where the residual holds about 5 N of
+    /// the model's inertia error; the tare keeps that as an offset of the
+    /// force estimate for the whole stroke (the hybrid controller then holds
+    /// the estimate at the target while the pen presses about 1 N, and the
+    /// stop at the stroke's end takes the estimate over the limit). A tare that sees a quiet measured arm would let the
+    /// zone go (taring only while the plan is quiet was tried and broke the
+    /// whiteboard job's time-optimal run: fewer tares, a stale offset). The
     /// start of a travel, where the pen leaves the surface, needs the zone
     /// too: without it (tried 2026-12-18; the rabbit plan 0.7 s shorter)
     /// the whiteboard job's pen, lifted at the joints' accelerations,
