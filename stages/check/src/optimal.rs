@@ -55,26 +55,23 @@ pub struct OptimalConfig {
     pub accel: f64,
     /// How far along a travel from either end the tip's acceleration is
     /// limited by `accel`, m. Everywhere else only the joint limits bound
-    /// it. Why: on the rabbit job a travel that reached the surface at
-    /// the joints' accelerations (1.2 m/s² at the tip) left the simulated
-    /// hybrid controller pressing 10–40 N during the next contact ramp (the
-    /// run was stopped); with the last and first 3 mm at `accel` the run
-    /// draws as with the smooth law (ink p95 0.34 mm, coverage 100 %). The
-    /// cause is in the executor, not the pen: it tares the contact observer
-    /// 50 ms before each touch-down, which without the zone falls in the
-    /// approach's hard deceleration, where the residual holds about 5 N of
-    /// the model's inertia error; the tare keeps that as an offset of the
-    /// force estimate for the whole stroke (the hybrid controller then holds
-    /// the estimate at the target while the pen presses about 1 N, and the
-    /// stop at the stroke's end takes the estimate over the limit). A tare that sees a quiet measured arm would let the
-    /// zone go (taring only while the plan is quiet was tried and broke the
-    /// whiteboard job's time-optimal run: fewer tares, a stale offset). The
-    /// start of a travel, where the pen leaves the surface, needs the zone
-    /// too: without it (tried 2026-12-18; the rabbit plan 0.7 s shorter)
-    /// the whiteboard job's pen, lifted at the joints' accelerations,
-    /// stayed on the board while the plan had it in the air, and the
-    /// simulated run stopped ("contact 10.2 mm before the planned
-    /// touch-down").
+    /// it. Why: the executor tares the contact observer 50 ms before each
+    /// touch-down. On the rabbit job a travel that reached the surface at
+    /// the joints' accelerations (1.2 m/s² at the tip) put that tare in the
+    /// hard deceleration, where the residual holds about 5 N of the model's
+    /// inertia error; the tare kept it as the force estimate's offset for
+    /// the whole stroke (the hybrid controller held the estimate at the
+    /// target while the pen pressed about 1 N), and the stop at the
+    /// stroke's end took the estimate over the 10 N limit (the run was
+    /// stopped). With the last and first 3 mm at `accel` the tare sees a
+    /// slow arm and the run draws as with the smooth law (ink p95 0.34 mm,
+    /// coverage 100 %). So the zone stands in for a tare that waits for a
+    /// quiet *measured* arm (taring only while the plan is quiet was tried
+    /// and broke the whiteboard job's time-optimal run: fewer tares, a stale
+    /// offset). The start of a travel needs the zone too: without it (tried
+    /// 2026-12-18; the rabbit plan 0.7 s shorter) the whiteboard job's
+    /// simulated run stopped with "contact 10.2 mm before the planned
+    /// touch-down" while the plan had the pen in the air.
     pub touch_zone: f64,
     /// Joint acceleration limits, rad/s².
     pub acceleration: [f64; N_JOINTS],
