@@ -430,7 +430,11 @@ impl<P: Reference> Executor<P> {
         Self {
             joint: JointComputedTorque::new(config.joint_gains, period),
             task: TaskController::new(config.task_gains, period, centre),
-            observer: MomentumObserver::new(Joints::from_element(config.observer_gain), period),
+            observer: MomentumObserver::filtered(
+                Joints::from_element(config.observer_gain),
+                period,
+                config.velocity_filter,
+            ),
             friction: FrictionObserver::new(
                 config.armature,
                 Joints::from_element(config.friction_gain),

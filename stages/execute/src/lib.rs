@@ -68,7 +68,7 @@ pub use reference::PlanReference;
 /// from `fastmath::sin_cos` (check version 8): the same bits on every
 /// machine, the drawings within the goldens' tolerances but for the ink
 /// traces at pen lift-off.
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 6;
 
 /// The job's `[execute]` section, in job units.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
