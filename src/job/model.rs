@@ -344,7 +344,8 @@ pub struct PathSettings {
     /// Pen speed in transitions, mm/s.
     #[serde(default = "default_travel_speed")]
     pub travel_speed_mm_s: f64,
-    /// Path acceleration limit, mm/s².
+    /// Path acceleration limit of the smooth time law, mm/s² (the
+    /// time-optimal law is bounded by the joints' accelerations instead).
     #[serde(default = "default_accel")]
     pub accel_mm_s2: f64,
     /// Angular speed limit of the pen, degrees/s.

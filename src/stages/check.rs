@@ -44,7 +44,6 @@ fn optimal_config(job: &JobFile) -> OptimalConfig {
         speed: p.speed_mm_s * 1e-3,
         travel_speed: p.travel_speed_mm_s * 1e-3,
         angular_speed: p.angular_speed_deg_s.to_radians(),
-        accel: p.accel_mm_s2 * 1e-3,
         ..OptimalConfig::default()
     }
 }

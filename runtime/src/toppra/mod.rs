@@ -45,8 +45,8 @@ mod law;
 mod lp;
 
 pub use constraints::{
-    IIWA14_ACCELERATION_LIMITS, JointPath, cartesian_acceleration, cartesian_speed,
-    joint_acceleration, joint_torque, joint_velocity,
+    IIWA14_ACCELERATION_LIMITS, JointPath, cartesian_speed, joint_acceleration, joint_torque,
+    joint_velocity,
 };
 pub use law::{PathState, SmoothLaw, SmoothPiece, TimeLaw};
 
@@ -65,17 +65,12 @@ pub enum Limit {
     CartesianSpeed,
     /// Angular speed of the tool ‖ω‖ ≤ ω_max.
     AngularSpeed,
-    /// Acceleration of the tool tip ‖p̈‖ ≤ a.
-    CartesianAcceleration,
 }
 
 impl Limit {
     /// Whether component `j` is a joint (numbered `j + 1` on the robot).
     fn per_joint(self) -> bool {
-        !matches!(
-            self,
-            Limit::CartesianSpeed | Limit::AngularSpeed | Limit::CartesianAcceleration
-        )
+        !matches!(self, Limit::CartesianSpeed | Limit::AngularSpeed)
     }
 }
 
@@ -87,7 +82,6 @@ impl std::fmt::Display for Limit {
             Limit::JointTorque => "torque",
             Limit::CartesianSpeed => "Cartesian speed",
             Limit::AngularSpeed => "angular speed",
-            Limit::CartesianAcceleration => "Cartesian acceleration",
         })
     }
 }

@@ -522,37 +522,3 @@ fn smoothed_law_is_c2_with_bounded_jerk_and_keeps_the_bang_bang_limits() {
         assert!(sdd.abs() <= a * (1.0 + 1e-9), "s̈ = {sdd}");
     }
 }
-
-#[test]
-fn cartesian_acceleration_keeps_the_full_vector_on_a_circle() {
-    // A tip on a circle of radius r, parameterised by arc length: p' is the
-    // unit tangent, p'' = −n / r, so ‖p̈‖² = s̈² + (ṡ²/r)².
-    let (r, a, l) = (0.05, 1.0, 0.2);
-    let grid = uniform(201, l);
-    let (dp, ddp): (Vec<[f64; 3]>, Vec<[f64; 3]>) = grid
-        .iter()
-        .map(|&s| {
-            let (sin, cos) = (s / r).sin_cos();
-            ([-sin, cos, 0.0], [-cos / r, -sin / r, 0.0])
-        })
-        .unzip();
-    let path = line_path(&grid);
-    let problem = Problem::at_rest(grid.clone())
-        .with_first_order(joint_velocity(&path, &[10.0]))
-        .with_second_order(cartesian_acceleration(&dp, &ddp, a));
-    let law = parameterize(&problem).unwrap();
-    let mut reached: f64 = 0.0;
-    for i in 0..law.u.len() {
-        // collocation: the constraint holds for (u_i, x_i) at point i
-        let acc = (law.u[i].powi(2) + (law.x[i] / r).powi(2)).sqrt();
-        eprintln!(
-            "{i} u {} x {} K {:?}",
-            law.u[i], law.x[i], law.controllable[i]
-        );
-        assert!(acc <= a * (1.0 + 1e-9), "‖p̈‖ = {acc} at point {i}");
-        reached = reached.max(acc);
-    }
-    // the octagon inside the disc gives away at most 1 − cos(π/8)
-    let h = a * (std::f64::consts::PI / 8.0).cos();
-    assert!(reached >= h * (1.0 - 1e-9), "only {reached} of {a} used");
-}

@@ -65,4 +65,7 @@ pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, Stop, check, check_wit
 /// 8: every joint sine and cosine (the kinematics, the RNEA, the IK's
 /// `sin ψ`) comes from `fastmath::sin_cos` instead of libm's: joints and
 /// torques within a few ulp of version 7's, the same bits on every machine.
-pub const VERSION: u32 = 8;
+/// 9: the time-optimal law has no Cartesian acceleration bound near the
+/// surface (the 3 mm touch zone) and a 30 ms smoothing window instead of
+/// 50 ms: time-optimal plans are shorter; smooth ones are the same.
+pub const VERSION: u32 = 9;

@@ -12,12 +12,12 @@
 //!    differences, and the limits of [`robodraw_runtime::toppra`] — joint
 //!    velocity, the iiwa's acceleration table, joint torques with the
 //!    planned contact force's `Jᵀf` while drawing, the tip speed
-//!    (`path.speed_mm_s` pen down, `path.travel_speed_mm_s` otherwise), the
-//!    tool's angular speed (`path.angular_speed_deg_s`), and the tip's
-//!    acceleration (`path.accel_mm_s2`) only where a travel meets or leaves
-//!    the surface ([`OptimalConfig::touch_zone`]). The grid is graded
-//!    towards the rests. The rests, and the contact ramps in them, stay as
-//!    `timing` placed them.
+//!    (`path.speed_mm_s` pen down, `path.travel_speed_mm_s` otherwise) and
+//!    the tool's angular speed (`path.angular_speed_deg_s`). The tip's
+//!    acceleration is bounded by the joints' alone: `path.accel_mm_s2` is
+//!    the smooth law's (see [`OptimalConfig`] for why a touch-down needs no
+//!    slow zone). The grid is graded towards the rests. The rests, and the
+//!    contact ramps in them, stay as `timing` placed them.
 //! 3. The law is smoothed to continuous acceleration with bounded jerk
 //!    ([`TimeLaw::smoothed`]); its first-order caps were eroded by the
 //!    window's length of path first, so the smoothed speeds keep them.
@@ -32,7 +32,7 @@
 //!    error (time and joint).
 
 use rayon::prelude::*;
-use robodraw_path::{Motion, MotionLaw, Rates, Trajectory, motions, retime};
+use robodraw_path::{Motion, MotionLaw, Trajectory, motions, retime};
 use robodraw_runtime::nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector6};
 use robodraw_runtime::toppra::{
     self, FirstOrder, IIWA14_ACCELERATION_LIMITS, JointPath, Limit, Problem, TimeLaw,
@@ -42,6 +42,21 @@ use robodraw_runtime::{Joints, N_JOINTS, RobotModel};
 use crate::plan::{CheckConfig, CheckError, JointPlan, Stop, check_with, never};
 
 /// Settings of the time-optimal law, SI units.
+///
+/// No Cartesian acceleration bound: the pen meets and leaves the surface at
+/// the joints' accelerations. Until 2026-12-25 the last and first 3 mm of
+/// every travel were held to `path.accel_mm_s2` (a "touch zone", 1.1 s of
+/// the rabbit plan), because a fast touch-down made the simulated run's
+/// contact-force estimate run away. The cause was the observer, not the
+/// touch: its momentum used the filtered, 6.7 ms late, joint velocities
+/// while the torques were integrated on time, which read the arm's jerk as
+/// up to 7 N at the pen; the tare before a touch-down kept that as an
+/// offset. [`MomentumObserver::filtered`] delays both alike, and the rabbit
+/// and whiteboard jobs are drawn without the zone with a smaller force
+/// error than with it.
+///
+/// [`MomentumObserver::filtered`]:
+///     robodraw_runtime::control::observer::MomentumObserver::filtered
 #[derive(Clone, Debug, PartialEq)]
 pub struct OptimalConfig {
     /// Tip speed cap while drawing, m/s (`path.speed_mm_s`).
@@ -50,29 +65,6 @@ pub struct OptimalConfig {
     pub travel_speed: f64,
     /// The tool's angular speed cap, rad/s (`path.angular_speed_deg_s`).
     pub angular_speed: f64,
-    /// The tip's acceleration limit near the surface, m/s²
-    /// (`path.accel_mm_s2`; see `touch_zone`).
-    pub accel: f64,
-    /// How far along a travel from either end the tip's acceleration is
-    /// limited by `accel`, m. Everywhere else only the joint limits bound
-    /// it. Why: the executor tares the contact observer 50 ms before each
-    /// touch-down. On the rabbit job a travel that reached the surface at
-    /// the joints' accelerations (1.2 m/s² at the tip) put that tare in the
-    /// hard deceleration, where the residual holds about 5 N of the model's
-    /// inertia error; the tare kept it as the force estimate's offset for
-    /// the whole stroke (the hybrid controller held the estimate at the
-    /// target while the pen pressed about 1 N), and the stop at the
-    /// stroke's end took the estimate over the 10 N limit (the run was
-    /// stopped). With the last and first 3 mm at `accel` the tare sees a
-    /// slow arm and the run draws as with the smooth law (ink p95 0.34 mm,
-    /// coverage 100 %). So the zone stands in for a tare that waits for a
-    /// quiet *measured* arm (taring only while the plan is quiet was tried
-    /// and broke the whiteboard job's time-optimal run: fewer tares, a stale
-    /// offset). The start of a travel needs the zone too: without it (tried
-    /// 2026-12-18; the rabbit plan 0.7 s shorter) the whiteboard job's
-    /// simulated run stopped with "contact 10.2 mm before the planned
-    /// touch-down" while the plan had the pen in the air.
-    pub touch_zone: f64,
     /// Joint acceleration limits, rad/s².
     pub acceleration: [f64; N_JOINTS],
     /// Smallest step of path parameter between grid points, m.
@@ -85,20 +77,21 @@ pub struct OptimalConfig {
 impl Default for OptimalConfig {
     /// 1 mm grid steps (2 mm gave the same rabbit plan within 0.02 s once
     /// the grid is graded towards the rests; the collocation error stays
-    /// within the first [`FRACTIONS`] margin on every job tried), a 50 ms
-    /// window (the law's `s̈` steps become 50 ms ramps; 30 ms made the
-    /// rabbit plan 0.3 s shorter at two-thirds more jerk), the iiwa's
-    /// acceleration table, the `[path]` defaults.
+    /// within the first [`FRACTIONS`] margin on every job tried), a 30 ms
+    /// window (the law's `s̈` steps become 30 ms ramps; each motion between
+    /// rests is longer by about the window: the rabbit's plan is 16.06 s
+    /// with 50 ms, 15.91 s with 40 ms and 15.69 s with 30 ms, and the
+    /// simulated run draws all three with a force RMS error of 0.14 N and
+    /// ink p95 0.34 mm; 2026-12-25), the iiwa's acceleration table, the
+    /// `[path]` defaults.
     fn default() -> Self {
         OptimalConfig {
             speed: 0.02,
             travel_speed: 0.06,
             angular_speed: 30f64.to_radians(),
-            accel: 0.2,
-            touch_zone: 3e-3,
             acceleration: IIWA14_ACCELERATION_LIMITS,
             grid_step: 1e-3,
-            jerk_window: 0.05,
+            jerk_window: 0.03,
         }
     }
 }
@@ -317,14 +310,6 @@ impl Solve<'_> {
         } else {
             Vec::new()
         };
-        // The tip's acceleration is limited only within `touch_zone` of a
-        // travel's ends, where the pen leaves or meets the surface.
-        let near_surface = |s: f64| !m.draw && (s - m.s[0]).min(m.s[1] - s) <= opt.touch_zone;
-        let zoned = |f: fn(&Rates) -> [f64; 3]| -> Vec<[f64; 3]> {
-            let rows = g.s.iter().zip(&rates);
-            rows.map(|(&s, r)| if near_surface(s) { f(r) } else { [0.0; 3] })
-                .collect()
-        };
         Problem::at_rest(g.s.clone())
             .with_first_order(erode(
                 toppra::joint_velocity(path, &limits.velocity),
@@ -334,11 +319,6 @@ impl Solve<'_> {
             .with_first_order(erode(tip, &g.s, reach))
             .with_first_order(erode(turn, &g.s, reach))
             .with_second_order(toppra::joint_acceleration(path, &limits.acceleration))
-            .with_second_order(toppra::cartesian_acceleration(
-                &zoned(|r| r.dp),
-                &zoned(|r| r.ddp),
-                opt.accel,
-            ))
             .with_second_order(toppra::joint_torque(model, path, &limits.torque, &wrench))
     }
 }
