@@ -140,24 +140,24 @@ fn retimed_durations(stderr: &str) -> (f64, f64) {
 }
 
 #[test]
-fn the_rabbit_drawn_time_optimally_is_a_fifth_shorter_and_drawn_as_well() {
+fn the_rabbit_drawn_time_optimally_is_30_percent_shorter_and_drawn_as_well() {
     let sb = Sandbox::new();
     let extra = "[timing]\nmethod = \"time_optimal\"\n";
     let (c, err) = run(&sb, extra);
     assert_eq!(c, 0, "{err}");
     let (fast, smooth) = retimed_durations(&err);
-    // measured 17.2 s against 22.7 s; 4 s of both are contact ramps at rest
-    // and the travels are held by the 30°/s angular cap both laws keep
-    assert!(fast <= 0.8 * smooth, "{fast} s against {smooth} s");
+    // issue 13's target; measured 15.69 s against 22.67 s (2.4 s of both
+    // are contact ramps at rest, and the travels are held by the 30°/s
+    // angular cap both laws keep)
+    assert!(fast <= 0.7 * smooth, "{fast} s against {smooth} s");
     let m = metrics(&sb, extra);
     assert!(num(&m, "duration_s") < smooth, "{m}");
+    // the smooth law's own bounds (above): the fast touch-downs draw as well
+    // since the observer filters its known torques (measured 0.14 N)
     assert!(num(&m, "ink.deviation_mm.p95") <= 0.5, "{m}");
     assert!(num(&m, "ink.coverage") >= 0.99, "{m}");
     assert!(num(&m, "force.max_n") <= 1.5 * 4.0, "{m}");
-    // Not the smooth law's 0.2 N: its faster stops and touch-downs measured
-    // 0.18–0.24 N over the variants tried (0.16 N smooth), which is why
-    // "smooth" stays the default. A regression past 0.25 N fails here.
-    assert!(num(&m, "force.rms_error_n") <= 0.25, "{m}");
+    assert!(num(&m, "force.rms_error_n") <= 0.2, "{m}");
     assert!(m["faults"].as_array().unwrap().is_empty(), "{m}");
 }
 
