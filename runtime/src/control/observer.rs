@@ -69,8 +69,9 @@ impl MomentumObserver {
     /// `M q̇`, by about `b₁/b₀` (6.7 ms for the executor's 300 rad/s), while
     /// ∫β is not delayed: the residual of (4.23) then holds `−δ d(M q̈)/dt`,
     /// which at the joints' accelerations and the jerk of a time-optimal law
-    /// is several newtons at the pen (measured on the rabbit job: up to 7 N
-    /// in free flight, against 0.1 N of an inertia error of 2 %). So ∫β is
+    /// is several newtons at the pen (measured on the rabbit's time-optimal
+    /// plan: up to 7 N in free flight; filtered as below, 0.2 N, the cell's
+    /// 2 % inertia error and the sensors' noise included). So ∫β is
     /// passed through the same filter: momentum and integral are delayed
     /// alike and `M H q̇ − H ∫β = H ∫τ_ext` (H the filter, M taken as slowly
     /// varying), i.e. r is τ_ext through H and the first-order low pass of
