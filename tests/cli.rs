@@ -266,6 +266,10 @@ fn impractical_values_are_refused_at_their_place_before_any_stage_runs() {
         ),
         ("[force]\nramp_s = 1e6\n", "`force.ramp_s` is 1000000"),
         (
+            "[timing]\nsmoothing_ms = 0\n",
+            "`timing.smoothing_ms` is 0; it must be from 5 to 1000",
+        ),
+        (
             "[segment]\nsearch_depth = 4000000000\n",
             "it must be from 1 to 12",
         ),

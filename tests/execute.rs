@@ -161,6 +161,28 @@ fn the_rabbit_drawn_time_optimally_is_30_percent_shorter_and_drawn_as_well() {
     assert!(m["faults"].as_array().unwrap().is_empty(), "{m}");
 }
 
+/// `timing.smoothing_ms` sets the time-optimal law's jerk window: a wider
+/// one is gentler and longer, by about the window for each of the rabbit's
+/// nine motions between rests (measured 15.69 s at 30 ms, 16.95 s at
+/// 100 ms).
+#[test]
+fn a_wider_smoothing_window_makes_the_time_optimal_plan_longer() {
+    let duration = |ms: f64| {
+        let sb = Sandbox::new();
+        let job = sb.rabbit_job(&format!(
+            "[timing]\nmethod = \"time_optimal\"\nsmoothing_ms = {ms}\n"
+        ));
+        let out = sb.robodraw(&["run", job.to_str().unwrap(), "--until", "check"]);
+        assert_eq!(code(&out), 0, "{}", stderr(&out));
+        retimed_durations(&stderr(&out)).0
+    };
+    let (narrow, wide) = (duration(30.0), duration(100.0));
+    assert!(
+        wide > narrow + 9.0 * 0.07 * 0.5,
+        "{wide} s at 100 ms against {narrow} s at 30 ms"
+    );
+}
+
 #[test]
 fn motion_control_lets_the_force_vary_far_more_than_hybrid() {
     let hybrid = metrics(&Sandbox::new(), "[execute]\nmode = \"hybrid\"\n");

@@ -441,7 +441,7 @@ impl Default for PathSettings {
 }
 
 /// `[timing]`: which time law the pen follows.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Timing {
     /// `"smooth"` (default): the `timing` stage's C2 Cartesian law with the
@@ -452,6 +452,25 @@ pub struct Timing {
     /// and checks it again; the rests and contact ramps stay.
     #[serde(default)]
     pub method: TimingMethod,
+    /// `"time_optimal"` only: the moving-average window that makes the law
+    /// C2, ms. Its jerk is at most `2 max|s̈| / window`; each motion between
+    /// rests lasts about one window longer (the rabbit job: 15.69 s at
+    /// 30 ms, 16.06 s at 50 ms). Longer is gentler on the arm and the pen.
+    #[serde(default = "default_smoothing_ms")]
+    pub smoothing_ms: f64,
+}
+
+fn default_smoothing_ms() -> f64 {
+    30.0
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Timing {
+            method: TimingMethod::default(),
+            smoothing_ms: default_smoothing_ms(),
+        }
+    }
 }
 
 /// The time law (`timing.method`).

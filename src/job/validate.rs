@@ -121,6 +121,14 @@ pub fn validate(file: &JobFile) -> Result<(), Diagnostic> {
         90.0,
     )?;
 
+    let key = ["timing", "smoothing_ms"];
+    ratio(file, &key, j.timing.smoothing_ms, 5.0, 1000.0).map_err(|d| {
+        d.with_hint(
+            "the time-optimal law's smoothing window (30 ms by default): \
+             below the check's 5 ms samples it smooths nothing",
+        )
+    })?;
+
     let f = &j.force;
     non_negative(file, &["force", "target_n"], f.target_n)?;
     bounded(file, &["force", "ramp_s"], f.ramp_s, 0.0, 60.0)?;

@@ -26,11 +26,13 @@ pub fn params(job: &JobFile) -> Value {
     // "smooth" jobs keep their cache entries.
     if job.job.timing.method == job::TimingMethod::TimeOptimal {
         let p = &job.job.path;
-        params["timing"] = json!({ "method": "time_optimal" });
+        params["timing"] = json!({
+            "method": "time_optimal",
+            "smoothing_ms": job.job.timing.smoothing_ms,
+        });
         params["path"] = json!({
             "speed_mm_s": p.speed_mm_s,
             "travel_speed_mm_s": p.travel_speed_mm_s,
-            "accel_mm_s2": p.accel_mm_s2,
             "angular_speed_deg_s": p.angular_speed_deg_s,
         });
     }
@@ -44,6 +46,7 @@ fn optimal_config(job: &JobFile) -> OptimalConfig {
         speed: p.speed_mm_s * 1e-3,
         travel_speed: p.travel_speed_mm_s * 1e-3,
         angular_speed: p.angular_speed_deg_s.to_radians(),
+        jerk_window: job.job.timing.smoothing_ms * 1e-3,
         ..OptimalConfig::default()
     }
 }

@@ -69,8 +69,8 @@ pub struct OptimalConfig {
     pub acceleration: [f64; N_JOINTS],
     /// Smallest step of path parameter between grid points, m.
     pub grid_step: f64,
-    /// The averaging window that makes the law C2, s: the jerk is at most
-    /// `2 max|s̈| / window`.
+    /// The averaging window that makes the law C2, s
+    /// (`timing.smoothing_ms`): the jerk is at most `2 max|s̈| / window`.
     pub jerk_window: f64,
 }
 
