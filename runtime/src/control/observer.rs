@@ -144,16 +144,24 @@ mod tests {
     use crate::plant::{Plant, PlantConfig};
     use crate::urdf::N_JOINTS;
 
+    /// The tests' arm, its configuration and the 8 kHz period.
+    const Q0: [f64; N_JOINTS] = [0.1, 0.6, -0.2, -1.3, 0.3, 0.8, 0.0];
+    const H: f64 = 125e-6;
+
+    /// The iiwa model and a plant of it at rest at `Q0`.
+    fn arm() -> (RobotModel, Joints, Plant) {
+        let model = RobotModel::iiwa14();
+        let q0 = Joints::from(Q0);
+        let plant = Plant::new(model.clone(), PlantConfig::default(), q0, Joints::zeros()).unwrap();
+        (model, q0, plant)
+    }
+
     /// A pushed arm: a constant force at the pen tip while gravity is held;
     /// the residual converges to Jᵀ f and the force estimate to f.
     #[test]
     fn residual_converges_to_the_external_torque_of_a_push() {
-        let model = RobotModel::iiwa14();
-        let q0 = Joints::from([0.1, 0.6, -0.2, -1.3, 0.3, 0.8, 0.0]);
-        let h = 125e-6;
-        let mut plant =
-            Plant::new(model.clone(), PlantConfig::default(), q0, Joints::zeros()).unwrap();
-        let mut obs = MomentumObserver::new(Joints::from_element(200.0), h);
+        let (model, q0, mut plant) = arm();
+        let mut obs = MomentumObserver::new(Joints::from_element(200.0), H);
         let f = Vector3::new(1.5, -2.0, 3.0);
         for _ in 0..4000 {
             let s = *plant.state();
@@ -184,16 +192,12 @@ mod tests {
     #[test]
     fn filtering_the_known_torques_like_the_velocity_hides_the_motion() {
         use crate::control::filter::{FilterGains, StateFilter};
-        let model = RobotModel::iiwa14();
-        let q0 = Joints::from([0.1, 0.6, -0.2, -1.3, 0.3, 0.8, 0.0]);
-        let h = 125e-6;
-        let mut plant =
-            Plant::new(model.clone(), PlantConfig::default(), q0, Joints::zeros()).unwrap();
+        let (model, q0, mut plant) = arm();
         let gains = Joints::from_element(150.0);
         let filter = FilterGains::critical(300.0);
-        let mut plain = MomentumObserver::new(gains, h);
-        let mut filtered = MomentumObserver::filtered(gains, h, filter);
-        let mut velocity = StateFilter::<N_JOINTS>::new(filter, h, q0.into());
+        let mut plain = MomentumObserver::new(gains, H);
+        let mut filtered = MomentumObserver::filtered(gains, H, filter);
+        let mut velocity = StateFilter::<N_JOINTS>::new(filter, H, q0.into());
         let mut previous_mass: Option<JointMatrix> = None;
         let (mut worst_plain, mut worst_filtered): (f64, f64) = (0.0, 0.0);
         // joints 2, 4 and 6 swing ±0.1 rad at 1.5 Hz: q̈ up to 8.9 rad/s²,
@@ -201,13 +205,13 @@ mod tests {
         let w = 3.0 * std::f64::consts::PI;
         let amplitude = Joints::from([0.0, 0.1, 0.0, 0.1, 0.0, 0.1, 0.0]);
         for k in 0..16_000 {
-            let t = k as f64 * h;
+            let t = k as f64 * H;
             let s = *plant.state();
             velocity.step(&s.q.into());
             let qd = Joints::from(velocity.derivative());
             let m = model.mass_matrix(&s.q);
             let n = model.rnea(&s.q, &qd, &Joints::zeros());
-            let m_dot = previous_mass.map_or(JointMatrix::zeros(), |p| (m - p) / h);
+            let m_dot = previous_mass.map_or(JointMatrix::zeros(), |p| (m - p) / H);
             previous_mass = Some(m);
             // computed torque on the true state: the arm follows closely
             let (qd_d, qdd_d) = (
