@@ -191,7 +191,6 @@ mod tests {
     /// the filtered one (which delays ∫β alike) stays near zero.
     #[test]
     fn filtering_the_known_torques_like_the_velocity_hides_the_motion() {
-        use crate::control::filter::{FilterGains, StateFilter};
         let (model, q0, mut plant) = arm();
         let gains = Joints::from_element(150.0);
         let filter = FilterGains::critical(300.0);

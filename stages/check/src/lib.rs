@@ -67,5 +67,6 @@ pub use plan::{CheckConfig, CheckError, JointPlan, Peaks, Stop, check, check_wit
 /// torques within a few ulp of version 7's, the same bits on every machine.
 /// 9: the time-optimal law has no Cartesian acceleration bound near the
 /// surface (the 3 mm touch zone) and a 30 ms smoothing window instead of
-/// 50 ms: time-optimal plans are shorter; smooth ones are the same.
+/// 50 ms (since then `timing.smoothing_ms`): time-optimal plans are
+/// shorter; smooth ones are the same.
 pub const VERSION: u32 = 9;

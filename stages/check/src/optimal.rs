@@ -47,13 +47,10 @@ use crate::plan::{CheckConfig, CheckError, JointPlan, Stop, check_with, never};
 /// the joints' accelerations. Until 2026-12-25 the last and first 3 mm of
 /// every travel were held to `path.accel_mm_s2` (a "touch zone", 1.1 s of
 /// the rabbit plan), because a fast touch-down made the simulated run's
-/// contact-force estimate run away. The cause was the observer, not the
-/// touch: its momentum used the filtered, 6.7 ms late, joint velocities
-/// while the torques were integrated on time, which read the arm's jerk as
-/// up to 7 N at the pen; the tare before a touch-down kept that as an
-/// offset. [`MomentumObserver::filtered`] delays both alike, and the rabbit
-/// and whiteboard jobs are drawn without the zone with a smaller force
-/// error than with it.
+/// contact-force estimate run away. The cause was the observer's velocity
+/// delay, not the touch ([`MomentumObserver::filtered`] says how); since
+/// that fix the rabbit and whiteboard jobs are drawn without the zone with
+/// a smaller force error than with it.
 ///
 /// [`MomentumObserver::filtered`]:
 ///     robodraw_runtime::control::observer::MomentumObserver::filtered
